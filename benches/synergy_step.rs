@@ -1,0 +1,5 @@
+//! Placeholder: filled in by the crate's work.
+use criterion::{Criterion, criterion_group, criterion_main};
+fn placeholder(_c: &mut Criterion) {}
+criterion_group!(benches, placeholder);
+criterion_main!(benches);

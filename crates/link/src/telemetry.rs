@@ -1,0 +1,341 @@
+//! `Telemetry` (RCS → OCU): the robot's state, sent at 20–50 Hz to the address of the last
+//! accepted command.
+//!
+//! | offset | size | field | type / unit |
+//! |---|---|---|---|
+//! | 6 | 16 | session | [`SessionId`] |
+//! | 22 | 8 | sequence | u64, strictly increasing per RCS run |
+//! | 30 | 8 | rcs_time_us | u64, µs, RCS monotonic clock |
+//! | 38 | 8 | last_applied_command | u64, sequence of the last command applied |
+//! | 46 | 8 | echo_sent_at_us | u64, that command's `sent_at_us` |
+//! | 54 | 1 | state | [`RcsState`] code |
+//! | 55 | 1 | fault | [`FaultReason`] code |
+//! | 56 | 1 | mode | [`Mode`] code (in force) |
+//! | 57 | 1 | direct_section | u8 |
+//! | 58 | 4 | active_sections | u32 mask |
+//! | 62 | 4 | tuned_sections | u32 mask |
+//! | 66 | 4 | wrapping_sections | u32 mask |
+//! | 70 | 4 | alpha | f32 |
+//! | 74 | 4 | max_curvature_rate_per_m_s | f32, after the RCS's clamp |
+//! | 78 | 4 | max_length_rate_m_s | f32, after the RCS's clamp |
+//! | 82 | 4 | period_p50_us | u32 |
+//! | 86 | 4 | period_p99_us | u32 |
+//! | 90 | 4 | period_max_us | u32 |
+//! | 94 | 4 | overruns | u32 |
+//! | 98 | 4 | wake_latency_p99_us | u32 |
+//! | 102 | 4 | rejected | u32, datagrams rejected so far |
+//! | 106 | 12 | tip_m | 3 × f32, m, base frame |
+//! | 118 | 1 | section_count n | u8, 1..=16 |
+//! | 119 | 44·n | sections | n × [`SectionTelemetry`], base first |
+//! | 119+44n | 16 | tag | |
+//!
+//! A section record (44 bytes, 11 × f32): `length_m`, `signed_curvature_per_m`,
+//! `actuator_lengths_m[0..3]`, `pressures_kpa[0..3]`, `valve_commands[0..3]`.
+//! Telemetry floats are not range-checked (NaN means "not available"); enum codes are.
+
+use crate::auth::Authenticator;
+use crate::command::Mode;
+use crate::error::{EmitError, RejectReason};
+use crate::handshake::SessionId;
+use crate::wire::{
+    self, MAX_SECTIONS, MessageType, Reader, TELEMETRY_SECTION_COUNT_OFFSET, Writer, check,
+    telemetry_len,
+};
+
+/// What the RCS is doing.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum RcsState {
+    /// Not armed: valves closed/neutral, waiting for an operator.
+    #[default]
+    Idle = 0,
+    /// Armed, enable not held: holding shape, ready to move.
+    Armed = 1,
+    /// Following operator commands.
+    Moving = 2,
+    /// Commands went stale: holding the last shape.
+    Holding = 3,
+    /// Stopped after a fault; needs a re-arm request.
+    Fault = 4,
+}
+
+impl RcsState {
+    /// Every state, in code order.
+    pub const ALL: [RcsState; 5] = [
+        RcsState::Idle,
+        RcsState::Armed,
+        RcsState::Moving,
+        RcsState::Holding,
+        RcsState::Fault,
+    ];
+
+    /// Decode a state code.
+    pub const fn from_code(code: u8) -> Result<Self, RejectReason> {
+        match code {
+            0 => Ok(RcsState::Idle),
+            1 => Ok(RcsState::Armed),
+            2 => Ok(RcsState::Moving),
+            3 => Ok(RcsState::Holding),
+            4 => Ok(RcsState::Fault),
+            _ => Err(RejectReason::UnknownState),
+        }
+    }
+
+    /// The wire code.
+    #[must_use]
+    pub const fn code(self) -> u8 {
+        self as u8
+    }
+}
+
+/// Why the RCS is (or last was) in [`RcsState::Fault`]. Codes 6..=255 are reserved for
+/// future versions.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum FaultReason {
+    /// No fault.
+    #[default]
+    None = 0,
+    /// No fresh command for longer than the fault timeout (500 ms by default).
+    LinkLost = 1,
+    /// The plant (valves, sensors, bus) reported an error.
+    PlantFault = 2,
+    /// The operator pressed e-stop.
+    EStop = 3,
+    /// A measured shape or pressure left its limits.
+    LimitViolation = 4,
+    /// The OCU and RCS disagree about the arm (e.g. section count).
+    ConfigMismatch = 5,
+}
+
+impl FaultReason {
+    /// Every reason, in code order.
+    pub const ALL: [FaultReason; 6] = [
+        FaultReason::None,
+        FaultReason::LinkLost,
+        FaultReason::PlantFault,
+        FaultReason::EStop,
+        FaultReason::LimitViolation,
+        FaultReason::ConfigMismatch,
+    ];
+
+    /// Decode a fault code.
+    pub const fn from_code(code: u8) -> Result<Self, RejectReason> {
+        match code {
+            0 => Ok(FaultReason::None),
+            1 => Ok(FaultReason::LinkLost),
+            2 => Ok(FaultReason::PlantFault),
+            3 => Ok(FaultReason::EStop),
+            4 => Ok(FaultReason::LimitViolation),
+            5 => Ok(FaultReason::ConfigMismatch),
+            _ => Err(RejectReason::UnknownFault),
+        }
+    }
+
+    /// The wire code.
+    #[must_use]
+    pub const fn code(self) -> u8 {
+        self as u8
+    }
+}
+
+/// One section's state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SectionTelemetry {
+    /// Arc length s of the section, m.
+    pub length_m: f32,
+    /// Planar signed curvature, 1/m (> 0 bends right, toward +x).
+    pub signed_curvature_per_m: f32,
+    /// The three actuator lengths, m.
+    pub actuator_lengths_m: [f32; 3],
+    /// The three chamber pressures, kPa (NaN if not measured).
+    pub pressures_kpa: [f32; 3],
+    /// The three valve commands, 0..1.
+    pub valve_commands: [f32; 3],
+}
+
+impl SectionTelemetry {
+    fn write(&self, w: &mut Writer<'_>) {
+        w.f32(self.length_m);
+        w.f32(self.signed_curvature_per_m);
+        for v in self
+            .actuator_lengths_m
+            .iter()
+            .chain(&self.pressures_kpa)
+            .chain(&self.valve_commands)
+        {
+            w.f32(*v);
+        }
+    }
+
+    fn read(r: &mut Reader<'_>) -> Result<Self, RejectReason> {
+        Ok(Self {
+            length_m: r.f32()?,
+            signed_curvature_per_m: r.f32()?,
+            actuator_lengths_m: [r.f32()?, r.f32()?, r.f32()?],
+            pressures_kpa: [r.f32()?, r.f32()?, r.f32()?],
+            valve_commands: [r.f32()?, r.f32()?, r.f32()?],
+        })
+    }
+}
+
+/// The RCS control loop's timing statistics.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct LoopStats {
+    /// Median loop period, µs.
+    pub period_p50_us: u32,
+    /// 99th percentile loop period, µs.
+    pub period_p99_us: u32,
+    /// Longest loop period, µs.
+    pub period_max_us: u32,
+    /// Loop iterations that missed their deadline.
+    pub overruns: u32,
+    /// 99th percentile wake-up latency, µs.
+    pub wake_latency_p99_us: u32,
+}
+
+/// One telemetry message.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Telemetry {
+    /// The session of the OCU this is sent to.
+    pub session: SessionId,
+    /// Strictly increasing.
+    pub sequence: u64,
+    /// The RCS clock, µs.
+    pub rcs_time_us: u64,
+    /// Sequence of the last command the loop applied.
+    pub last_applied_command: u64,
+    /// `sent_at_us` of that command (the OCU subtracts it from its own clock for RTT).
+    pub echo_sent_at_us: u64,
+    /// RCS state.
+    pub state: RcsState,
+    /// Fault reason (`None` unless in or recovering from fault).
+    pub fault: FaultReason,
+    /// Mode in force.
+    pub mode: Mode,
+    /// Active-section mask in force.
+    pub active_sections: u32,
+    /// Tuned-section mask in force.
+    pub tuned_sections: u32,
+    /// Wrapping-section mask in force.
+    pub wrapping_sections: u32,
+    /// Direct-mode section in force.
+    pub direct_section: u8,
+    /// Alpha in force.
+    pub alpha: f32,
+    /// Curvature rate limit in force (after clamping to the RCS cap), 1/(m·s).
+    pub max_curvature_rate_per_m_s: f32,
+    /// Length rate limit in force (after clamping to the RCS cap), m/s.
+    pub max_length_rate_m_s: f32,
+    /// Loop timing.
+    pub loop_stats: LoopStats,
+    /// Total datagrams the RCS rejected (all reasons).
+    pub rejected: u32,
+    /// Tip position in the base frame, m.
+    pub tip_m: [f32; 3],
+    /// Number of valid entries in `sections` (1..=16); only those go on the wire.
+    pub section_count: u8,
+    /// Per-section state, base first; entries at and beyond `section_count` are ignored on
+    /// emit and zero after parse.
+    pub sections: [SectionTelemetry; MAX_SECTIONS],
+}
+
+impl Telemetry {
+    /// The valid sections, `&sections[..section_count]` (empty if the count is invalid).
+    #[must_use]
+    pub fn active_section_slice(&self) -> &[SectionTelemetry] {
+        self.sections
+            .get(..usize::from(self.section_count))
+            .unwrap_or(&[])
+    }
+
+    /// Datagram length for this message.
+    #[must_use]
+    pub fn wire_len(&self) -> usize {
+        telemetry_len(usize::from(self.section_count))
+    }
+
+    /// Sign and write into `out`; returns the length (`telemetry_len(section_count)`).
+    pub fn emit(&self, auth: &Authenticator, out: &mut [u8]) -> Result<usize, EmitError> {
+        check::section_count(self.section_count).map_err(EmitError::InvalidField)?;
+        let sections = self.active_section_slice();
+        wire::seal(out, self.wire_len(), MessageType::Telemetry, auth, |w| {
+            w.bytes(&self.session.0);
+            w.u64(self.sequence);
+            w.u64(self.rcs_time_us);
+            w.u64(self.last_applied_command);
+            w.u64(self.echo_sent_at_us);
+            w.u8(self.state.code());
+            w.u8(self.fault.code());
+            w.u8(self.mode.code());
+            w.u8(self.direct_section);
+            w.u32(self.active_sections);
+            w.u32(self.tuned_sections);
+            w.u32(self.wrapping_sections);
+            w.f32(self.alpha);
+            w.f32(self.max_curvature_rate_per_m_s);
+            w.f32(self.max_length_rate_m_s);
+            let s = &self.loop_stats;
+            w.u32(s.period_p50_us);
+            w.u32(s.period_p99_us);
+            w.u32(s.period_max_us);
+            w.u32(s.overruns);
+            w.u32(s.wake_latency_p99_us);
+            w.u32(self.rejected);
+            for v in self.tip_m {
+                w.f32(v);
+            }
+            w.u8(self.section_count);
+            for s in sections {
+                s.write(w);
+            }
+        })
+    }
+
+    /// Check length (against the section count byte), header and tag, then decode. Does not
+    /// check session or sequence: that is [`crate::session::TelemetryReceiver`]'s job.
+    pub fn parse(datagram: &[u8], auth: &Authenticator) -> Result<Self, RejectReason> {
+        let expected = |d: &[u8]| {
+            let n = *d.get(TELEMETRY_SECTION_COUNT_OFFSET)?;
+            check::section_count(n)
+                .ok()
+                .map(|n| telemetry_len(usize::from(n)))
+        };
+        let mut r = wire::open(datagram, MessageType::Telemetry, expected, auth)?;
+        let mut t = Telemetry {
+            session: SessionId(r.array()?),
+            sequence: r.u64()?,
+            rcs_time_us: r.u64()?,
+            last_applied_command: r.u64()?,
+            echo_sent_at_us: r.u64()?,
+            state: RcsState::from_code(r.u8()?)?,
+            fault: FaultReason::from_code(r.u8()?)?,
+            mode: Mode::from_code(r.u8()?)?,
+            direct_section: r.u8()?,
+            active_sections: r.u32()?,
+            tuned_sections: r.u32()?,
+            wrapping_sections: r.u32()?,
+            alpha: r.f32()?,
+            max_curvature_rate_per_m_s: r.f32()?,
+            max_length_rate_m_s: r.f32()?,
+            loop_stats: LoopStats {
+                period_p50_us: r.u32()?,
+                period_p99_us: r.u32()?,
+                period_max_us: r.u32()?,
+                overruns: r.u32()?,
+                wake_latency_p99_us: r.u32()?,
+            },
+            rejected: r.u32()?,
+            tip_m: [r.f32()?, r.f32()?, r.f32()?],
+            section_count: check::section_count(r.u8()?)?,
+            sections: [SectionTelemetry::default(); MAX_SECTIONS],
+        };
+        for i in 0..usize::from(t.section_count) {
+            let s = SectionTelemetry::read(&mut r)?;
+            if let Some(slot) = t.sections.get_mut(i) {
+                *slot = s;
+            }
+        }
+        Ok(t)
+    }
+}

@@ -7,6 +7,7 @@ pub mod auth;
 pub mod command;
 pub mod error;
 pub mod handshake;
+pub mod session;
 pub mod telemetry;
 pub mod wire;
 
@@ -14,5 +15,8 @@ pub use auth::{Authenticator, KEY_LEN, Key};
 pub use command::{Command, CommandFlags, Mode};
 pub use error::{EmitError, RejectCounters, RejectReason};
 pub use handshake::{Hello, SessionId, Welcome};
+pub use session::{
+    CommandAcceptor, DelayMonitor, Inbound, Outbound, TelemetryReceiver, WelcomeDatagram,
+};
 pub use telemetry::{FaultReason, LoopStats, RcsState, SectionTelemetry, Telemetry};
 pub use wire::{MAX_DATAGRAM_LEN, MAX_SECTIONS, MessageType};

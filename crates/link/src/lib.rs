@@ -7,6 +7,8 @@ pub mod auth;
 pub mod command;
 pub mod error;
 pub mod handshake;
+#[cfg(all(feature = "std", unix))]
+pub mod keyfile;
 pub mod session;
 pub mod telemetry;
 pub mod wire;

@@ -1,0 +1,331 @@
+//! Codec properties: round trips, every truncation and bit flip rejected, no panic on any
+//! input, field-range rejections with distinct reasons.
+
+mod common;
+
+use common::*;
+use link::wire::{self, COMMAND_LEN, HELLO_LEN, WELCOME_LEN};
+use link::{
+    Authenticator, Command, EmitError, Hello, Key, MAX_DATAGRAM_LEN, RejectReason, SessionId,
+    Telemetry, Welcome,
+};
+use proptest::prelude::*;
+
+fn auth() -> Authenticator {
+    Authenticator::new(&vector_key())
+}
+
+/// Every parser, for "reject everything" properties.
+fn parse_all(d: &[u8], a: &Authenticator) -> [Result<(), RejectReason>; 4] {
+    [
+        Hello::parse(d, a).map(drop),
+        Welcome::parse(d, a).map(drop),
+        Command::parse(d, a).map(drop),
+        Telemetry::parse(d, a).map(drop),
+    ]
+}
+
+/// Every truncation and every single-bit flip of `d` is rejected by every parser.
+fn assert_all_damage_rejected(d: &[u8]) -> Result<(), TestCaseError> {
+    let a = auth();
+    for len in 0..d.len() {
+        for r in parse_all(&d[..len], &a) {
+            prop_assert!(r.is_err(), "truncation to {} accepted", len);
+        }
+    }
+    let mut copy = d.to_vec();
+    for bit in 0..d.len() * 8 {
+        copy[bit / 8] ^= 1 << (bit % 8);
+        for r in parse_all(&copy, &a) {
+            prop_assert!(r.is_err(), "flip of bit {} accepted", bit);
+        }
+        copy[bit / 8] ^= 1 << (bit % 8);
+    }
+    // And one trailing byte too many: the parser for its own type says BadLength.
+    copy.push(0);
+    let results = parse_all(&copy, &a);
+    for r in results {
+        prop_assert!(r.is_err());
+    }
+    prop_assert!(results.contains(&Err(RejectReason::BadLength)));
+    Ok(())
+}
+
+proptest! {
+    #[test]
+    fn command_round_trips(cmd in command()) {
+        let a = auth();
+        let mut buf = [0u8; MAX_DATAGRAM_LEN];
+        let n = cmd.emit(&a, &mut buf).expect("valid command emits");
+        prop_assert_eq!(n, COMMAND_LEN);
+        prop_assert_eq!(Command::parse(&buf[..n], &a), Ok(cmd));
+    }
+
+    #[test]
+    fn hello_and_welcome_round_trip(nonce in any::<[u8; 16]>(), t in any::<u64>(),
+                                    session in any::<[u8; 16]>(), n in 1u8..=16) {
+        let a = auth();
+        let mut buf = [0u8; 64];
+        let hello = Hello { client_nonce: nonce, client_time_us: t };
+        let len = hello.emit(&a, &mut buf).expect("emit");
+        prop_assert_eq!(len, HELLO_LEN);
+        prop_assert_eq!(Hello::parse(&buf[..len], &a), Ok(hello));
+        let welcome = Welcome { client_nonce: nonce, session: SessionId(session), section_count: n };
+        let len = welcome.emit(&a, &mut buf).expect("emit");
+        prop_assert_eq!(len, WELCOME_LEN);
+        prop_assert_eq!(Welcome::parse(&buf[..len], &a), Ok(welcome));
+    }
+
+    #[test]
+    fn telemetry_round_trips(t in telemetry_with(finite_f32())) {
+        let a = auth();
+        let mut buf = [0u8; MAX_DATAGRAM_LEN];
+        let n = t.emit(&a, &mut buf).expect("emit");
+        prop_assert_eq!(n, wire::telemetry_len(usize::from(t.section_count)));
+        prop_assert_eq!(Telemetry::parse(&buf[..n], &a), Ok(t));
+    }
+
+    /// Any float bit pattern (NaN payloads included) survives byte-exactly.
+    #[test]
+    fn telemetry_floats_are_carried_bit_exactly(t in telemetry_with(any::<u32>().prop_map(f32::from_bits))) {
+        let a = auth();
+        let mut buf = [0u8; MAX_DATAGRAM_LEN];
+        let n = t.emit(&a, &mut buf).expect("emit");
+        let back = Telemetry::parse(&buf[..n], &a).expect("parse");
+        let mut again = [0u8; MAX_DATAGRAM_LEN];
+        let m = back.emit(&a, &mut again).expect("re-emit");
+        prop_assert_eq!(&buf[..n], &again[..m]);
+    }
+
+    #[test]
+    fn emit_into_short_buffer_fails_cleanly(t in telemetry_with(finite_f32()), cut in 0usize..MAX_DATAGRAM_LEN) {
+        let a = auth();
+        let need = t.wire_len();
+        let mut buf = vec![0u8; cut.min(need - 1)];
+        prop_assert_eq!(t.emit(&a, &mut buf), Err(EmitError::BufferTooSmall { needed: need }));
+    }
+
+    #[test]
+    fn arbitrary_bytes_never_panic_and_never_parse(bytes in prop::collection::vec(any::<u8>(), 0..1200)) {
+        let a = auth();
+        for r in parse_all(&bytes, &a) {
+            prop_assert!(r.is_err());
+        }
+        let _ = wire::check_header(&bytes);
+    }
+
+    /// Arbitrary bytes behind a valid header reach the length and tag checks.
+    #[test]
+    fn arbitrary_bodies_behind_valid_headers_are_rejected(ty in 0u8..=6, body in prop::collection::vec(any::<u8>(), 0..900)) {
+        let a = auth();
+        let mut d = b"OCTL\x01".to_vec();
+        d.push(ty);
+        d.extend_from_slice(&body);
+        for r in parse_all(&d, &a) {
+            prop_assert!(r.is_err());
+        }
+    }
+
+    #[test]
+    fn every_truncation_and_bit_flip_of_a_command_is_rejected(cmd in command()) {
+        let mut buf = [0u8; COMMAND_LEN];
+        cmd.emit(&auth(), &mut buf).expect("emit");
+        assert_all_damage_rejected(&buf)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(12))]
+
+    #[test]
+    fn every_truncation_and_bit_flip_of_telemetry_is_rejected(t in telemetry_with(finite_f32())) {
+        let mut buf = [0u8; MAX_DATAGRAM_LEN];
+        let n = t.emit(&auth(), &mut buf).expect("emit");
+        assert_all_damage_rejected(&buf[..n])?;
+    }
+
+    #[test]
+    fn every_truncation_and_bit_flip_of_handshakes_is_rejected(nonce in any::<[u8; 16]>(), session in any::<[u8; 16]>()) {
+        let a = auth();
+        let mut buf = [0u8; 64];
+        let n = Hello { client_nonce: nonce, client_time_us: 5 }.emit(&a, &mut buf).expect("emit");
+        assert_all_damage_rejected(&buf[..n])?;
+        let n = Welcome { client_nonce: nonce, session: SessionId(session), section_count: 4 }
+            .emit(&a, &mut buf).expect("emit");
+        assert_all_damage_rejected(&buf[..n])?;
+    }
+
+    #[test]
+    fn another_key_is_rejected_with_bad_tag(cmd in command(), other in any::<[u8; 32]>()) {
+        prop_assume!(other != *vector_key().as_bytes());
+        let mut buf = [0u8; COMMAND_LEN];
+        cmd.emit(&auth(), &mut buf).expect("emit");
+        let wrong = Authenticator::new(&Key::from_bytes(other));
+        prop_assert_eq!(Command::parse(&buf, &wrong), Err(RejectReason::BadTag));
+    }
+}
+
+/// Sign a datagram whose fields were patched after emission (an authentic sender with a
+/// bug), so the field checks behind the tag are exercised.
+fn resign(mut d: Vec<u8>) -> Vec<u8> {
+    let a = auth();
+    let split = d.len() - wire::TAG_LEN;
+    let tag = a.tag(&d[..split]);
+    d[split..].copy_from_slice(&tag);
+    d
+}
+
+fn signed_command(patch: impl FnOnce(&mut [u8])) -> Vec<u8> {
+    let mut buf = vec![0u8; COMMAND_LEN];
+    idle_command().emit(&auth(), &mut buf).expect("emit");
+    patch(&mut buf);
+    resign(buf)
+}
+
+#[test]
+fn authentic_but_invalid_fields_get_their_own_reasons() {
+    let a = auth();
+    let f32_at =
+        |off: usize, v: f32| move |d: &mut [u8]| d[off..off + 4].copy_from_slice(&v.to_le_bytes());
+    let u32_at =
+        |off: usize, v: u32| move |d: &mut [u8]| d[off..off + 4].copy_from_slice(&v.to_le_bytes());
+    let cases: Vec<(Vec<u8>, RejectReason)> = vec![
+        (signed_command(|d| d[38] = 5), RejectReason::UnknownMode),
+        (
+            signed_command(|d| d[39] = 0b1000),
+            RejectReason::ReservedBits,
+        ),
+        (signed_command(|d| d[40] = 16), RejectReason::OutOfRange),
+        (signed_command(f32_at(41, 1.0001)), RejectReason::OutOfRange),
+        (signed_command(f32_at(45, -1.5)), RejectReason::OutOfRange),
+        (
+            signed_command(f32_at(41, f32::NAN)),
+            RejectReason::NonFinite,
+        ),
+        (
+            signed_command(f32_at(45, f32::INFINITY)),
+            RejectReason::NonFinite,
+        ),
+        (
+            signed_command(u32_at(49, 1 << 16)),
+            RejectReason::OutOfRange,
+        ),
+        (
+            signed_command(u32_at(53, 1 << 31)),
+            RejectReason::OutOfRange,
+        ),
+        (
+            signed_command(u32_at(57, 1 << 20)),
+            RejectReason::OutOfRange,
+        ),
+        (signed_command(f32_at(61, -0.5)), RejectReason::OutOfRange),
+        (
+            signed_command(f32_at(65, f32::NEG_INFINITY)),
+            RejectReason::NonFinite,
+        ),
+        (signed_command(f32_at(69, -1e-9)), RejectReason::OutOfRange),
+        (
+            signed_command(|d| d[4] = 2),
+            RejectReason::UnsupportedVersion,
+        ),
+        (
+            signed_command(|d| d[5] = 9),
+            RejectReason::UnknownMessageType,
+        ),
+        (signed_command(|d| d[0] = b'X'), RejectReason::BadMagic),
+    ];
+    for (i, (d, want)) in cases.iter().enumerate() {
+        assert_eq!(Command::parse(d, &a), Err(*want), "case {i}");
+    }
+    // Sanity: the unpatched, re-signed command parses.
+    assert!(Command::parse(&signed_command(|_| {}), &a).is_ok());
+}
+
+#[test]
+fn telemetry_enum_codes_and_section_count_are_checked() {
+    let a = auth();
+    let t = Telemetry {
+        section_count: 2,
+        ..Telemetry::default()
+    };
+    let mut buf = vec![0u8; t.wire_len()];
+    t.emit(&a, &mut buf).expect("emit");
+    let patched = |off: usize, v: u8| {
+        let mut d = buf.clone();
+        d[off] = v;
+        resign(d)
+    };
+    assert_eq!(
+        Telemetry::parse(&patched(54, 5), &a),
+        Err(RejectReason::UnknownState)
+    );
+    assert_eq!(
+        Telemetry::parse(&patched(55, 6), &a),
+        Err(RejectReason::UnknownFault)
+    );
+    assert_eq!(
+        Telemetry::parse(&patched(56, 200), &a),
+        Err(RejectReason::UnknownMode)
+    );
+    // A section count that does not match the length is a length error.
+    assert_eq!(
+        Telemetry::parse(&patched(118, 3), &a),
+        Err(RejectReason::BadLength)
+    );
+    assert_eq!(
+        Telemetry::parse(&patched(118, 0), &a),
+        Err(RejectReason::BadLength)
+    );
+    // Emitting an invalid count is refused.
+    for n in [0u8, 17, 255] {
+        let bad = Telemetry {
+            section_count: n,
+            ..t
+        };
+        assert_eq!(
+            bad.emit(&a, &mut [0u8; MAX_DATAGRAM_LEN]),
+            Err(EmitError::InvalidField(RejectReason::OutOfRange))
+        );
+    }
+}
+
+#[test]
+fn emit_refuses_what_the_receiver_would_reject() {
+    let a = auth();
+    let mut buf = [0u8; COMMAND_LEN];
+    let bad = Command {
+        stick_x: 2.0,
+        ..idle_command()
+    };
+    assert_eq!(
+        bad.emit(&a, &mut buf),
+        Err(EmitError::InvalidField(RejectReason::OutOfRange))
+    );
+    let bad = Command {
+        alpha: f32::NAN,
+        ..idle_command()
+    };
+    assert_eq!(
+        bad.emit(&a, &mut buf),
+        Err(EmitError::InvalidField(RejectReason::NonFinite))
+    );
+}
+
+#[test]
+fn wrong_direction_types_are_unexpected_not_misread() {
+    let a = auth();
+    let mut buf = [0u8; MAX_DATAGRAM_LEN];
+    let n = idle_command().emit(&a, &mut buf).expect("emit");
+    assert_eq!(
+        Telemetry::parse(&buf[..n], &a),
+        Err(RejectReason::UnexpectedMessageType)
+    );
+    assert_eq!(
+        Hello::parse(&buf[..n], &a),
+        Err(RejectReason::UnexpectedMessageType)
+    );
+    assert_eq!(
+        Welcome::parse(&buf[..n], &a),
+        Err(RejectReason::UnexpectedMessageType)
+    );
+}

@@ -1,0 +1,147 @@
+//! A seeded fault-injecting wrapper around any [`Plant`], for tests: stuck valves,
+//! sensor dropout (readings become NaN), extra sensor noise, and a plant-reported fault
+//! from a given emulated time on. Faults are chosen by the caller (deterministic), and
+//! random dropout/noise comes from a seeded [`SplitMix64`].
+
+use super::rng::SplitMix64;
+use super::{Plant, PlantFault, Reading};
+
+/// Which faults to inject.
+#[derive(Debug, Clone, Default)]
+pub struct FaultPlan {
+    /// Valves (actuator indices) frozen at their last command from `stuck_after_s` on.
+    pub stuck_valves: Vec<usize>,
+    /// Time (s) from which stuck valves ignore new commands.
+    pub stuck_after_s: f64,
+    /// Probability per read that every reading is missing.
+    pub dropout_probability: f64,
+    /// All readings missing during `[start, end)` seconds.
+    pub dropout_window_s: Option<(f64, f64)>,
+    /// Extra length noise (m, standard deviation).
+    pub extra_length_noise_m: f64,
+    /// The plant reports this fault from the given time on.
+    pub reported_fault: Option<(f64, PlantFault)>,
+}
+
+/// Wraps a plant and injects the faults of a [`FaultPlan`].
+#[derive(Debug)]
+pub struct FaultyPlant<P> {
+    inner: P,
+    plan: FaultPlan,
+    rng: SplitMix64,
+    time_s: f64,
+    held: Vec<f64>,
+    passed: Vec<f64>,
+}
+
+impl<P: Plant> FaultyPlant<P> {
+    /// Wraps `inner`.
+    pub fn new(inner: P, plan: FaultPlan, seed: u64) -> Self {
+        let n = inner.actuator_count();
+        Self { inner, plan, rng: SplitMix64::new(seed), time_s: 0.0, held: vec![0.0; n], passed: vec![0.0; n] }
+    }
+
+    /// The wrapped plant.
+    pub fn inner(&self) -> &P {
+        &self.inner
+    }
+}
+
+impl<P: Plant> Plant for FaultyPlant<P> {
+    fn actuator_count(&self) -> usize {
+        self.inner.actuator_count()
+    }
+
+    fn write_valves(&mut self, valve_commands: &[f64]) -> Result<(), PlantFault> {
+        if valve_commands.len() != self.passed.len() {
+            return Err(PlantFault::SliceLength);
+        }
+        let stuck_now = self.time_s >= self.plan.stuck_after_s;
+        for (i, &u) in valve_commands.iter().enumerate() {
+            let stuck = stuck_now && self.plan.stuck_valves.contains(&i);
+            if !stuck {
+                self.held[i] = u;
+            }
+            self.passed[i] = self.held[i];
+        }
+        self.inner.write_valves(&self.passed)
+    }
+
+    fn advance(&mut self, dt_s: f64) {
+        self.inner.advance(dt_s);
+        if dt_s.is_finite() && dt_s > 0.0 {
+            self.time_s += dt_s;
+        }
+    }
+
+    fn read(&mut self, out: &mut [Reading]) -> Result<(), PlantFault> {
+        self.inner.read(out)?;
+        let in_window = self.plan.dropout_window_s.is_some_and(|(a, b)| self.time_s >= a && self.time_s < b);
+        let random = self.plan.dropout_probability > 0.0 && self.rng.uniform() < self.plan.dropout_probability;
+        if in_window || random {
+            out.fill(Reading::MISSING);
+            return Ok(());
+        }
+        if self.plan.extra_length_noise_m > 0.0 {
+            for r in out.iter_mut() {
+                r.length_m += self.plan.extra_length_noise_m * self.rng.normal();
+            }
+        }
+        Ok(())
+    }
+
+    fn fault(&self) -> Option<PlantFault> {
+        match self.plan.reported_fault {
+            Some((t, f)) if self.time_s >= t => Some(f),
+            _ => self.inner.fault(),
+        }
+    }
+
+    fn describe(&self) -> String {
+        format!("fault-injecting wrapper over {}", self.inner.describe())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{PlantConfig, RcsConfig};
+    use crate::plant::emulated::EmulatedPlant;
+
+    fn base() -> EmulatedPlant {
+        let c = RcsConfig::builtin().expect("valid");
+        let PlantConfig::Emulated(e) = c.plant else { panic!("emulated") };
+        EmulatedPlant::new(&c.arm, e)
+    }
+
+    #[test]
+    fn stuck_valve_ignores_commands() {
+        let plan = FaultPlan { stuck_valves: vec![4], stuck_after_s: 0.0, ..FaultPlan::default() };
+        let mut p = FaultyPlant::new(base(), plan, 1);
+        p.write_valves(&[1.0; 9]).expect("write");
+        p.advance(2.0);
+        let p4: Vec<f64> = p.inner().true_pressures_kpa().collect();
+        assert_eq!(p4[4], 0.0);
+        assert!(p4[3] > 400.0);
+    }
+
+    #[test]
+    fn dropout_window_and_reported_fault() {
+        let plan = FaultPlan {
+            dropout_window_s: Some((0.1, 0.2)),
+            reported_fault: Some((0.5, PlantFault::Supply)),
+            ..FaultPlan::default()
+        };
+        let mut p = FaultyPlant::new(base(), plan, 1);
+        let mut r = [Reading::MISSING; 9];
+        p.advance(0.05);
+        p.read(&mut r).expect("read");
+        assert!(r.iter().all(Reading::is_valid));
+        p.advance(0.1);
+        p.read(&mut r).expect("read");
+        assert!(r.iter().all(|x| !x.is_valid()));
+        assert_eq!(p.fault(), None);
+        p.advance(0.4);
+        assert_eq!(p.fault(), Some(PlantFault::Supply));
+    }
+}

@@ -48,5 +48,9 @@ impl core::error::Error for KinError {}
 
 /// `Ok(v)` if `v` is finite.
 pub(crate) fn finite(v: f64) -> Result<f64, KinError> {
-    if v.is_finite() { Ok(v) } else { Err(KinError::NonFinite) }
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(KinError::NonFinite)
+    }
 }

@@ -18,12 +18,15 @@
 //! `phi = atan2(sqrt(3) (l3 - l2), l2 + l3 - 2 l1)`.
 
 use crate::error::{KinError, finite};
-use crate::math::{atan2, cos, hypot, sin};
+use crate::math::{atan2, cos, norm2, sin};
 use crate::shape::SectionShape;
 
 /// Default actuator angles: 0°, 120°, 240° counter-clockwise from +x (rad).
-pub const DEFAULT_ACTUATOR_ANGLES_RAD: [f64; 3] =
-    [0.0, 2.0 * core::f64::consts::PI / 3.0, 4.0 * core::f64::consts::PI / 3.0];
+pub const DEFAULT_ACTUATOR_ANGLES_RAD: [f64; 3] = [
+    0.0,
+    2.0 * core::f64::consts::PI / 3.0,
+    4.0 * core::f64::consts::PI / 3.0,
+];
 
 /// Slack allowed when checking lengths against limits (m), so that a shape computed *at*
 /// a limit (e.g. by [`SectionGeometry::max_curvature_per_m`]) still counts as feasible
@@ -59,7 +62,11 @@ impl LengthRange {
     /// `v` clamped into the range (NaN maps to `min_m`).
     #[must_use]
     pub fn clamp(&self, v: f64) -> f64 {
-        if v.is_nan() { self.min_m } else { v.clamp(self.min_m, self.max_m) }
+        if v.is_nan() {
+            self.min_m
+        } else {
+            v.clamp(self.min_m, self.max_m)
+        }
     }
 }
 
@@ -86,12 +93,22 @@ impl SectionGeometry {
     /// angles, with actuator lengths limited to `limits`, and no curvature cap beyond
     /// what the limits imply.
     pub fn new(actuator_radius_m: f64, limits: LengthRange) -> Result<Self, KinError> {
-        Self::build(actuator_radius_m, DEFAULT_ACTUATOR_ANGLES_RAD, limits, f64::INFINITY)
+        Self::build(
+            actuator_radius_m,
+            DEFAULT_ACTUATOR_ANGLES_RAD,
+            limits,
+            f64::INFINITY,
+        )
     }
 
     /// The same section with other actuator angles (rad, counter-clockwise from +x).
     pub fn with_actuator_angles(self, angles_rad: [f64; 3]) -> Result<Self, KinError> {
-        Self::build(self.radius_m, angles_rad, self.limits, self.curvature_cap_per_m)
+        Self::build(
+            self.radius_m,
+            angles_rad,
+            self.limits,
+            self.curvature_cap_per_m,
+        )
     }
 
     /// The same section with a configured curvature cap (1/m, > 0; `INFINITY` for none).
@@ -124,7 +141,15 @@ impl SectionGeometry {
         // M rows: [1, -d cos sigma_i, -d sin sigma_i].
         let m = [0, 1, 2].map(|i| [1.0, -radius_m * cos_sigma[i], -radius_m * sin_sigma[i]]);
         let inv = invert3(&m, radius_m * radius_m).ok_or(KinError::DegenerateActuatorAngles)?;
-        Ok(Self { radius_m, angles_rad, limits, curvature_cap_per_m, cos_sigma, sin_sigma, inv })
+        Ok(Self {
+            radius_m,
+            angles_rad,
+            limits,
+            curvature_cap_per_m,
+            cos_sigma,
+            sin_sigma,
+            inv,
+        })
     }
 
     /// Actuator radius d (m).
@@ -164,9 +189,17 @@ impl SectionGeometry {
         if !(s > 0.0) {
             return Err(KinError::NonPositiveLength);
         }
-        let curvature_per_m = hypot(a, b) / s;
-        let bend_plane_rad = if a == 0.0 && b == 0.0 { 0.0 } else { atan2(b, a) };
-        Ok(SectionShape { length_m: s, curvature_per_m, bend_plane_rad })
+        let curvature_per_m = norm2(a, b) / s;
+        let bend_plane_rad = if a == 0.0 && b == 0.0 {
+            0.0
+        } else {
+            atan2(b, a)
+        };
+        Ok(SectionShape {
+            length_m: s,
+            curvature_per_m,
+            bend_plane_rad,
+        })
     }
 
     /// `(s, a, b)` with `a = s kappa cos phi`, `b = s kappa sin phi`, from lengths,
@@ -174,7 +207,11 @@ impl SectionGeometry {
     pub(crate) fn backbone_and_bend(&self, l: [f64; 3]) -> (f64, f64, f64) {
         let dev = [0.0, l[1] - l[0], l[2] - l[0]];
         let dot = |row: &[f64; 3]| row[1] * dev[1] + row[2] * dev[2];
-        (l[0] + dot(&self.inv[0]), dot(&self.inv[1]), dot(&self.inv[2]))
+        (
+            l[0] + dot(&self.inv[0]),
+            dot(&self.inv[1]),
+            dot(&self.inv[2]),
+        )
     }
 
     /// Rows of `M^-1`, mapping lengths to `(s, a, b)` (used by the Jacobians).
@@ -251,7 +288,11 @@ impl SectionGeometry {
     /// The backbone lengths reachable at curvature `curvature_per_m` in bend plane
     /// `bend_plane_rad` with every actuator within its limits. Fails with
     /// [`KinError::OutOfLimits`] if there are none (or the curvature exceeds the cap).
-    pub fn length_range_m(&self, curvature_per_m: f64, bend_plane_rad: f64) -> Result<LengthRange, KinError> {
+    pub fn length_range_m(
+        &self,
+        curvature_per_m: f64,
+        bend_plane_rad: f64,
+    ) -> Result<LengthRange, KinError> {
         finite(curvature_per_m)?;
         finite(bend_plane_rad)?;
         if curvature_per_m < 0.0 {
@@ -273,7 +314,10 @@ impl SectionGeometry {
         if lo > hi {
             return Err(KinError::OutOfLimits);
         }
-        Ok(LengthRange { min_m: lo, max_m: hi })
+        Ok(LengthRange {
+            min_m: lo,
+            max_m: hi,
+        })
     }
 
     /// `true` if the shape is valid, its actuator lengths lie within the limits and its
@@ -282,7 +326,10 @@ impl SectionGeometry {
     pub fn is_feasible(&self, shape: &SectionShape) -> bool {
         shape.check().is_ok()
             && shape.curvature_per_m <= self.curvature_cap_per_m * (1.0 + 1e-12)
-            && self.lengths_unchecked(shape).iter().all(|&l| self.limits.contains(l))
+            && self
+                .lengths_unchecked(shape)
+                .iter()
+                .all(|&l| self.limits.contains(l))
     }
 
     /// The feasible shape nearest in the sense a controller wants: the length clamped
@@ -291,11 +338,23 @@ impl SectionGeometry {
     /// by 0, phi by 0), so the result is always feasible.
     #[must_use]
     pub fn clamp_shape(&self, shape: &SectionShape) -> SectionShape {
-        let phi = if shape.bend_plane_rad.is_finite() { shape.bend_plane_rad } else { 0.0 };
+        let phi = if shape.bend_plane_rad.is_finite() {
+            shape.bend_plane_rad
+        } else {
+            0.0
+        };
         let s = self.limits.clamp(shape.length_m);
-        let kappa = if shape.curvature_per_m.is_finite() { shape.curvature_per_m.max(0.0) } else { 0.0 };
+        let kappa = if shape.curvature_per_m.is_finite() {
+            shape.curvature_per_m.max(0.0)
+        } else {
+            0.0
+        };
         let max = self.max_curvature_per_m(s, phi).unwrap_or(0.0);
-        SectionShape { length_m: s, curvature_per_m: kappa.min(max), bend_plane_rad: phi }
+        SectionShape {
+            length_m: s,
+            curvature_per_m: kappa.min(max),
+            bend_plane_rad: phi,
+        }
     }
 }
 

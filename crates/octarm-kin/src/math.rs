@@ -1,7 +1,51 @@
 //! Float functions for no_std (via `libm`) and the smooth forms that keep every formula
 //! finite and continuous through zero curvature.
 
-pub(crate) use libm::{atan2, cos, hypot, sin, sqrt};
+#[cfg(not(feature = "std"))]
+pub(crate) use libm::{atan2, cos, hypot, sin, sincos, sqrt};
+
+// With `std`, the platform's float functions (usually faster than `libm`'s portable ones).
+#[cfg(feature = "std")]
+#[inline]
+pub(crate) fn atan2(y: f64, x: f64) -> f64 {
+    y.atan2(x)
+}
+#[cfg(feature = "std")]
+#[inline]
+pub(crate) fn cos(x: f64) -> f64 {
+    x.cos()
+}
+#[cfg(feature = "std")]
+#[inline]
+pub(crate) fn sin(x: f64) -> f64 {
+    x.sin()
+}
+#[cfg(feature = "std")]
+#[inline]
+pub(crate) fn sincos(x: f64) -> (f64, f64) {
+    x.sin_cos()
+}
+#[cfg(feature = "std")]
+#[inline]
+pub(crate) fn hypot(x: f64, y: f64) -> f64 {
+    x.hypot(y)
+}
+#[cfg(feature = "std")]
+#[inline]
+pub(crate) fn sqrt(x: f64) -> f64 {
+    x.sqrt()
+}
+
+/// `sqrt(x² + y²)`, without `hypot`'s cost when the squares cannot overflow.
+#[inline]
+pub(crate) fn norm2(x: f64, y: f64) -> f64 {
+    let r = sqrt(x * x + y * y);
+    if r.is_finite() && r > 1e-150 {
+        r
+    } else {
+        hypot(x, y)
+    }
+}
 
 /// Below this |theta| the series forms are used; their truncation error is then below
 /// 1e-19, far under f64 resolution of the leading term.
@@ -15,6 +59,17 @@ pub fn sinc(x: f64) -> f64 {
         1.0 - x2 / 6.0 * (1.0 - x2 / 20.0)
     } else {
         sin(x) / x
+    }
+}
+
+/// `sinc(x)` given `sin(x)` already computed (saves a second `sin`).
+#[inline]
+pub(crate) fn sinc_from_sin(x: f64, sin_x: f64) -> f64 {
+    if x.abs() < SERIES_BELOW {
+        let x2 = x * x;
+        1.0 - x2 / 6.0 * (1.0 - x2 / 20.0)
+    } else {
+        sin_x / x
     }
 }
 

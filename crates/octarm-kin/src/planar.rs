@@ -108,8 +108,15 @@ impl SectionGeometry {
     }
 
     /// The backbone lengths reachable at a signed curvature.
-    pub fn planar_length_range_m(&self, signed_curvature_per_m: f64) -> Result<LengthRange, KinError> {
-        let shape = PlanarShape { length_m: 1.0, signed_curvature_per_m }.to_spatial();
+    pub fn planar_length_range_m(
+        &self,
+        signed_curvature_per_m: f64,
+    ) -> Result<LengthRange, KinError> {
+        let shape = PlanarShape {
+            length_m: 1.0,
+            signed_curvature_per_m,
+        }
+        .to_spatial();
         self.length_range_m(shape.curvature_per_m, shape.bend_plane_rad)
     }
 
@@ -130,7 +137,10 @@ impl SectionGeometry {
     pub fn clamp_planar(&self, shape: &PlanarShape) -> PlanarShape {
         let c = self.clamp_shape(&shape.to_spatial());
         let side = Side::of(shape.signed_curvature_per_m).unwrap_or(Side::Right);
-        PlanarShape { length_m: c.length_m, signed_curvature_per_m: side.sign() * c.curvature_per_m }
+        PlanarShape {
+            length_m: c.length_m,
+            signed_curvature_per_m: side.sign() * c.curvature_per_m,
+        }
     }
 }
 

@@ -23,12 +23,20 @@ impl SectionShape {
     /// A straight section of length `length_m`.
     #[must_use]
     pub const fn straight(length_m: f64) -> Self {
-        Self { length_m, curvature_per_m: 0.0, bend_plane_rad: 0.0 }
+        Self {
+            length_m,
+            curvature_per_m: 0.0,
+            bend_plane_rad: 0.0,
+        }
     }
 
     /// A checked shape: finite, `s > 0`, `kappa >= 0`.
     pub fn new(length_m: f64, curvature_per_m: f64, bend_plane_rad: f64) -> Result<Self, KinError> {
-        let shape = Self { length_m, curvature_per_m, bend_plane_rad };
+        let shape = Self {
+            length_m,
+            curvature_per_m,
+            bend_plane_rad,
+        };
         shape.check()?;
         Ok(shape)
     }
@@ -71,6 +79,9 @@ impl PlanarShape {
     /// A straight planar section.
     #[must_use]
     pub const fn straight(length_m: f64) -> Self {
-        Self { length_m, signed_curvature_per_m: 0.0 }
+        Self {
+            length_m,
+            signed_curvature_per_m: 0.0,
+        }
     }
 }

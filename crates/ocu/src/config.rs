@@ -1,0 +1,863 @@
+//! `config/ocu.toml`: the raw serde structs, and their validation into [`OcuConfig`].
+//!
+//! Two stages, as ripgrep does with its arguments: TOML → raw structs (every value wrapped
+//! in [`toml::Spanned`] so it remembers where it was written) → a checked, typed
+//! [`OcuConfig`]. Every error — a TOML syntax error, an unknown key, a wrong type or a value
+//! out of range — names the file, the dotted key and the line ([`ConfigError`]).
+//! The shipped file is embedded ([`DEFAULT_CONFIG_TOML`]), so the defaults used when the file
+//! is missing are exactly the file's.
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use serde::Deserialize;
+use toml::Spanned;
+
+use crate::input::{Action, PadAxis, PadButton};
+use crate::mapping::{Deadzone, PadMapping, action_index};
+use crate::operator::{AlphaSettings, MAX_SECTIONS, MODES, ModeSpeeds, OperatorConfig, mode_name};
+
+/// The shipped `config/ocu.toml`, embedded.
+pub const DEFAULT_CONFIG_TOML: &str = include_str!("../../../config/ocu.toml");
+
+/// The default config path, relative to the working directory.
+pub const DEFAULT_CONFIG_PATH: &str = "config/ocu.toml";
+
+/// A configuration error, naming file, key and line.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read config file {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// Syntax, type or value error at a place in the file.
+    #[error("{path}:{line}:{column}: key `{key}`: {message}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// Dotted key, e.g. `gamepad.deadzone` (or the table, if the key is unknown).
+        key: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl ConfigError {
+    /// The dotted key the error is about (if any).
+    #[must_use]
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            ConfigError::Invalid { key, .. } => Some(key),
+            ConfigError::Read { .. } => None,
+        }
+    }
+
+    /// The 1-based line the error is about (if any).
+    #[must_use]
+    pub fn line(&self) -> Option<usize> {
+        match self {
+            ConfigError::Invalid { line, .. } => Some(*line),
+            ConfigError::Read { .. } => None,
+        }
+    }
+}
+
+type V<T> = Option<Spanned<T>>;
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawConfig {
+    #[serde(default)]
+    link: RawLink,
+    #[serde(default)]
+    arm: RawArm,
+    #[serde(default)]
+    gamepad: RawGamepad,
+    #[serde(default)]
+    buttons: RawButtons,
+    #[serde(default)]
+    alpha: RawAlpha,
+    #[serde(default)]
+    speeds: RawSpeeds,
+    #[serde(default)]
+    keyboard: RawKeyboard,
+    #[serde(default)]
+    display: RawDisplay,
+    #[serde(default)]
+    log: RawLog,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawLink {
+    rcs_address: V<String>,
+    bind_address: V<String>,
+    key_file: V<String>,
+    command_rate_hz: V<f64>,
+    hello_retry_s: V<f64>,
+    telemetry_timeout_s: V<f64>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawArm {
+    sections: V<i64>,
+}
+
+#[derive(Debug, Deserialize, Clone)]
+#[serde(untagged)]
+enum NameOrIndex {
+    Name(String),
+    Index(i64),
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawGamepad {
+    name: V<String>,
+    axis_x: V<NameOrIndex>,
+    axis_y: V<NameOrIndex>,
+    invert_x: V<bool>,
+    invert_y: V<bool>,
+    deadzone: V<f64>,
+    inactivity_timeout_s: V<f64>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawButtons {
+    enable: V<NameOrIndex>,
+    estop: V<NameOrIndex>,
+    rearm: V<NameOrIndex>,
+    mode_next: V<NameOrIndex>,
+    mode_prev: V<NameOrIndex>,
+    section_next: V<NameOrIndex>,
+    section_prev: V<NameOrIndex>,
+    section_toggle: V<NameOrIndex>,
+    tuned_toggle: V<NameOrIndex>,
+    boundary_proximal: V<NameOrIndex>,
+    boundary_distal: V<NameOrIndex>,
+    alpha_up: V<NameOrIndex>,
+    alpha_down: V<NameOrIndex>,
+    speed_up: V<NameOrIndex>,
+    speed_down: V<NameOrIndex>,
+}
+
+impl RawButtons {
+    fn get(&self, action: Action) -> &V<NameOrIndex> {
+        match action {
+            Action::Enable => &self.enable,
+            Action::EStop => &self.estop,
+            Action::Rearm => &self.rearm,
+            Action::ModeNext => &self.mode_next,
+            Action::ModePrev => &self.mode_prev,
+            Action::SectionNext => &self.section_next,
+            Action::SectionPrev => &self.section_prev,
+            Action::SectionToggle => &self.section_toggle,
+            Action::TunedToggle => &self.tuned_toggle,
+            Action::BoundaryProximal => &self.boundary_proximal,
+            Action::BoundaryDistal => &self.boundary_distal,
+            Action::AlphaUp => &self.alpha_up,
+            Action::AlphaDown => &self.alpha_down,
+            Action::SpeedUp => &self.speed_up,
+            Action::SpeedDown => &self.speed_down,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawAlpha {
+    min: V<f64>,
+    max: V<f64>,
+    step: V<f64>,
+    initial: V<f64>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawModeSpeeds {
+    curvature_rate_per_m_s: V<f64>,
+    length_rate_m_s: V<f64>,
+    max_curvature_rate_per_m_s: V<f64>,
+    max_length_rate_m_s: V<f64>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawSpeeds {
+    step_factor: V<f64>,
+    #[serde(default)]
+    direct: RawModeSpeeds,
+    #[serde(default)]
+    wrap_and_pull: RawModeSpeeds,
+    #[serde(default)]
+    curling_reach: RawModeSpeeds,
+    #[serde(default)]
+    corralling_sweep: RawModeSpeeds,
+    #[serde(default)]
+    tuned_sweep: RawModeSpeeds,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawKeyboard {
+    hold_timeout_s: V<f64>,
+    deflection: V<f64>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawDisplay {
+    refresh_hz: V<f64>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawLog {
+    folder: V<String>,
+}
+
+/// Keyboard stick settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KeyboardConfig {
+    /// A stick key's direction is held until no repeat arrived for this long.
+    pub hold_timeout: Duration,
+    /// Deflection of a held stick key, 0..=1.
+    pub deflection: f32,
+}
+
+/// The validated OCU configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OcuConfig {
+    /// The RCS's UDP address.
+    pub rcs_address: SocketAddr,
+    /// Local address to send from.
+    pub bind_address: SocketAddr,
+    /// Key file; `None` = the link crate's default path.
+    pub key_file: Option<PathBuf>,
+    /// Command stream period.
+    pub command_period: Duration,
+    /// Hello retry period.
+    pub hello_retry: Duration,
+    /// Link shown down after this long without telemetry.
+    pub telemetry_timeout: Duration,
+    /// Sections assumed until Welcome.
+    pub sections: u8,
+    /// Pad name filter (substring); `None` = first pad.
+    pub pad_name: Option<String>,
+    /// The pure operator core's configuration.
+    pub operator: OperatorConfig,
+    /// Keyboard stick settings.
+    pub keyboard: KeyboardConfig,
+    /// Display refresh period.
+    pub display_period: Duration,
+    /// Run-log folder.
+    pub log_folder: PathBuf,
+}
+
+impl Default for OcuConfig {
+    /// The embedded default file, validated.
+    fn default() -> Self {
+        match Self::parse(DEFAULT_CONFIG_TOML, Path::new("<built-in config/ocu.toml>")) {
+            Ok(c) => c,
+            // The embedded file is checked by a unit test; this arm cannot be reached.
+            Err(e) => unreachable!("embedded config/ocu.toml is invalid: {e}"),
+        }
+    }
+}
+
+struct Ctx<'a> {
+    path: &'a Path,
+    src: &'a str,
+}
+
+fn line_col(src: &str, offset: usize) -> (usize, usize) {
+    let mut offset = offset.min(src.len());
+    while !src.is_char_boundary(offset) {
+        offset -= 1;
+    }
+    let before = &src[..offset];
+    let line = before.matches('\n').count() + 1;
+    let col = before
+        .rfind('\n')
+        .map_or(before.len(), |nl| before.len() - nl - 1)
+        + 1;
+    (line, col)
+}
+
+/// The dotted key written at (or just before) byte `offset`: the last `[table]` header
+/// before that line plus the line's own `key =`, for errors the TOML parser reports
+/// without a key.
+fn key_at(src: &str, offset: usize) -> String {
+    let (line_no, _) = line_col(src, offset);
+    let mut table = String::new();
+    let mut key = String::new();
+    for (i, line) in src.lines().enumerate() {
+        let t = line.trim();
+        if i + 1 > line_no {
+            break;
+        }
+        if t.starts_with('[') {
+            table = t.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+            key.clear();
+        } else if i + 1 == line_no {
+            if let Some((k, _)) = t.split_once('=') {
+                key = k.trim().to_string();
+            }
+        }
+    }
+    match (table.is_empty(), key.is_empty()) {
+        (true, true) => "<top level>".to_string(),
+        (true, false) => key,
+        (false, true) => table,
+        (false, false) => format!("{table}.{key}"),
+    }
+}
+
+impl Ctx<'_> {
+    fn at(&self, key: &str, offset: usize, message: impl Into<String>) -> ConfigError {
+        let (line, column) = line_col(self.src, offset);
+        ConfigError::Invalid {
+            path: self.path.to_path_buf(),
+            key: key.to_string(),
+            line,
+            column,
+            message: message.into(),
+        }
+    }
+
+    fn f64_in(
+        &self,
+        key: &str,
+        v: &V<f64>,
+        default: f64,
+        lo: f64,
+        hi: f64,
+    ) -> Result<f64, ConfigError> {
+        match v {
+            None => Ok(default),
+            Some(s) => {
+                let x = *s.get_ref();
+                if x.is_finite() && x >= lo && x <= hi {
+                    Ok(x)
+                } else {
+                    Err(self.at(
+                        key,
+                        s.span().start,
+                        format!("must be a number in [{lo}, {hi}], got {x}"),
+                    ))
+                }
+            }
+        }
+    }
+
+    fn positive(&self, key: &str, v: &V<f64>, default: f64, hi: f64) -> Result<f64, ConfigError> {
+        let x = self.f64_in(key, v, default, 0.0, hi)?;
+        if x > 0.0 {
+            Ok(x)
+        } else {
+            let off = v.as_ref().map_or(0, |s| s.span().start);
+            Err(self.at(
+                key,
+                off,
+                format!("must be greater than 0 (and at most {hi})"),
+            ))
+        }
+    }
+
+    fn addr(&self, key: &str, v: &V<String>, default: &str) -> Result<SocketAddr, ConfigError> {
+        match v {
+            None => default
+                .parse()
+                .map_err(|_| self.at(key, 0, "bad built-in default address")),
+            Some(s) => s.get_ref().parse().map_err(|e| {
+                self.at(
+                    key,
+                    s.span().start,
+                    format!("`{}` is not an IP:port socket address ({e})", s.get_ref()),
+                )
+            }),
+        }
+    }
+
+    fn axis(
+        &self,
+        key: &str,
+        v: &V<NameOrIndex>,
+        default: PadAxis,
+    ) -> Result<PadAxis, ConfigError> {
+        let Some(s) = v else { return Ok(default) };
+        let names: Vec<&str> = PadAxis::ALL.iter().map(|a| a.name()).collect();
+        let found = match s.get_ref() {
+            NameOrIndex::Name(n) => PadAxis::from_name(n),
+            NameOrIndex::Index(i) => usize::try_from(*i)
+                .ok()
+                .and_then(|i| PadAxis::ALL.get(i).copied()),
+        };
+        found.ok_or_else(|| {
+            self.at(
+                key,
+                s.span().start,
+                format!(
+                    "unknown axis {}; expected one of {} or an index 0..={}",
+                    show(s.get_ref()),
+                    names.join(", "),
+                    PadAxis::ALL.len() - 1
+                ),
+            )
+        })
+    }
+
+    fn button(
+        &self,
+        key: &str,
+        s: &Spanned<NameOrIndex>,
+    ) -> Result<Option<PadButton>, ConfigError> {
+        let found = match s.get_ref() {
+            NameOrIndex::Name(n) if n.is_empty() => return Ok(None),
+            NameOrIndex::Name(n) => PadButton::from_name(n),
+            NameOrIndex::Index(i) => usize::try_from(*i)
+                .ok()
+                .and_then(|i| PadButton::ALL.get(i).copied()),
+        };
+        match found {
+            Some(b) => Ok(Some(b)),
+            None => {
+                let names: Vec<&str> = PadButton::ALL.iter().map(|b| b.name()).collect();
+                Err(self.at(
+                    key,
+                    s.span().start,
+                    format!(
+                        "unknown button {}; expected one of {}, an index 0..={}, or \"\" (unbound)",
+                        show(s.get_ref()),
+                        names.join(", "),
+                        PadButton::ALL.len() - 1
+                    ),
+                ))
+            }
+        }
+    }
+}
+
+fn show(v: &NameOrIndex) -> String {
+    match v {
+        NameOrIndex::Name(n) => format!("\"{n}\""),
+        NameOrIndex::Index(i) => i.to_string(),
+    }
+}
+
+fn secs(x: f64) -> Duration {
+    Duration::from_secs_f64(x)
+}
+
+impl OcuConfig {
+    /// Read and validate a config file.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Validate config text; `path` is only used in error messages.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
+        let ctx = Ctx { path, src: text };
+        let raw: RawConfig = toml::from_str(text).map_err(|e| {
+            let off = e.span().map_or(0, |s| s.start);
+            ctx.at(&key_at(text, off), off, e.message().trim().to_string())
+        })?;
+        Self::validate(&ctx, &raw)
+    }
+
+    fn validate(ctx: &Ctx<'_>, raw: &RawConfig) -> Result<Self, ConfigError> {
+        let l = &raw.link;
+        let rcs_address = ctx.addr("link.rcs_address", &l.rcs_address, "127.0.0.1:47800")?;
+        let bind_address = ctx.addr("link.bind_address", &l.bind_address, "0.0.0.0:0")?;
+        let key_file = l
+            .key_file
+            .as_ref()
+            .map(|s| s.get_ref().trim().to_string())
+            .filter(|s| !s.is_empty())
+            .map(PathBuf::from);
+        let rate = ctx.positive("link.command_rate_hz", &l.command_rate_hz, 50.0, 1000.0)?;
+        if rate < 2.0 {
+            let off = l.command_rate_hz.as_ref().map_or(0, |s| s.span().start);
+            return Err(ctx.at(
+                "link.command_rate_hz",
+                off,
+                "must be at least 2 Hz (the RCS holds after 100 ms without a command)",
+            ));
+        }
+        let hello_retry = ctx.positive("link.hello_retry_s", &l.hello_retry_s, 0.5, 60.0)?;
+        let telemetry_timeout = ctx.positive(
+            "link.telemetry_timeout_s",
+            &l.telemetry_timeout_s,
+            1.0,
+            60.0,
+        )?;
+
+        let sections = match &raw.arm.sections {
+            None => 3,
+            Some(s) => {
+                let n = *s.get_ref();
+                if (1..=i64::from(MAX_SECTIONS)).contains(&n) {
+                    n as u8
+                } else {
+                    return Err(ctx.at(
+                        "arm.sections",
+                        s.span().start,
+                        format!("must be 1..={MAX_SECTIONS}, got {n}"),
+                    ));
+                }
+            }
+        };
+
+        let g = &raw.gamepad;
+        let pad_name = g
+            .name
+            .as_ref()
+            .map(|s| s.get_ref().trim().to_string())
+            .filter(|s| !s.is_empty());
+        let axis_x = ctx.axis("gamepad.axis_x", &g.axis_x, PadAxis::LeftStickX)?;
+        let axis_y = ctx.axis("gamepad.axis_y", &g.axis_y, PadAxis::LeftStickY)?;
+        if axis_x == axis_y {
+            let off = g.axis_y.as_ref().map_or(0, |s| s.span().start);
+            return Err(ctx.at(
+                "gamepad.axis_y",
+                off,
+                format!("the same axis ({}) cannot be both x and y", axis_x.name()),
+            ));
+        }
+        let dz = ctx.f64_in(
+            "gamepad.deadzone",
+            &g.deadzone,
+            0.1,
+            0.0,
+            f64::from(crate::mapping::deadzone::MAX_DEADZONE),
+        )?;
+        let deadzone = Deadzone::new(dz as f32).unwrap_or_default();
+        let inactivity = ctx.f64_in(
+            "gamepad.inactivity_timeout_s",
+            &g.inactivity_timeout_s,
+            2.0,
+            0.0,
+            3600.0,
+        )?;
+
+        let mut buttons = [None; Action::ALL.len()];
+        // (button, action, offset if written in the file)
+        let mut seen: Vec<(PadButton, &str, Option<usize>)> = Vec::new();
+        for (action, default) in crate::mapping::DEFAULT_BUTTONS {
+            let key = format!("buttons.{}", action.name());
+            let written = raw.buttons.get(action);
+            let button = match written {
+                None => Some(default),
+                Some(s) => ctx.button(&key, s)?,
+            };
+            if let Some(b) = button {
+                let off = written.as_ref().map(|s| s.span().start);
+                if let Some((_, other, other_off)) = seen.iter().find(|(sb, _, _)| *sb == b) {
+                    // Report at the binding written in the file (the later one if both are).
+                    let (at_key, at_off, other_desc) = match (off, other_off) {
+                        (Some(o), _) => (key.clone(), o, format!("`{other}`")),
+                        (None, Some(o)) => (
+                            format!("buttons.{other}"),
+                            *o,
+                            format!("`{}` (its default; rebind it too)", action.name()),
+                        ),
+                        (None, None) => (key.clone(), 0, format!("`{other}`")),
+                    };
+                    return Err(ctx.at(
+                        &at_key,
+                        at_off,
+                        format!(
+                            "button `{}` is also bound to {other_desc}; one button per action",
+                            b.name()
+                        ),
+                    ));
+                }
+                seen.push((b, action.name(), off));
+            }
+            buttons[action_index(action)] = button;
+        }
+        for (axis, key) in [(axis_x, "gamepad.axis_x"), (axis_y, "gamepad.axis_y")] {
+            let hat = matches!(axis, PadAxis::DPadX | PadAxis::DPadY);
+            if hat
+                && seen.iter().any(|(b, _, _)| {
+                    PadMapping::hat_buttons(axis, 0.0)
+                        .is_some_and(|hb| hb.iter().any(|(x, _)| x == b))
+                })
+            {
+                let off = if key.ends_with('x') {
+                    &g.axis_x
+                } else {
+                    &g.axis_y
+                }
+                .as_ref()
+                .map_or(0, |s| s.span().start);
+                return Err(ctx.at(
+                    key,
+                    off,
+                    format!("axis {} is the hat, whose directions are bound to buttons; unbind them first", axis.name()),
+                ));
+            }
+        }
+
+        let a = &raw.alpha;
+        let amin = ctx.f64_in("alpha.min", &a.min, 0.0, 0.0, 1000.0)?;
+        let amax = ctx.f64_in("alpha.max", &a.max, 5.0, 0.0, 1000.0)?;
+        if amax < amin {
+            let off = a.max.as_ref().map_or(0, |s| s.span().start);
+            return Err(ctx.at(
+                "alpha.max",
+                off,
+                format!("must be at least alpha.min ({amin}), got {amax}"),
+            ));
+        }
+        let astep = ctx.positive("alpha.step", &a.step, 0.5, 1000.0)?;
+        let ainit = ctx.f64_in(
+            "alpha.initial",
+            &a.initial,
+            1.0_f64.clamp(amin, amax),
+            amin,
+            amax,
+        )?;
+        let range = synergy::AlphaRange::new(amin, amax, astep).map_err(|e| {
+            ctx.at(
+                "alpha",
+                a.min.as_ref().map_or(0, |s| s.span().start),
+                format!("{e}"),
+            )
+        })?;
+
+        let sp = &raw.speeds;
+        let step_factor = ctx.f64_in("speeds.step_factor", &sp.step_factor, 1.25, 1.0, 10.0)?;
+        if step_factor <= 1.0 {
+            let off = sp.step_factor.as_ref().map_or(0, |s| s.span().start);
+            return Err(ctx.at("speeds.step_factor", off, "must be greater than 1"));
+        }
+        let mut speeds = [ModeSpeeds {
+            curvature_rate_per_m_s: 0.0,
+            length_rate_m_s: 0.0,
+        }; 5];
+        let mut caps = speeds;
+        for (i, mode) in MODES.iter().enumerate() {
+            let r = match i {
+                0 => &sp.direct,
+                1 => &sp.wrap_and_pull,
+                2 => &sp.curling_reach,
+                3 => &sp.corralling_sweep,
+                _ => &sp.tuned_sweep,
+            };
+            let k = |f: &str| format!("speeds.{}.{f}", mode_name(*mode));
+            let cap_c = ctx.f64_in(
+                &k("max_curvature_rate_per_m_s"),
+                &r.max_curvature_rate_per_m_s,
+                8.0,
+                0.0,
+                1000.0,
+            )?;
+            let cap_l = ctx.f64_in(
+                &k("max_length_rate_m_s"),
+                &r.max_length_rate_m_s,
+                0.08,
+                0.0,
+                10.0,
+            )?;
+            let c = ctx.f64_in(
+                &k("curvature_rate_per_m_s"),
+                &r.curvature_rate_per_m_s,
+                2.0_f64.min(cap_c),
+                0.0,
+                cap_c,
+            )?;
+            let l = ctx.f64_in(
+                &k("length_rate_m_s"),
+                &r.length_rate_m_s,
+                0.02_f64.min(cap_l),
+                0.0,
+                cap_l,
+            )?;
+            speeds[i] = ModeSpeeds {
+                curvature_rate_per_m_s: c as f32,
+                length_rate_m_s: l as f32,
+            };
+            caps[i] = ModeSpeeds {
+                curvature_rate_per_m_s: cap_c as f32,
+                length_rate_m_s: cap_l as f32,
+            };
+        }
+
+        let kb = &raw.keyboard;
+        let hold = ctx.positive("keyboard.hold_timeout_s", &kb.hold_timeout_s, 0.6, 10.0)?;
+        let deflection = ctx.f64_in("keyboard.deflection", &kb.deflection, 1.0, 0.0, 1.0)?;
+        let refresh = ctx.positive("display.refresh_hz", &raw.display.refresh_hz, 20.0, 240.0)?;
+        let log_folder = raw
+            .log
+            .folder
+            .as_ref()
+            .map_or_else(|| "logs".to_string(), |s| s.get_ref().clone());
+        if log_folder.trim().is_empty() {
+            let off = raw.log.folder.as_ref().map_or(0, |s| s.span().start);
+            return Err(ctx.at("log.folder", off, "must not be empty"));
+        }
+
+        Ok(OcuConfig {
+            rcs_address,
+            bind_address,
+            key_file,
+            command_period: secs(1.0 / rate),
+            hello_retry: secs(hello_retry),
+            telemetry_timeout: secs(telemetry_timeout),
+            sections,
+            pad_name,
+            operator: OperatorConfig {
+                mapping: PadMapping {
+                    axis_x,
+                    axis_y,
+                    invert_x: g.invert_x.as_ref().is_some_and(|s| *s.get_ref()),
+                    invert_y: g.invert_y.as_ref().is_some_and(|s| *s.get_ref()),
+                    deadzone,
+                    buttons,
+                },
+                alpha: AlphaSettings {
+                    range,
+                    initial: ainit as f32,
+                },
+                speeds,
+                speed_caps: caps,
+                speed_step_factor: step_factor as f32,
+                inactivity_timeout: (inactivity > 0.0).then(|| secs(inactivity)),
+                rearm_pulse: Duration::from_millis(500),
+            },
+            keyboard: KeyboardConfig {
+                hold_timeout: secs(hold),
+                deflection: deflection as f32,
+            },
+            display_period: secs(1.0 / refresh),
+            log_folder: PathBuf::from(log_folder),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(s: &str) -> Result<OcuConfig, ConfigError> {
+        OcuConfig::parse(s, Path::new("test.toml"))
+    }
+
+    #[test]
+    fn embedded_default_is_valid_and_equals_empty_file() {
+        let shipped = parse(DEFAULT_CONFIG_TOML).expect("shipped config valid");
+        let empty = parse("").expect("empty config valid");
+        assert_eq!(
+            shipped, empty,
+            "every shipped value must equal the built-in default"
+        );
+        assert_eq!(shipped.operator.mapping, PadMapping::default());
+        assert_eq!(shipped.command_period, Duration::from_millis(20));
+        assert_eq!(shipped.rcs_address.to_string(), "127.0.0.1:47800");
+    }
+
+    #[test]
+    fn unknown_button_names_key_and_line() {
+        let e =
+            parse("[link]\ncommand_rate_hz = 50.0\n\n[buttons]\nenable = \"trigger_of_doom\"\n")
+                .unwrap_err();
+        let msg = e.to_string();
+        assert_eq!(e.key(), Some("buttons.enable"), "{msg}");
+        assert_eq!(e.line(), Some(5), "{msg}");
+        assert!(msg.starts_with("test.toml:5:"), "{msg}");
+        assert!(msg.contains("trigger_of_doom"), "{msg}");
+    }
+
+    #[test]
+    fn duplicate_button_refused() {
+        let e = parse("[buttons]\nenable = \"south\"\n").unwrap_err();
+        assert_eq!(e.key(), Some("buttons.enable"));
+        assert_eq!(e.line(), Some(2));
+        assert!(
+            e.to_string().contains("also bound to `section_toggle`"),
+            "{e}"
+        );
+        let e = parse("[buttons]\nenable = \"south\"\nsection_toggle = \"south\"\n").unwrap_err();
+        assert_eq!(
+            (e.key(), e.line()),
+            (Some("buttons.section_toggle"), Some(3)),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn unknown_key_and_syntax_errors_name_key_and_line() {
+        let e = parse("[gamepad]\ndeadzone = 0.1\ndeadzon = 0.2\n").unwrap_err();
+        assert_eq!(e.line(), Some(3), "{e}");
+        assert_eq!(e.key(), Some("gamepad.deadzon"), "{e}");
+        let e = parse("[gamepad]\n\ndeadzone = = 1\n").unwrap_err();
+        assert_eq!(e.line(), Some(3), "{e}");
+        let e = parse("[gamepad]\ninvert_x = \"yes\"\n").unwrap_err();
+        assert_eq!(e.line(), Some(2), "{e}");
+        assert_eq!(e.key(), Some("gamepad.invert_x"), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_values_refused() {
+        for (text, key, line) in [
+            ("[gamepad]\ndeadzone = 0.95\n", "gamepad.deadzone", 2),
+            ("[gamepad]\naxis_x = 9\n", "gamepad.axis_x", 2),
+            (
+                "[gamepad]\naxis_x = \"left_stick_y\"\n",
+                "gamepad.axis_y",
+                1,
+            ),
+            ("[arm]\nsections = 17\n", "arm.sections", 2),
+            ("[alpha]\nmin = 2.0\nmax = 1.0\n", "alpha.max", 3),
+            (
+                "[link]\nrcs_address = \"localhost\"\n",
+                "link.rcs_address",
+                2,
+            ),
+            ("[link]\ncommand_rate_hz = 1.0\n", "link.command_rate_hz", 2),
+            (
+                "[speeds.tuned_sweep]\nmax_length_rate_m_s = 0.01\nlength_rate_m_s = 0.02\n",
+                "speeds.tuned_sweep.length_rate_m_s",
+                3,
+            ),
+            ("[speeds]\nstep_factor = 1.0\n", "speeds.step_factor", 2),
+        ] {
+            let e = parse(text).unwrap_err();
+            assert_eq!(e.key(), Some(key), "{text}: {e}");
+            assert_eq!(e.line(), Some(line), "{text}: {e}");
+        }
+    }
+
+    #[test]
+    fn indices_and_inversion_accepted() {
+        let c = parse(
+            "[gamepad]\naxis_x = 2\naxis_y = 3\ninvert_y = true\n[buttons]\nspeed_up = \"\"\n",
+        )
+        .unwrap();
+        assert_eq!(c.operator.mapping.axis_x, PadAxis::RightStickX);
+        assert!(c.operator.mapping.invert_y);
+        assert_eq!(c.operator.mapping.button_for(Action::SpeedUp), None);
+    }
+
+    #[test]
+    fn load_missing_file_names_path() {
+        let e = OcuConfig::load(Path::new("/nonexistent/ocu.toml")).unwrap_err();
+        assert!(e.to_string().contains("/nonexistent/ocu.toml"));
+    }
+}

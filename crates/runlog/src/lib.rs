@@ -24,6 +24,8 @@
 //! control tick can log its full state every tick **without heap allocation**; the cost on
 //! the tick is one copy of `R` and an atomic or two. (A typed channel per topic would need one
 //! queue per type; one enum keeps one queue and one ordering.)
+//! Clippy's `large_enum_variant` fires on such enums: allow it rather than box variants,
+//! since boxing is exactly the allocation this design avoids.
 //!
 //! # Flush policy and crash safety
 //! The file is chunked MCAP (zstd, [`CHUNK_SIZE_BYTES`] uncompressed per chunk). The writer
@@ -67,7 +69,9 @@ mod time;
 mod writer;
 
 pub use error::RunLogError;
-pub use read::{ReadBack, ReadMessage, TopicSummary, read_back, read_topic};
+pub use read::{
+    ReadBack, ReadMessage, TopicSummary, read_back, read_back_bytes, read_topic, read_topic_bytes,
+};
 pub use time::{unix_time_ns, unix_time_ns_of, utc_stamp, utc_stamp_from_unix_secs};
 pub use writer::{
     CHUNK_SIZE_BYTES, ChannelId, DEFAULT_CAPACITY, DEFAULT_FLUSH_INTERVAL, LogSender, LogStats,

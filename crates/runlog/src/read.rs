@@ -87,11 +87,33 @@ pub fn read_topic(path: impl AsRef<Path>, topic: &str) -> Result<Vec<ReadMessage
     Ok(out)
 }
 
-fn scan(path: &Path, mut on_message: impl FnMut(ReadMessage)) -> Result<ReadBack, RunLogError> {
+/// [`read_back`] of a file already in memory (any bytes: never panics; for fuzzing too).
+#[must_use]
+pub fn read_back_bytes(bytes: &[u8]) -> ReadBack {
+    scan_bytes(bytes, |_| {})
+}
+
+/// [`read_topic`] of a file already in memory.
+#[must_use]
+pub fn read_topic_bytes(bytes: &[u8], topic: &str) -> Vec<ReadMessage> {
+    let mut out = Vec::new();
+    scan_bytes(bytes, |m| {
+        if m.topic == topic {
+            out.push(m);
+        }
+    });
+    out
+}
+
+fn scan(path: &Path, on_message: impl FnMut(ReadMessage)) -> Result<ReadBack, RunLogError> {
     let bytes = std::fs::read(path).map_err(|source| RunLogError::Read {
         path: path.to_path_buf(),
         source,
     })?;
+    Ok(scan_bytes(&bytes, on_message))
+}
+
+fn scan_bytes(bytes: &[u8], mut on_message: impl FnMut(ReadMessage)) -> ReadBack {
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
             .with_record_length_limit(bytes.len())
@@ -99,7 +121,7 @@ fn scan(path: &Path, mut on_message: impl FnMut(ReadMessage)) -> Result<ReadBack
             .with_validate_data_section_crc(true)
             .with_validate_summary_section_crc(true),
     );
-    let mut rest: &[u8] = &bytes;
+    let mut rest: &[u8] = bytes;
     // schema id -> (name, encoding); channel id -> topic.
     let mut schemas: HashMap<u16, (String, String)> = HashMap::new();
     let mut topics: HashMap<u16, String> = HashMap::new();
@@ -175,5 +197,5 @@ fn scan(path: &Path, mut on_message: impl FnMut(ReadMessage)) -> Result<ReadBack
     } else {
         Some(error.unwrap_or_else(|| "file ends without a footer".to_owned()))
     };
-    Ok(out)
+    out
 }

@@ -15,6 +15,12 @@
 //!   message is dropped and counted ([`LogSender::dropped`], [`RunLog::stats`]).
 //! - [`read_back`] / [`read_topic`] read a file back (also an unfinished one), for tests.
 //!
+//! Other readers of an unfinished (killed) file: the mcap crate's `MessageStream` yields the
+//! messages up to the torn chunk, then an error; in Python (`pip install mcap`),
+//! `NonSeekingReader(f).iter_messages(log_time_order=False)` or
+//! `mcap.stream_reader.StreamReader(f).records` do the same (with the default
+//! `log_time_order=True` it raises before yielding anything). Finished files open anywhere.
+//!
 //! # Records: plain data by value, JSON in the writer thread
 //! A payload is either bytes already encoded ([`Payload::Bytes`], allocated by the sender) or
 //! a value of the log's record type `R` ([`Payload::Record`]). `R` is the binary's own type —
@@ -37,6 +43,11 @@
 //! its own counters on [`STATS_TOPIC`] if they changed (written, dropped, encode errors).
 //! [`RunLog::finish`] — call it on SIGINT/SIGTERM; dropping the `RunLog` does the same —
 //! writes what is queued, a last stats record, the summary and the footer.
+//!
+//! # Seeing the arm in Foxglove
+//! Register `foxglove.FrameTransforms` and `foxglove.SceneUpdate` topics with
+//! [`RunLogBuilder::register_foxglove`] and build the messages with [`foxglove`]'s builders
+//! in a [`Record::encode_json`]; `cargo run -p runlog --example arm_demo` writes such a log.
 //!
 //! # Use from a binary
 //! ```no_run

@@ -618,7 +618,11 @@ impl<R: Record> WriterThread<R> {
         if let Some(e) = self.error.take() {
             return Err(e);
         }
-        match self.writer.finish() {
+        let finished = self.writer.finish();
+        // Anything still queued now is lost with the queue: count it.
+        let late = self.rx.try_iter().count() as u64;
+        self.counters.dropped.fetch_add(late, Ordering::Relaxed);
+        match finished {
             Ok(_) => {
                 let c = &self.counters;
                 c.flushed

@@ -339,23 +339,20 @@ impl<R: Record> RunLogBuilder<R> {
                 source,
             }
         })?;
+        let path = &self.path;
         let mcap_err = |source| RunLogError::Mcap {
-            path: self.path.clone(),
+            path: path.clone(),
             action: "registering a channel",
             source,
         };
-        let schema_id = self
-            .writer
-            .add_schema(schema_name, "jsonschema", json_schema.as_bytes())
-            .map_err(mcap_err)?;
         let id = self
             .writer
-            .add_channel(schema_id, topic, "json", &BTreeMap::new())
-            .map_err(|source| RunLogError::Mcap {
-                path: self.path.clone(),
-                action: "registering a channel",
-                source,
-            })?;
+            .add_schema(schema_name, "jsonschema", json_schema.as_bytes())
+            .and_then(|schema_id| {
+                self.writer
+                    .add_channel(schema_id, topic, "json", &BTreeMap::new())
+            })
+            .map_err(mcap_err)?;
         self.topics.insert(topic.to_owned());
         let id = ChannelId(id);
         self.channels.push(id);

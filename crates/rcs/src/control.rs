@@ -73,7 +73,11 @@ impl Controller {
             models.extend([m; 3]);
         }
         let n = models.len();
-        Self { gains, models, integral: vec![0.0; n] }
+        Self {
+            gains,
+            models,
+            integral: vec![0.0; n],
+        }
     }
 
     /// The actuator models.
@@ -89,11 +93,23 @@ impl Controller {
 
     /// One control step: setpoints (m) and readings in, valve commands out (all slices
     /// of the actuator count; extra elements are ignored, missing ones left untouched).
-    pub fn update(&mut self, setpoints_m: &[f64], readings: &[Reading], dt_s: f64, valves: &mut [f64]) {
-        let dt = if dt_s.is_finite() && dt_s > 0.0 { dt_s } else { 0.0 };
+    pub fn update(
+        &mut self,
+        setpoints_m: &[f64],
+        readings: &[Reading],
+        dt_s: f64,
+        valves: &mut [f64],
+    ) {
+        let dt = if dt_s.is_finite() && dt_s > 0.0 {
+            dt_s
+        } else {
+            0.0
+        };
         let g = self.gains;
         for (i, m) in self.models.iter().enumerate() {
-            let (Some(&l_ref), Some(r), Some(out)) = (setpoints_m.get(i), readings.get(i), valves.get_mut(i)) else {
+            let (Some(&l_ref), Some(r), Some(out)) =
+                (setpoints_m.get(i), readings.get(i), valves.get_mut(i))
+            else {
                 break;
             };
             let l_ref = l_ref.clamp(m.length_min_m, m.length_max_m);
@@ -105,13 +121,18 @@ impl Controller {
                 let raw = ff + g.kp_per_m * e + *integ;
                 let winding_up = (raw >= u_max && e > 0.0) || (raw <= 0.0 && e < 0.0);
                 if !winding_up {
-                    *integ = (*integ + g.ki_per_m_s * e * dt).clamp(-g.integral_limit, g.integral_limit);
+                    *integ =
+                        (*integ + g.ki_per_m_s * e * dt).clamp(-g.integral_limit, g.integral_limit);
                 }
                 ff + g.kp_per_m * e + *integ
             } else {
                 ff + *integ
             };
-            *out = if u.is_finite() { u.clamp(0.0, u_max) } else { 0.0 };
+            *out = if u.is_finite() {
+                u.clamp(0.0, u_max)
+            } else {
+                0.0
+            };
         }
     }
 }
@@ -119,7 +140,11 @@ impl Controller {
 /// Clamps each shape into its section's feasible set (in place) and writes the actuator
 /// length setpoints (3 per section) into `lengths_m`. Never fails: an infeasible or
 /// non-finite shape is clamped first, and lengths are clamped into the limits.
-pub fn shapes_to_setpoints(geometry: &[SectionGeometry], shapes: &mut [PlanarShape], lengths_m: &mut [f64]) {
+pub fn shapes_to_setpoints(
+    geometry: &[SectionGeometry],
+    shapes: &mut [PlanarShape],
+    lengths_m: &mut [f64],
+) {
     for (i, (g, s)) in geometry.iter().zip(shapes.iter_mut()).enumerate() {
         *s = g.clamp_planar(s);
         let r = g.length_limits();
@@ -134,9 +159,15 @@ pub fn shapes_to_setpoints(geometry: &[SectionGeometry], shapes: &mut [PlanarSha
 
 /// The planar shape of each section from sensed lengths (out-of-plane part dropped).
 /// A section with a missing or non-positive reading keeps its previous shape.
-pub fn measured_shapes(geometry: &[SectionGeometry], readings: &[Reading], shapes: &mut [PlanarShape]) {
+pub fn measured_shapes(
+    geometry: &[SectionGeometry],
+    readings: &[Reading],
+    shapes: &mut [PlanarShape],
+) {
     for (i, (g, s)) in geometry.iter().zip(shapes.iter_mut()).enumerate() {
-        let Some(r) = readings.get(3 * i..3 * i + 3) else { break };
+        let Some(r) = readings.get(3 * i..3 * i + 3) else {
+            break;
+        };
         let l = [r[0].length_m, r[1].length_m, r[2].length_m];
         if let Ok(shape) = g.lengths_to_shape(l) {
             *s = shape.to_planar();
@@ -154,7 +185,13 @@ mod tests {
         let c = RcsConfig::builtin().expect("valid");
         let mut ctl = Controller::new(&c.arm, c.controller);
         let set = vec![0.5; 9]; // beyond every max: clamped to max
-        let rd = vec![Reading { pressure_kpa: 0.0, length_m: 0.1 }; 9];
+        let rd = vec![
+            Reading {
+                pressure_kpa: 0.0,
+                length_m: 0.1
+            };
+            9
+        ];
         let mut u = vec![0.0; 9];
         for _ in 0..10_000 {
             ctl.update(&set, &rd, 0.002, &mut u);
@@ -174,7 +211,13 @@ mod tests {
     fn setpoints_respect_limits() {
         let c = RcsConfig::builtin().expect("valid");
         let g = c.arm.geometries();
-        let mut shapes = vec![PlanarShape { length_m: 9.0, signed_curvature_per_m: -50.0 }; 3];
+        let mut shapes = vec![
+            PlanarShape {
+                length_m: 9.0,
+                signed_curvature_per_m: -50.0
+            };
+            3
+        ];
         let mut l = vec![0.0; 9];
         shapes_to_setpoints(&g, &mut shapes, &mut l);
         for (i, s) in shapes.iter().enumerate() {

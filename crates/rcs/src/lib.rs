@@ -1,19 +1,40 @@
 //! # rcs — the octarm robot control system
 //!
 //! A library (the loop and everything it drives) with a thin binary over it.
+//! `cargo run -p rcs` from the repository root starts it on the emulated plant with the
+//! shipped `config/rcs.toml`, bound to `127.0.0.1:47800`, ready for an OCU.
 //!
-//! ## Layers
-//! - [`config`]: TOML → raw serde structs → validated typed config; errors name file,
-//!   key and line.
-//! - [`plant`]: the one narrow [`plant::Plant`] trait (write valves, advance, read
-//!   sensors, report faults), the emulated nine-valve plant and a fault injector.
-//! - [`control`]: shape setpoints → feasible → actuator lengths → per-actuator
-//!   feedforward + PI with anti-windup → valve commands in `[0, 1]`.
-//! - [`state`]: the pure safety state machine (idle → armed → moving → holding → fault),
-//!   time passed in.
-//! - [`timing`]: clock trait, absolute deadlines without catch-up bursts, histograms.
+//! ## Layers, from the outside in
+//! - [`run`]: set-up (plant, key, socket, log), banner, and the fixed-rate loop thread.
+//! - [`net`]: non-blocking UDP, the link crate's acceptor, reject counters, telemetry.
+//! - [`logrec`]: the MCAP records (per-tick arm state, commands, rejects, states, timing,
+//!   Foxglove transforms and scene), encoded in the runlog writer thread.
+//! - [`core`]: one tick of the control path with time and inputs passed in.
+//! - [`state`]: the pure safety state machine (idle → armed → moving → holding → fault).
+//! - [`control`]: shape setpoint → feasible → actuator lengths → feedforward + PI with
+//!   anti-windup → valve commands in `[0, 1]`.
+//! - [`plant`]: the one narrow [`plant::Plant`] trait; the emulated nine-valve plant and a
+//!   seeded fault injector. The loop cannot see past the trait.
+//! - [`timing`]: clock trait (real and mock), absolute deadlines without catch-up bursts,
+//!   fixed-size histograms, the bare-loop baseline.
+//! - [`config`]: TOML → raw serde structs → validated typed config; every error names
+//!   file, key and line.
+//! - [`rt`]: optional SCHED_FIFO, CPU affinity and mlockall, with warnings when refused.
+//!
+//! ## Safety in one paragraph
+//! Only authentic, fresh commands of the current session move the arm (link crate). The
+//! RCS holds the shape when commands are 100 ms old and faults (latched) at 500 ms; e-stop
+//! holds or vents; re-arming needs an explicit request with the deadman released. Every
+//! shape setpoint is clamped to the feasible set before it becomes actuator lengths, and
+//! valve commands never exceed the full-stroke pressure, so no command sequence can drive
+//! the arm past its limits.
 pub mod config;
 pub mod control;
+pub mod core;
+pub mod logrec;
+pub mod net;
 pub mod plant;
+pub mod rt;
+pub mod run;
 pub mod state;
 pub mod timing;

@@ -1,1 +1,117 @@
-fn main() {}
+//! The `rcs` binary: parse arguments, load the config, run the loop until SIGINT/SIGTERM.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+use clap::Parser;
+use rcs::config::{DEFAULT_CONFIG_PATH, RcsConfig};
+use rcs::run::{RunError, RunOptions, plant_from_config, prepare};
+
+/// octarm robot control system: drives the arm (emulated by default) from authenticated
+/// operator commands at a fixed rate, with watchdog, limits and an MCAP log of every run.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Args {
+    /// RCS config file. Default: config/rcs.toml if it exists, else the built-in copy
+    /// of it (with config/octarm-v.toml).
+    #[arg(short, long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Override link.bind (UDP address:port to listen on).
+    #[arg(long, value_name = "ADDR")]
+    bind: Option<std::net::SocketAddr>,
+    /// Override link.key_file (32-byte pre-shared key; created 0600 if missing).
+    #[arg(long, value_name = "FILE")]
+    key_file: Option<PathBuf>,
+    /// Override log.dir (folder of rcs-<UTC>.mcap).
+    #[arg(long, value_name = "DIR")]
+    log_dir: Option<PathBuf>,
+    /// Do not write a run log.
+    #[arg(long)]
+    no_log: bool,
+    /// Stop by itself after this many seconds (default: run until SIGINT/SIGTERM).
+    #[arg(long, value_name = "SECONDS")]
+    duration_s: Option<f64>,
+    /// Check the configuration, print the banner and exit without running.
+    #[arg(long)]
+    check: bool,
+}
+
+fn load(args: &Args) -> Result<RcsConfig, RunError> {
+    let mut cfg = match &args.config {
+        Some(p) => RcsConfig::load(p)?,
+        None if std::path::Path::new(DEFAULT_CONFIG_PATH).exists() => {
+            RcsConfig::load(DEFAULT_CONFIG_PATH.as_ref())?
+        }
+        None => {
+            tracing::warn!("no {DEFAULT_CONFIG_PATH} here: using the built-in copy of it");
+            RcsConfig::builtin()?
+        }
+    };
+    if let Some(b) = args.bind {
+        cfg.link.bind = b;
+    }
+    if let Some(k) = &args.key_file {
+        cfg.link.key_file = Some(k.clone());
+    }
+    if let Some(d) = &args.log_dir {
+        cfg.log.dir.clone_from(d);
+    }
+    if args.no_log {
+        cfg.log.enabled = false;
+    }
+    Ok(cfg)
+}
+
+fn run(args: &Args) -> Result<(), RunError> {
+    let cfg = load(args)?;
+    let plant = plant_from_config(&cfg)?;
+    let prepared = prepare(cfg, plant)?;
+    tracing::info!("{}", prepared.banner());
+    if args.check {
+        return Ok(());
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .map_err(|e| RunError::Thread(format!("signal handler: {e}")))?;
+    }
+    let duration = args
+        .duration_s
+        .filter(|d| d.is_finite() && *d > 0.0)
+        .map(Duration::from_secs_f64);
+    let handle = prepared.spawn(stop, RunOptions { duration })?;
+    let summary = handle.join()?;
+    tracing::info!("stopped: {summary}");
+    for r in &summary.realtime.refused {
+        tracing::warn!("{r}");
+    }
+    if let Some(p) = &summary.log_path {
+        tracing::info!("log written: {}", p.display());
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_target(false)
+        .init();
+    let args = Args::parse();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            tracing::error!("{e}");
+            eprintln!("rcs: error: {e}");
+            ExitCode::from(match e {
+                RunError::Config(_) | RunError::PlantNotBuilt(_) => 2,
+                _ => 1,
+            })
+        }
+    }
+}

@@ -135,7 +135,12 @@ impl Safety {
 
     /// One step at `now`: `command` is the flags of the newest authentic command drained
     /// in this tick (None if none arrived), `plant_fault` what the plant reports.
-    pub fn step(&mut self, now: Timestamp, command: Option<OperatorFlags>, plant_fault: Option<PlantFault>) -> Decision {
+    pub fn step(
+        &mut self,
+        now: Timestamp,
+        command: Option<OperatorFlags>,
+        plant_fault: Option<PlantFault>,
+    ) -> Decision {
         let before = self.state;
         let mut resync = false;
         if let Some(f) = command {
@@ -176,7 +181,11 @@ impl Safety {
         }
         let motion = match self.state {
             State::Moving => Motion::Move,
-            State::Fault if self.fault == Fault::EStop && self.estop_action == EstopAction::Vent => Motion::Vent,
+            State::Fault
+                if self.fault == Fault::EStop && self.estop_action == EstopAction::Vent =>
+            {
+                Motion::Vent
+            }
             _ => Motion::Hold,
         };
         Decision {
@@ -202,10 +211,19 @@ mod tests {
     const MS: u64 = 1_000_000;
 
     fn sm(action: EstopAction) -> Safety {
-        Safety::new(WatchdogConfig { stale_ms: 100.0, lost_ms: 500.0 }, action)
+        Safety::new(
+            WatchdogConfig {
+                stale_ms: 100.0,
+                lost_ms: 500.0,
+            },
+            action,
+        )
     }
     fn cmd(enable: bool) -> Option<OperatorFlags> {
-        Some(OperatorFlags { enable, ..OperatorFlags::default() })
+        Some(OperatorFlags {
+            enable,
+            ..OperatorFlags::default()
+        })
     }
     fn t(ms: u64) -> Timestamp {
         Timestamp::from_nanos(ms * MS)
@@ -218,7 +236,10 @@ mod tests {
         // Idle never times out.
         assert_eq!(s.step(t(10_000), None, None).state, State::Idle);
         let d = s.step(t(10_000), cmd(false), None);
-        assert_eq!((d.state, d.changed_from, d.resync), (State::Armed, Some(State::Idle), true));
+        assert_eq!(
+            (d.state, d.changed_from, d.resync),
+            (State::Armed, Some(State::Idle), true)
+        );
         assert_eq!(s.step(t(10_002), cmd(true), None).motion, Motion::Move);
         // Stale: exactly at 100 ms still fresh, one tick (2 ms) later holding.
         assert_eq!(s.step(t(10_102), None, None).state, State::Moving);
@@ -232,11 +253,22 @@ mod tests {
         assert_eq!((d.state, d.fault), (State::Fault, Fault::LinkLost));
         // Latched: commands without rearm do nothing; rearm with enable held does nothing.
         assert_eq!(s.step(t(11_000), cmd(false), None).state, State::Fault);
-        let held = Some(OperatorFlags { enable: true, rearm: true, estop: false });
+        let held = Some(OperatorFlags {
+            enable: true,
+            rearm: true,
+            estop: false,
+        });
         assert_eq!(s.step(t(11_002), held, None).state, State::Fault);
-        let rearm = Some(OperatorFlags { enable: false, rearm: true, estop: false });
+        let rearm = Some(OperatorFlags {
+            enable: false,
+            rearm: true,
+            estop: false,
+        });
         let d = s.step(t(11_004), rearm, None);
-        assert_eq!((d.state, d.fault, d.resync), (State::Armed, Fault::None, true));
+        assert_eq!(
+            (d.state, d.fault, d.resync),
+            (State::Armed, Fault::None, true)
+        );
         assert_eq!(s.step(t(11_006), cmd(true), None).state, State::Moving);
     }
 
@@ -253,9 +285,15 @@ mod tests {
     fn estop_vents_when_configured_and_plant_fault_latches() {
         let mut s = sm(EstopAction::Vent);
         s.step(t(0), cmd(false), None);
-        let e = Some(OperatorFlags { estop: true, ..OperatorFlags::default() });
+        let e = Some(OperatorFlags {
+            estop: true,
+            ..OperatorFlags::default()
+        });
         let d = s.step(t(2), e, None);
-        assert_eq!((d.state, d.fault, d.motion), (State::Fault, Fault::EStop, Motion::Vent));
+        assert_eq!(
+            (d.state, d.fault, d.motion),
+            (State::Fault, Fault::EStop, Motion::Vent)
+        );
         let mut h = sm(EstopAction::Hold);
         h.step(t(0), cmd(false), None);
         assert_eq!(h.step(t(2), e, None).motion, Motion::Hold);
@@ -264,8 +302,14 @@ mod tests {
         let d = p.step(t(2), cmd(true), Some(PlantFault::SensorDropout));
         assert_eq!(d.fault, Fault::Plant(PlantFault::SensorDropout));
         // Re-arm is refused while the plant still reports the fault.
-        let rearm = Some(OperatorFlags { rearm: true, ..OperatorFlags::default() });
-        assert_eq!(p.step(t(4), rearm, Some(PlantFault::SensorDropout)).state, State::Fault);
+        let rearm = Some(OperatorFlags {
+            rearm: true,
+            ..OperatorFlags::default()
+        });
+        assert_eq!(
+            p.step(t(4), rearm, Some(PlantFault::SensorDropout)).state,
+            State::Fault
+        );
         assert_eq!(p.step(t(6), rearm, None).state, State::Armed);
     }
 }

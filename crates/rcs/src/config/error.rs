@@ -74,16 +74,24 @@ impl Ctx<'_> {
     }
 
     /// A toml/serde error, with the key recovered from its span.
-    pub fn from_toml(&self, e: &toml::de::Error) -> ConfigError {
+    pub fn toml_error(&self, e: &toml::de::Error) -> ConfigError {
         let message = e.message().trim().to_string();
         let span = e.span().unwrap_or(0..0);
         let mut key = key_at(self.src, span.start);
         if let Some(missing) = between(&message, "missing field `", "`") {
-            key = if key.is_empty() { missing.to_string() } else { format!("{key}.{missing}") };
+            key = if key.is_empty() {
+                missing.to_string()
+            } else {
+                format!("{key}.{missing}")
+            };
         } else if let Some(unknown) = between(&message, "unknown field `", "`")
             && !key.ends_with(unknown)
         {
-            key = if key.is_empty() { unknown.to_string() } else { format!("{key}.{unknown}") };
+            key = if key.is_empty() {
+                unknown.to_string()
+            } else {
+                format!("{key}.{unknown}")
+            };
         }
         self.at(&key, span, message)
     }
@@ -144,11 +152,20 @@ pub(crate) fn key_at(src: &str, offset: usize) -> String {
             if is_header || t.starts_with('#') {
                 return header;
             }
-            let key = line.split('=').next().unwrap_or("").trim().trim_matches('"');
+            let key = line
+                .split('=')
+                .next()
+                .unwrap_or("")
+                .trim()
+                .trim_matches('"');
             if !line.contains('=') || key.is_empty() {
                 return header;
             }
-            return if header.is_empty() { key.to_string() } else { format!("{header}.{key}") };
+            return if header.is_empty() {
+                key.to_string()
+            } else {
+                format!("{header}.{key}")
+            };
         }
         pos = end;
     }

@@ -279,11 +279,18 @@ impl RcsConfig {
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let src = read(path)?;
         let raw: raw::RawRcs = parse(path, &src)?;
-        let ctx = Ctx { file: path, src: &src };
+        let ctx = Ctx {
+            file: path,
+            src: &src,
+        };
         let arm_rel = raw.arm.get_ref();
         let arm_path = path.parent().unwrap_or(Path::new(".")).join(arm_rel);
         let arm_src = std::fs::read_to_string(&arm_path).map_err(|e| {
-            ctx.at("arm", raw.arm.span(), format!("cannot read arm file {}: {e}", arm_path.display()))
+            ctx.at(
+                "arm",
+                raw.arm.span(),
+                format!("cannot read arm file {}: {e}", arm_path.display()),
+            )
         })?;
         let arm = ArmConfig::parse(&arm_path, &arm_src)?;
         validate(ctx, &raw, path.to_path_buf(), arm_path, arm)
@@ -301,7 +308,16 @@ impl RcsConfig {
         let arm_path = Path::new("<built-in arm>");
         let raw: raw::RawRcs = parse(path, rcs_toml)?;
         let arm = ArmConfig::parse(arm_path, arm_toml)?;
-        validate(Ctx { file: path, src: rcs_toml }, &raw, path.into(), arm_path.into(), arm)
+        validate(
+            Ctx {
+                file: path,
+                src: rcs_toml,
+            },
+            &raw,
+            path.into(),
+            arm_path.into(),
+            arm,
+        )
     }
 }
 
@@ -326,7 +342,10 @@ impl ArmConfig {
             return Err(ctx.at(
                 "section",
                 raw.section.span(),
-                format!("need 1..={MAX_SECTIONS} [[section]] tables, found {}", list.len()),
+                format!(
+                    "need 1..={MAX_SECTIONS} [[section]] tables, found {}",
+                    list.len()
+                ),
             ));
         }
         let mut sections = Vec::with_capacity(list.len());
@@ -344,15 +363,24 @@ impl ArmConfig {
             }
             let range = LengthRange::new(lmin, lmax)
                 .map_err(|e| ctx.at(&k("length_min_m"), s.length_min_m.span(), e.to_string()))?;
-            let mut geometry = SectionGeometry::new(radius, range)
-                .map_err(|e| ctx.at(&k("actuator_radius_m"), s.actuator_radius_m.span(), e.to_string()))?;
+            let mut geometry = SectionGeometry::new(radius, range).map_err(|e| {
+                ctx.at(
+                    &k("actuator_radius_m"),
+                    s.actuator_radius_m.span(),
+                    e.to_string(),
+                )
+            })?;
             if let Some(cap) = &s.curvature_cap_per_m {
                 let c = pos(ctx, &k("curvature_cap_per_m"), cap)?;
                 geometry = geometry
                     .with_curvature_cap(c)
                     .map_err(|e| ctx.at(&k("curvature_cap_per_m"), cap.span(), e.to_string()))?;
             }
-            let fsp = pos(ctx, &k("full_stroke_pressure_kpa"), &s.full_stroke_pressure_kpa)?;
+            let fsp = pos(
+                ctx,
+                &k("full_stroke_pressure_kpa"),
+                &s.full_stroke_pressure_kpa,
+            )?;
             if fsp > supply {
                 return Err(ctx.at(
                     &k("full_stroke_pressure_kpa"),
@@ -360,47 +388,101 @@ impl ArmConfig {
                     format!("{fsp} kPa exceeds supply_pressure_kpa ({supply} kPa): full stroke unreachable"),
                 ));
             }
-            let name = s.name.as_ref().map_or_else(|| format!("section {i}"), |n| n.get_ref().clone());
-            sections.push(SectionConfig { name, geometry, full_stroke_pressure_kpa: fsp });
+            let name = s
+                .name
+                .as_ref()
+                .map_or_else(|| format!("section {i}"), |n| n.get_ref().clone());
+            sections.push(SectionConfig {
+                name,
+                geometry,
+                full_stroke_pressure_kpa: fsp,
+            });
         }
-        Ok(Self { name, supply_pressure_kpa: supply, sections })
+        Ok(Self {
+            name,
+            supply_pressure_kpa: supply,
+            sections,
+        })
     }
 }
 
 fn read(path: &Path) -> Result<String, ConfigError> {
-    std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: path.to_path_buf(), source })
+    std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 fn parse<T: serde::de::DeserializeOwned>(file: &Path, src: &str) -> Result<T, ConfigError> {
-    toml::from_str(src).map_err(|e| Ctx { file, src }.from_toml(&e))
+    toml::from_str(src).map_err(|e| Ctx { file, src }.toml_error(&e))
 }
 
 /// A finite value > 0.
 fn pos(ctx: Ctx<'_>, key: &str, v: &Spanned<f64>) -> Result<f64, ConfigError> {
     let x = *v.get_ref();
-    if x.is_finite() && x > 0.0 { Ok(x) } else { Err(ctx.at(key, v.span(), format!("must be a finite number > 0, got {x}"))) }
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(ctx.at(
+            key,
+            v.span(),
+            format!("must be a finite number > 0, got {x}"),
+        ))
+    }
 }
 
 /// An optional finite value in `[lo, hi]`, `default` when absent.
-fn opt_in(ctx: Ctx<'_>, key: &str, v: Option<&Spanned<f64>>, default: f64, lo: f64, hi: f64) -> Result<f64, ConfigError> {
+fn opt_in(
+    ctx: Ctx<'_>,
+    key: &str,
+    v: Option<&Spanned<f64>>,
+    default: f64,
+    lo: f64,
+    hi: f64,
+) -> Result<f64, ConfigError> {
     let Some(v) = v else { return Ok(default) };
     let x = *v.get_ref();
     if x.is_finite() && x >= lo && x <= hi {
         Ok(x)
     } else {
-        Err(ctx.at(key, v.span(), format!("must be within [{lo}, {hi}], got {x}")))
+        Err(ctx.at(
+            key,
+            v.span(),
+            format!("must be within [{lo}, {hi}], got {x}"),
+        ))
     }
 }
 
 /// An optional integer in `[lo, hi]`.
-fn opt_int(ctx: Ctx<'_>, key: &str, v: Option<&Spanned<i64>>, default: i64, lo: i64, hi: i64) -> Result<i64, ConfigError> {
+fn opt_int(
+    ctx: Ctx<'_>,
+    key: &str,
+    v: Option<&Spanned<i64>>,
+    default: i64,
+    lo: i64,
+    hi: i64,
+) -> Result<i64, ConfigError> {
     let Some(v) = v else { return Ok(default) };
     let x = *v.get_ref();
-    if (lo..=hi).contains(&x) { Ok(x) } else { Err(ctx.at(key, v.span(), format!("must be an integer within [{lo}, {hi}], got {x}"))) }
+    if (lo..=hi).contains(&x) {
+        Ok(x)
+    } else {
+        Err(ctx.at(
+            key,
+            v.span(),
+            format!("must be an integer within [{lo}, {hi}], got {x}"),
+        ))
+    }
 }
 
 /// Mode names as they appear under `[synergy.speed_caps]`, in mode-code order.
-pub const MODE_KEYS: [&str; 5] = ["direct", "wrap_and_pull", "curling_reach", "corralling_sweep", "tuned_sweep"];
+pub const MODE_KEYS: [&str; 5] = [
+    "direct",
+    "wrap_and_pull",
+    "curling_reach",
+    "corralling_sweep",
+    "tuned_sweep",
+];
 
 fn validate(
     ctx: Ctx<'_>,
@@ -410,31 +492,97 @@ fn validate(
     arm: ArmConfig,
 ) -> Result<RcsConfig, ConfigError> {
     let l = &raw.loop_;
-    let rate_hz = opt_in(ctx, "loop.rate_hz", l.rate_hz.as_ref(), 500.0, 1.0, 10_000.0)?;
+    let rate_hz = opt_in(
+        ctx,
+        "loop.rate_hz",
+        l.rate_hz.as_ref(),
+        500.0,
+        1.0,
+        10_000.0,
+    )?;
     let loop_ = LoopConfig {
         rate_hz,
-        max_dt_periods: opt_in(ctx, "loop.max_dt_periods", l.max_dt_periods.as_ref(), 2.0, 1.0, 100.0)?,
-        baseline_s: opt_in(ctx, "loop.baseline_s", l.baseline_s.as_ref(), 1.0, 0.0, 60.0)?,
-        status_interval_s: opt_in(ctx, "loop.status_interval_s", l.status_interval_s.as_ref(), 2.0, 0.1, 3600.0)?,
+        max_dt_periods: opt_in(
+            ctx,
+            "loop.max_dt_periods",
+            l.max_dt_periods.as_ref(),
+            2.0,
+            1.0,
+            100.0,
+        )?,
+        baseline_s: opt_in(
+            ctx,
+            "loop.baseline_s",
+            l.baseline_s.as_ref(),
+            1.0,
+            0.0,
+            60.0,
+        )?,
+        status_interval_s: opt_in(
+            ctx,
+            "loop.status_interval_s",
+            l.status_interval_s.as_ref(),
+            2.0,
+            0.1,
+            3600.0,
+        )?,
     };
 
     let k = &raw.link;
     let bind = match &k.bind {
         None => SocketAddr::from(([127, 0, 0, 1], 47800)),
         Some(b) => b.get_ref().parse().map_err(|e| {
-            ctx.at("link.bind", b.span(), format!("not an address:port ({e}), e.g. \"127.0.0.1:47800\""))
+            ctx.at(
+                "link.bind",
+                b.span(),
+                format!("not an address:port ({e}), e.g. \"127.0.0.1:47800\""),
+            )
         })?,
     };
-    let key_file = k.key_file.as_ref().map(|p| PathBuf::from(p.get_ref())).filter(|p| !p.as_os_str().is_empty());
-    let telemetry_rate_hz = opt_in(ctx, "link.telemetry_rate_hz", k.telemetry_rate_hz.as_ref(), 50.0, 0.1, rate_hz)?;
-    let link = LinkConfig { bind, key_file, create_key_if_missing: k.create_key_if_missing.unwrap_or(true), telemetry_rate_hz };
+    let key_file = k
+        .key_file
+        .as_ref()
+        .map(|p| PathBuf::from(p.get_ref()))
+        .filter(|p| !p.as_os_str().is_empty());
+    let telemetry_rate_hz = opt_in(
+        ctx,
+        "link.telemetry_rate_hz",
+        k.telemetry_rate_hz.as_ref(),
+        50.0,
+        0.1,
+        rate_hz,
+    )?;
+    let link = LinkConfig {
+        bind,
+        key_file,
+        create_key_if_missing: k.create_key_if_missing.unwrap_or(true),
+        telemetry_rate_hz,
+    };
 
     let w = &raw.watchdog;
-    let stale_ms = opt_in(ctx, "watchdog.stale_ms", w.stale_ms.as_ref(), 100.0, 1.0, 10_000.0)?;
-    let lost_ms = opt_in(ctx, "watchdog.lost_ms", w.lost_ms.as_ref(), 500.0, 1.0, 60_000.0)?;
+    let stale_ms = opt_in(
+        ctx,
+        "watchdog.stale_ms",
+        w.stale_ms.as_ref(),
+        100.0,
+        1.0,
+        10_000.0,
+    )?;
+    let lost_ms = opt_in(
+        ctx,
+        "watchdog.lost_ms",
+        w.lost_ms.as_ref(),
+        500.0,
+        1.0,
+        60_000.0,
+    )?;
     if lost_ms <= stale_ms {
         let span = w.lost_ms.as_ref().map_or(0..0, Spanned::span);
-        return Err(ctx.at("watchdog.lost_ms", span, format!("must be greater than stale_ms ({stale_ms})")));
+        return Err(ctx.at(
+            "watchdog.lost_ms",
+            span,
+            format!("must be greater than stale_ms ({stale_ms})"),
+        ));
     }
     let watchdog = WatchdogConfig { stale_ms, lost_ms };
 
@@ -444,77 +592,242 @@ fn validate(
         Some(a) => match a.get_ref().as_str() {
             "hold" => EstopAction::Hold,
             "vent" => EstopAction::Vent,
-            other => return Err(ctx.at("safety.estop_action", a.span(), format!("must be \"hold\" or \"vent\", got \"{other}\""))),
+            other => {
+                return Err(ctx.at(
+                    "safety.estop_action",
+                    a.span(),
+                    format!("must be \"hold\" or \"vent\", got \"{other}\""),
+                ));
+            }
         },
     };
-    let sensor_dropout_ticks =
-        opt_int(ctx, "safety.sensor_dropout_ticks", s.sensor_dropout_ticks.as_ref(), 25, 1, 100_000)? as u32;
-    let safety = SafetyConfig { estop_action, sensor_dropout_ticks };
+    let sensor_dropout_ticks = opt_int(
+        ctx,
+        "safety.sensor_dropout_ticks",
+        s.sensor_dropout_ticks.as_ref(),
+        25,
+        1,
+        100_000,
+    )? as u32;
+    let safety = SafetyConfig {
+        estop_action,
+        sensor_dropout_ticks,
+    };
 
     let p = &raw.plant;
     let e = &p.emulated;
     let emulated = EmulatedConfig {
         seed: opt_int(ctx, "plant.emulated.seed", e.seed.as_ref(), 1, 0, i64::MAX)? as u64,
-        valve_time_constant_s: opt_in(ctx, "plant.emulated.valve_time_constant_s", e.valve_time_constant_s.as_ref(), 0.05, 1e-4, 10.0)?,
-        valve_flow_limit_kpa_per_s: opt_in(ctx, "plant.emulated.valve_flow_limit_kpa_per_s", e.valve_flow_limit_kpa_per_s.as_ref(), 2000.0, 1.0, 1e6)?,
-        actuator_time_constant_s: opt_in(ctx, "plant.emulated.actuator_time_constant_s", e.actuator_time_constant_s.as_ref(), 0.15, 1e-4, 10.0)?,
-        stroke_gain_error: opt_in(ctx, "plant.emulated.stroke_gain_error", e.stroke_gain_error.as_ref(), 0.05, -0.5, 0.5)?,
-        pressure_noise_kpa: opt_in(ctx, "plant.emulated.pressure_noise_kpa", e.pressure_noise_kpa.as_ref(), 0.5, 0.0, 100.0)?,
-        length_noise_m: opt_in(ctx, "plant.emulated.length_noise_m", e.length_noise_m.as_ref(), 0.0002, 0.0, 0.01)?,
+        valve_time_constant_s: opt_in(
+            ctx,
+            "plant.emulated.valve_time_constant_s",
+            e.valve_time_constant_s.as_ref(),
+            0.05,
+            1e-4,
+            10.0,
+        )?,
+        valve_flow_limit_kpa_per_s: opt_in(
+            ctx,
+            "plant.emulated.valve_flow_limit_kpa_per_s",
+            e.valve_flow_limit_kpa_per_s.as_ref(),
+            2000.0,
+            1.0,
+            1e6,
+        )?,
+        actuator_time_constant_s: opt_in(
+            ctx,
+            "plant.emulated.actuator_time_constant_s",
+            e.actuator_time_constant_s.as_ref(),
+            0.15,
+            1e-4,
+            10.0,
+        )?,
+        stroke_gain_error: opt_in(
+            ctx,
+            "plant.emulated.stroke_gain_error",
+            e.stroke_gain_error.as_ref(),
+            0.05,
+            -0.5,
+            0.5,
+        )?,
+        pressure_noise_kpa: opt_in(
+            ctx,
+            "plant.emulated.pressure_noise_kpa",
+            e.pressure_noise_kpa.as_ref(),
+            0.5,
+            0.0,
+            100.0,
+        )?,
+        length_noise_m: opt_in(
+            ctx,
+            "plant.emulated.length_noise_m",
+            e.length_noise_m.as_ref(),
+            0.0002,
+            0.0,
+            0.01,
+        )?,
     };
     let plant = match &p.kind {
         None => PlantConfig::Emulated(emulated),
         Some(kind) => match kind.get_ref().as_str() {
             "emulated" => PlantConfig::Emulated(emulated),
             "socketcan" => PlantConfig::SocketCan,
-            other => return Err(ctx.at("plant.kind", kind.span(), format!("must be \"emulated\" or \"socketcan\", got \"{other}\""))),
+            other => {
+                return Err(ctx.at(
+                    "plant.kind",
+                    kind.span(),
+                    format!("must be \"emulated\" or \"socketcan\", got \"{other}\""),
+                ));
+            }
         },
     };
 
     let c = &raw.controller;
     let controller = ControllerGains {
-        kp_per_m: opt_in(ctx, "controller.kp_per_m", c.kp_per_m.as_ref(), 20.0, 0.0, 1e5)?,
-        ki_per_m_s: opt_in(ctx, "controller.ki_per_m_s", c.ki_per_m_s.as_ref(), 40.0, 0.0, 1e6)?,
-        integral_limit: opt_in(ctx, "controller.integral_limit", c.integral_limit.as_ref(), 0.3, 0.0, 1.0)?,
+        kp_per_m: opt_in(
+            ctx,
+            "controller.kp_per_m",
+            c.kp_per_m.as_ref(),
+            20.0,
+            0.0,
+            1e5,
+        )?,
+        ki_per_m_s: opt_in(
+            ctx,
+            "controller.ki_per_m_s",
+            c.ki_per_m_s.as_ref(),
+            40.0,
+            0.0,
+            1e6,
+        )?,
+        integral_limit: opt_in(
+            ctx,
+            "controller.integral_limit",
+            c.integral_limit.as_ref(),
+            0.3,
+            0.0,
+            1.0,
+        )?,
     };
 
     let sy = &raw.synergy;
-    let alpha_min = opt_in(ctx, "synergy.alpha.min", sy.alpha.min.as_ref(), 0.0, 0.0, 100.0)?;
-    let alpha_max = opt_in(ctx, "synergy.alpha.max", sy.alpha.max.as_ref(), 2.0, 0.0, 100.0)?;
+    let alpha_min = opt_in(
+        ctx,
+        "synergy.alpha.min",
+        sy.alpha.min.as_ref(),
+        0.0,
+        0.0,
+        synergy::ALPHA_MAX,
+    )?;
+    let alpha_max = opt_in(
+        ctx,
+        "synergy.alpha.max",
+        sy.alpha.max.as_ref(),
+        5.0,
+        0.0,
+        synergy::ALPHA_MAX,
+    )?;
     if alpha_max < alpha_min {
         let span = sy.alpha.max.as_ref().map_or(0..0, Spanned::span);
-        return Err(ctx.at("synergy.alpha.max", span, format!("must be >= synergy.alpha.min ({alpha_min})")));
+        return Err(ctx.at(
+            "synergy.alpha.max",
+            span,
+            format!("must be >= synergy.alpha.min ({alpha_min})"),
+        ));
     }
-    let alpha_step = opt_in(ctx, "synergy.alpha.step", sy.alpha.step.as_ref(), 0.1, 1e-6, 100.0)?;
+    let alpha_step = opt_in(
+        ctx,
+        "synergy.alpha.step",
+        sy.alpha.step.as_ref(),
+        0.5,
+        1e-6,
+        synergy::ALPHA_MAX,
+    )?;
     let caps = &sy.speed_caps;
-    let raw_caps = [&caps.direct, &caps.wrap_and_pull, &caps.curling_reach, &caps.corralling_sweep, &caps.tuned_sweep];
-    let mut speed_caps = [SpeedCap { curvature_rate_per_m_s: 2.0, length_rate_m_s: 0.05 }; 5];
+    let raw_caps = [
+        &caps.direct,
+        &caps.wrap_and_pull,
+        &caps.curling_reach,
+        &caps.corralling_sweep,
+        &caps.tuned_sweep,
+    ];
+    let mut speed_caps = [SpeedCap {
+        curvature_rate_per_m_s: 2.0,
+        length_rate_m_s: 0.05,
+    }; 5];
     for (i, rc) in raw_caps.iter().enumerate() {
         if let Some(rc) = rc {
             let key = |f: &str| format!("synergy.speed_caps.{}.{f}", MODE_KEYS[i]);
             speed_caps[i] = SpeedCap {
-                curvature_rate_per_m_s: opt_in(ctx, &key("curvature_rate_per_m_s"), rc.curvature_rate_per_m_s.as_ref(), 2.0, 0.0, 1000.0)?,
-                length_rate_m_s: opt_in(ctx, &key("length_rate_m_s"), rc.length_rate_m_s.as_ref(), 0.05, 0.0, 10.0)?,
+                curvature_rate_per_m_s: opt_in(
+                    ctx,
+                    &key("curvature_rate_per_m_s"),
+                    rc.curvature_rate_per_m_s.as_ref(),
+                    2.0,
+                    0.0,
+                    1000.0,
+                )?,
+                length_rate_m_s: opt_in(
+                    ctx,
+                    &key("length_rate_m_s"),
+                    rc.length_rate_m_s.as_ref(),
+                    0.05,
+                    0.0,
+                    10.0,
+                )?,
             };
         }
     }
-    let synergy = SynergyConfig { alpha_min, alpha_max, alpha_step, speed_caps };
+    let synergy = SynergyConfig {
+        alpha_min,
+        alpha_max,
+        alpha_step,
+        speed_caps,
+    };
 
     let g = &raw.log;
     let log = LogConfig {
         enabled: g.enabled.unwrap_or(true),
-        dir: g.dir.as_ref().map_or_else(|| PathBuf::from("logs"), |d| PathBuf::from(d.get_ref())),
-        channel_capacity: opt_int(ctx, "log.channel_capacity", g.channel_capacity.as_ref(), 8192, 16, 1 << 24)? as usize,
-        scene_rate_hz: opt_in(ctx, "log.scene_rate_hz", g.scene_rate_hz.as_ref(), 30.0, 0.1, rate_hz)?,
+        dir: g
+            .dir
+            .as_ref()
+            .map_or_else(|| PathBuf::from("logs"), |d| PathBuf::from(d.get_ref())),
+        channel_capacity: opt_int(
+            ctx,
+            "log.channel_capacity",
+            g.channel_capacity.as_ref(),
+            8192,
+            16,
+            1 << 24,
+        )? as usize,
+        scene_rate_hz: opt_in(
+            ctx,
+            "log.scene_rate_hz",
+            g.scene_rate_hz.as_ref(),
+            30.0,
+            0.1,
+            rate_hz,
+        )?,
     };
 
     let r = &raw.realtime;
-    let prio = opt_int(ctx, "realtime.sched_fifo_priority", r.sched_fifo_priority.as_ref(), 0, 0, 99)? as i32;
+    let prio = opt_int(
+        ctx,
+        "realtime.sched_fifo_priority",
+        r.sched_fifo_priority.as_ref(),
+        0,
+        0,
+        99,
+    )? as i32;
     let mut cpu_affinity = Vec::new();
     if let Some(list) = &r.cpu_affinity {
         for &cpu in list.get_ref() {
             if !(0..1024).contains(&cpu) {
-                return Err(ctx.at("realtime.cpu_affinity", list.span(), format!("CPU {cpu} is not within 0..1024")));
+                return Err(ctx.at(
+                    "realtime.cpu_affinity",
+                    list.span(),
+                    format!("CPU {cpu} is not within 0..1024"),
+                ));
             }
             cpu_affinity.push(cpu as usize);
         }
@@ -525,7 +838,20 @@ fn validate(
         mlockall: r.mlockall.unwrap_or(false),
     };
 
-    Ok(RcsConfig { source, arm_source, arm, loop_, link, watchdog, safety, plant, controller, synergy, log, realtime })
+    Ok(RcsConfig {
+        source,
+        arm_source,
+        arm,
+        loop_,
+        link,
+        watchdog,
+        safety,
+        plant,
+        controller,
+        synergy,
+        log,
+        realtime,
+    })
 }
 
 #[cfg(test)]
@@ -608,9 +934,15 @@ mod tests {
         let e = rcs_err("[plant]\nkind = \"warp\"\n");
         assert_eq!((e.key(), e.line()), (Some("plant.kind"), Some(3)));
         let e = rcs_err("[synergy.speed_caps.wrap_and_pull]\nlength_rate_m_s = -1\n");
-        assert_eq!(e.key(), Some("synergy.speed_caps.wrap_and_pull.length_rate_m_s"));
+        assert_eq!(
+            e.key(),
+            Some("synergy.speed_caps.wrap_and_pull.length_rate_m_s")
+        );
         let e = rcs_err("[realtime]\nsched_fifo_priority = 120\n");
-        assert_eq!((e.key(), e.line()), (Some("realtime.sched_fifo_priority"), Some(3)));
+        assert_eq!(
+            (e.key(), e.line()),
+            (Some("realtime.sched_fifo_priority"), Some(3))
+        );
     }
 
     #[test]

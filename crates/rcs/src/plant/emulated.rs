@@ -51,7 +51,8 @@ impl EmulatedPlant {
         let mut actuators = Vec::with_capacity(arm.actuator_count());
         for s in &arm.sections {
             let r = s.geometry.length_limits();
-            let stroke = (r.max_m - r.min_m) / s.full_stroke_pressure_kpa * (1.0 + params.stroke_gain_error);
+            let stroke =
+                (r.max_m - r.min_m) / s.full_stroke_pressure_kpa * (1.0 + params.stroke_gain_error);
             for _ in 0..3 {
                 actuators.push(Actuator {
                     length_min_m: r.min_m,
@@ -63,7 +64,13 @@ impl EmulatedPlant {
                 });
             }
         }
-        Self { params, supply_pressure_kpa: arm.supply_pressure_kpa, actuators, rng: SplitMix64::new(params.seed), time_s: 0.0 }
+        Self {
+            params,
+            supply_pressure_kpa: arm.supply_pressure_kpa,
+            actuators,
+            rng: SplitMix64::new(params.seed),
+            time_s: 0.0,
+        }
     }
 
     /// True (noise-free) actuator lengths (m), for tests and the emulator's own checks.
@@ -161,7 +168,9 @@ mod tests {
 
     fn plant(seed: u64) -> (RcsConfig, EmulatedPlant) {
         let c = RcsConfig::builtin().expect("valid");
-        let PlantConfig::Emulated(mut e) = c.plant else { panic!("emulated") };
+        let PlantConfig::Emulated(mut e) = c.plant else {
+            panic!("emulated")
+        };
         e.seed = seed;
         let p = EmulatedPlant::new(&c.arm, e);
         (c, p)

@@ -38,7 +38,14 @@ impl<P: Plant> FaultyPlant<P> {
     /// Wraps `inner`.
     pub fn new(inner: P, plan: FaultPlan, seed: u64) -> Self {
         let n = inner.actuator_count();
-        Self { inner, plan, rng: SplitMix64::new(seed), time_s: 0.0, held: vec![0.0; n], passed: vec![0.0; n] }
+        Self {
+            inner,
+            plan,
+            rng: SplitMix64::new(seed),
+            time_s: 0.0,
+            held: vec![0.0; n],
+            passed: vec![0.0; n],
+        }
     }
 
     /// The wrapped plant.
@@ -76,8 +83,12 @@ impl<P: Plant> Plant for FaultyPlant<P> {
 
     fn read(&mut self, out: &mut [Reading]) -> Result<(), PlantFault> {
         self.inner.read(out)?;
-        let in_window = self.plan.dropout_window_s.is_some_and(|(a, b)| self.time_s >= a && self.time_s < b);
-        let random = self.plan.dropout_probability > 0.0 && self.rng.uniform() < self.plan.dropout_probability;
+        let in_window = self
+            .plan
+            .dropout_window_s
+            .is_some_and(|(a, b)| self.time_s >= a && self.time_s < b);
+        let random = self.plan.dropout_probability > 0.0
+            && self.rng.uniform() < self.plan.dropout_probability;
         if in_window || random {
             out.fill(Reading::MISSING);
             return Ok(());
@@ -110,13 +121,19 @@ mod tests {
 
     fn base() -> EmulatedPlant {
         let c = RcsConfig::builtin().expect("valid");
-        let PlantConfig::Emulated(e) = c.plant else { panic!("emulated") };
+        let PlantConfig::Emulated(e) = c.plant else {
+            panic!("emulated")
+        };
         EmulatedPlant::new(&c.arm, e)
     }
 
     #[test]
     fn stuck_valve_ignores_commands() {
-        let plan = FaultPlan { stuck_valves: vec![4], stuck_after_s: 0.0, ..FaultPlan::default() };
+        let plan = FaultPlan {
+            stuck_valves: vec![4],
+            stuck_after_s: 0.0,
+            ..FaultPlan::default()
+        };
         let mut p = FaultyPlant::new(base(), plan, 1);
         p.write_valves(&[1.0; 9]).expect("write");
         p.advance(2.0);

@@ -23,7 +23,10 @@ pub struct Reading {
 
 impl Reading {
     /// A reading with no data.
-    pub const MISSING: Self = Self { pressure_kpa: f64::NAN, length_m: f64::NAN };
+    pub const MISSING: Self = Self {
+        pressure_kpa: f64::NAN,
+        length_m: f64::NAN,
+    };
 
     /// `true` if both values are finite.
     #[must_use]

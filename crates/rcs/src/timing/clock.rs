@@ -49,10 +49,17 @@ pub struct MonotonicClock;
 
 impl Clock for MonotonicClock {
     fn now(&self) -> Timestamp {
-        let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
         // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
         unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-        Timestamp((ts.tv_sec as u64).saturating_mul(1_000_000_000).saturating_add(ts.tv_nsec as u64))
+        Timestamp(
+            (ts.tv_sec as u64)
+                .saturating_mul(1_000_000_000)
+                .saturating_add(ts.tv_nsec as u64),
+        )
     }
 
     fn sleep_until(&self, t: Timestamp) {
@@ -62,7 +69,14 @@ impl Clock for MonotonicClock {
         };
         loop {
             // SAFETY: `ts` is a valid timespec; the remainder pointer may be null with TIMER_ABSTIME.
-            let rc = unsafe { libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, core::ptr::null_mut()) };
+            let rc = unsafe {
+                libc::clock_nanosleep(
+                    libc::CLOCK_MONOTONIC,
+                    libc::TIMER_ABSTIME,
+                    &ts,
+                    core::ptr::null_mut(),
+                )
+            };
             if rc != libc::EINTR {
                 break;
             }
@@ -83,7 +97,10 @@ impl MockClock {
     /// A mock clock at `start_ns`.
     #[must_use]
     pub fn new(start_ns: u64) -> Self {
-        Self { now: Cell::new(start_ns), ..Self::default() }
+        Self {
+            now: Cell::new(start_ns),
+            ..Self::default()
+        }
     }
 
     /// Moves time forward by `ns`.

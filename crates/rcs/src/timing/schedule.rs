@@ -46,7 +46,13 @@ impl Scheduler {
     pub fn new(start: Timestamp, period_ns: u64, max_dt_periods: f64) -> Self {
         let period_ns = period_ns.max(1);
         let max_dt_ns = (period_ns as f64 * max_dt_periods.max(1.0)) as u64;
-        Self { period_ns, max_dt_ns, next: start.plus_nanos(period_ns), last_wake: None, overruns: 0 }
+        Self {
+            period_ns,
+            max_dt_ns,
+            next: start.plus_nanos(period_ns),
+            last_wake: None,
+            overruns: 0,
+        }
     }
 
     /// The period (ns).
@@ -75,9 +81,17 @@ impl Scheduler {
         let missed = late / self.period_ns;
         self.overruns += missed;
         self.next = deadline.plus_nanos((missed + 1).saturating_mul(self.period_ns));
-        let period_ns = self.last_wake.map_or(self.period_ns, |w| now.as_nanos().saturating_sub(w.as_nanos()));
+        let period_ns = self.last_wake.map_or(self.period_ns, |w| {
+            now.as_nanos().saturating_sub(w.as_nanos())
+        });
         self.last_wake = Some(now);
-        TickTiming { deadline, wake_latency_ns: late, period_ns, missed, dt_ns: period_ns.min(self.max_dt_ns) }
+        TickTiming {
+            deadline,
+            wake_latency_ns: late,
+            period_ns,
+            missed,
+            dt_ns: period_ns.min(self.max_dt_ns),
+        }
     }
 }
 
@@ -97,7 +111,11 @@ mod tests {
         for k in 1..=1000u64 {
             c.sleep_until(s.deadline());
             let t = s.on_wake(c.now());
-            assert_eq!(t.deadline.as_nanos(), 1_000 + k * P, "deadlines are absolute");
+            assert_eq!(
+                t.deadline.as_nanos(),
+                1_000 + k * P,
+                "deadlines are absolute"
+            );
             assert_eq!(t.wake_latency_ns, 300_000);
             assert_eq!(t.missed, 0);
         }

@@ -29,7 +29,12 @@ impl Histogram {
     /// An empty histogram (allocates its bins once, here).
     #[must_use]
     pub fn new() -> Self {
-        Self { bins: Box::new([0; BINS]), count: 0, max_us: 0, sum_us: 0 }
+        Self {
+            bins: Box::new([0; BINS]),
+            count: 0,
+            max_us: 0,
+            sum_us: 0,
+        }
     }
 
     fn bin(us: u64) -> usize {
@@ -42,7 +47,11 @@ impl Histogram {
 
     /// Lower edge (µs) of bin `i`.
     fn bin_floor_us(i: usize) -> u64 {
-        if i < FINE_LIMIT_US as usize { i as u64 } else { FINE_LIMIT_US + (i as u64 - FINE_LIMIT_US) * COARSE_US }
+        if i < FINE_LIMIT_US as usize {
+            i as u64
+        } else {
+            FINE_LIMIT_US + (i as u64 - FINE_LIMIT_US) * COARSE_US
+        }
     }
 
     /// Records a duration in nanoseconds.
@@ -70,7 +79,11 @@ impl Histogram {
     /// Mean (µs).
     #[must_use]
     pub fn mean_us(&self) -> f64 {
-        if self.count == 0 { 0.0 } else { self.sum_us as f64 / self.count as f64 }
+        if self.count == 0 {
+            0.0
+        } else {
+            self.sum_us as f64 / self.count as f64
+        }
     }
 
     /// The `q` quantile (0..=1) in µs: the lower edge of the bin holding it (exact to
@@ -164,7 +177,12 @@ impl LoopStats {
         self.run_work.record_ns(work_ns);
     }
 
-    fn snap(period: &Histogram, wake: &Histogram, work: &Histogram, overruns: u64) -> StatsSnapshot {
+    fn snap(
+        period: &Histogram,
+        wake: &Histogram,
+        work: &Histogram,
+        overruns: u64,
+    ) -> StatsSnapshot {
         let mean = period.mean_us();
         StatsSnapshot {
             ticks: period.count(),
@@ -201,13 +219,22 @@ impl LoopStats {
     /// The last closed window, or the open one if none was closed yet.
     #[must_use]
     pub fn last_window(&self) -> StatsSnapshot {
-        if self.last_window.ticks == 0 { self.window() } else { self.last_window }
+        if self.last_window.ticks == 0 {
+            self.window()
+        } else {
+            self.last_window
+        }
     }
 
     /// The whole run.
     #[must_use]
     pub fn run(&self) -> StatsSnapshot {
-        Self::snap(&self.run_period, &self.run_wake, &self.run_work, self.run_overruns)
+        Self::snap(
+            &self.run_period,
+            &self.run_wake,
+            &self.run_work,
+            self.run_overruns,
+        )
     }
 }
 

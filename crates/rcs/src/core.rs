@@ -1,0 +1,315 @@
+//! The control path of one tick, with time and inputs passed in: no clock, no socket, no
+//! file. The loop ([`crate::run`]) feeds it; tests drive it with simulated time.
+//!
+//! Per tick ([`Core::tick`]):
+//! 1. the plant is advanced by the real elapsed time (the emulator integrates; hardware
+//!    ignores it) and read; the measured shape follows from the sensed lengths;
+//! 2. sensor dropout longer than `safety.sensor_dropout_ticks` or a plant-reported fault
+//!    counts as a plant fault;
+//! 3. the [`Safety`] state machine decides: move, hold or vent (and resynchronises the
+//!    shape setpoint to the measured shape when arming);
+//! 4. when moving, the synergy [`Engine`] steps the shape setpoint with the newest
+//!    command, its dt bounded by the scheduler, its speeds clamped to the configured caps;
+//! 5. the setpoint is clamped to feasible, turned into actuator lengths, and the
+//!    [`Controller`] computes valve commands (or all zero when venting), written to the
+//!    plant.
+//!
+//! Nothing here allocates after [`Core::new`].
+
+use link::Command;
+use octarm_kin::{PlanarShape, SectionGeometry};
+use synergy::{AlphaRange, Engine, Input, ModeId, SectionSet, Speeds, StepReport};
+
+use crate::config::{RcsConfig, SpeedCap};
+use crate::control::{Controller, measured_shapes, shapes_to_setpoints};
+use crate::plant::{Plant, PlantFault, Reading};
+use crate::state::{Decision, Fault, Motion, OperatorFlags, Safety, State};
+use crate::timing::Timestamp;
+
+/// What one tick did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickOutcome {
+    /// The state machine's decision.
+    pub decision: Decision,
+    /// The synergy's report, when it ran.
+    pub report: Option<StepReport>,
+    /// The plant refused a write or read this tick.
+    pub plant_error: Option<PlantFault>,
+}
+
+/// The settings in force after clamping the operator's request to the RCS's limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InForce {
+    /// The synergy input (stick, masks, alpha, speeds) without dt.
+    pub input: Input,
+}
+
+/// The control path and its state.
+#[derive(Debug)]
+pub struct Core<P> {
+    geometry: Vec<SectionGeometry>,
+    speed_caps: [SpeedCap; 5],
+    alpha: AlphaRange,
+    dropout_limit: u32,
+    plant: P,
+    safety: Safety,
+    engine: Engine,
+    controller: Controller,
+    setpoint: Vec<PlanarShape>,
+    measured: Vec<PlanarShape>,
+    length_setpoints_m: Vec<f64>,
+    readings: Vec<Reading>,
+    valves: Vec<f64>,
+    command: Option<Command>,
+    input: Input,
+    dropout_ticks: u32,
+}
+
+/// Why a [`Core`] could not be built.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum CoreError {
+    /// The plant has a different number of actuators than the arm (3 per section).
+    #[error("plant has {plant} actuators, the arm needs {arm}")]
+    ActuatorCount {
+        /// The plant's count.
+        plant: usize,
+        /// The arm's.
+        arm: usize,
+    },
+    /// The alpha range is not valid for the synergy crate.
+    #[error("alpha range refused by the synergy crate")]
+    AlphaRange,
+}
+
+impl<P: Plant> Core<P> {
+    /// A core for `config`'s arm over `plant`, in state Idle with the shape setpoint at
+    /// the arm's rest shape (read from the plant).
+    pub fn new(config: &RcsConfig, mut plant: P) -> Result<Self, CoreError> {
+        let arm = &config.arm;
+        let n = arm.section_count();
+        if plant.actuator_count() != arm.actuator_count() {
+            return Err(CoreError::ActuatorCount {
+                plant: plant.actuator_count(),
+                arm: arm.actuator_count(),
+            });
+        }
+        let s = &config.synergy;
+        let alpha = AlphaRange::new(s.alpha_min, s.alpha_max, s.alpha_step)
+            .map_err(|_| CoreError::AlphaRange)?;
+        let geometry = arm.geometries();
+        let mut readings = vec![Reading::MISSING; 3 * n];
+        let _ = plant.read(&mut readings);
+        let mut measured: Vec<PlanarShape> = geometry
+            .iter()
+            .map(|g| PlanarShape::straight(g.length_limits().min_m))
+            .collect();
+        measured_shapes(&geometry, &readings, &mut measured);
+        let mut setpoint = measured.clone();
+        let mut length_setpoints_m = vec![0.0; 3 * n];
+        shapes_to_setpoints(&geometry, &mut setpoint, &mut length_setpoints_m);
+        Ok(Self {
+            speed_caps: s.speed_caps,
+            alpha,
+            dropout_limit: config.safety.sensor_dropout_ticks,
+            plant,
+            safety: Safety::new(config.watchdog, config.safety.estop_action),
+            engine: Engine::new(),
+            controller: Controller::new(arm, config.controller),
+            setpoint,
+            measured,
+            length_setpoints_m,
+            readings,
+            valves: vec![0.0; 3 * n],
+            command: None,
+            input: Input::new(ModeId::Direct, n),
+            dropout_ticks: 0,
+            geometry,
+        })
+    }
+
+    /// One tick at `now`. `plant_dt_s`: real time since the previous tick (the emulator
+    /// integrates over it); `control_dt_s`: the bounded dt for synergy and integrators;
+    /// `command`: the newest authentic command drained this tick, if any.
+    pub fn tick(
+        &mut self,
+        now: Timestamp,
+        plant_dt_s: f64,
+        control_dt_s: f64,
+        command: Option<&Command>,
+    ) -> TickOutcome {
+        let mut plant_error = None;
+        self.plant.advance(plant_dt_s);
+        if let Err(e) = self.plant.read(&mut self.readings) {
+            plant_error = Some(e);
+            self.readings.fill(Reading::MISSING);
+        }
+        if self.readings.iter().all(Reading::is_valid) {
+            self.dropout_ticks = 0;
+        } else {
+            self.dropout_ticks = self.dropout_ticks.saturating_add(1);
+        }
+        measured_shapes(&self.geometry, &self.readings, &mut self.measured);
+
+        let plant_fault = self.plant.fault().or(plant_error).or_else(|| {
+            (self.dropout_ticks >= self.dropout_limit).then_some(PlantFault::SensorDropout)
+        });
+        if let Some(c) = command {
+            self.command = Some(*c);
+            self.input = self.input_from(c);
+        }
+        let flags = command.map(|c| OperatorFlags {
+            enable: c.flags.enable,
+            estop: c.flags.estop,
+            rearm: c.flags.rearm,
+        });
+        let decision = self.safety.step(now, flags, plant_fault);
+        if decision.resync {
+            self.setpoint.copy_from_slice(&self.measured);
+            self.engine.reset();
+            self.controller.reset();
+        }
+
+        let mut report = None;
+        if decision.motion == Motion::Move {
+            let mut input = self.input;
+            input.dt_s = control_dt_s;
+            // Cannot fail: geometry and shapes have the same, valid length.
+            report = self
+                .engine
+                .step(&self.geometry, &mut self.setpoint, &input)
+                .ok();
+        }
+        shapes_to_setpoints(
+            &self.geometry,
+            &mut self.setpoint,
+            &mut self.length_setpoints_m,
+        );
+        if decision.motion == Motion::Vent {
+            self.valves.fill(0.0);
+            self.controller.reset();
+        } else {
+            self.controller.update(
+                &self.length_setpoints_m,
+                &self.readings,
+                control_dt_s,
+                &mut self.valves,
+            );
+        }
+        if let Err(e) = self.plant.write_valves(&self.valves) {
+            plant_error = plant_error.or(Some(e));
+        }
+        TickOutcome {
+            decision,
+            report,
+            plant_error,
+        }
+    }
+
+    /// The operator's request clamped to the RCS's limits.
+    fn input_from(&self, c: &Command) -> Input {
+        let n = self.geometry.len();
+        let mode = ModeId::from_index(c.mode.code()).unwrap_or(ModeId::Direct);
+        let cap = self.speed_caps[usize::from(mode.index())];
+        let req = |v: f32| {
+            if v.is_finite() && v > 0.0 {
+                f64::from(v)
+            } else {
+                0.0
+            }
+        };
+        Input {
+            stick_x: f64::from(c.stick_x),
+            stick_y: f64::from(c.stick_y),
+            dt_s: 0.0,
+            mode,
+            active: SectionSet(c.active_sections).within(n),
+            tuned: SectionSet(c.tuned_sections).within(n),
+            alpha: self.alpha.clamp(f64::from(c.alpha)),
+            wrapping: SectionSet(c.wrapping_sections).within(n),
+            direct_section: c.direct_section,
+            speeds: Speeds {
+                curvature_rate_per_m_s: req(c.max_curvature_rate_per_m_s)
+                    .min(cap.curvature_rate_per_m_s),
+                length_rate_m_s: req(c.max_length_rate_m_s).min(cap.length_rate_m_s),
+            },
+        }
+    }
+
+    /// State.
+    #[must_use]
+    pub fn state(&self) -> State {
+        self.safety.state()
+    }
+
+    /// Fault.
+    #[must_use]
+    pub fn fault(&self) -> Fault {
+        self.safety.fault()
+    }
+
+    /// The shape setpoint (feasible), base first.
+    #[must_use]
+    pub fn setpoint(&self) -> &[PlanarShape] {
+        &self.setpoint
+    }
+
+    /// The measured shape, base first.
+    #[must_use]
+    pub fn measured(&self) -> &[PlanarShape] {
+        &self.measured
+    }
+
+    /// Actuator length setpoints (m).
+    #[must_use]
+    pub fn length_setpoints_m(&self) -> &[f64] {
+        &self.length_setpoints_m
+    }
+
+    /// The latest sensor readings.
+    #[must_use]
+    pub fn readings(&self) -> &[Reading] {
+        &self.readings
+    }
+
+    /// The latest valve commands.
+    #[must_use]
+    pub fn valves(&self) -> &[f64] {
+        &self.valves
+    }
+
+    /// The newest applied command.
+    #[must_use]
+    pub fn command(&self) -> Option<&Command> {
+        self.command.as_ref()
+    }
+
+    /// The synergy input in force (clamped).
+    #[must_use]
+    pub fn input(&self) -> &Input {
+        &self.input
+    }
+
+    /// Section geometries.
+    #[must_use]
+    pub fn geometry(&self) -> &[SectionGeometry] {
+        &self.geometry
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &P {
+        &self.plant
+    }
+
+    /// The plant, mutably (for shutdown).
+    pub fn plant_mut(&mut self) -> &mut P {
+        &mut self.plant
+    }
+
+    /// Forces the shape setpoint (tests and scripted set-points); it is clamped to
+    /// feasible on the next tick.
+    pub fn set_setpoint(&mut self, shapes: &[PlanarShape]) {
+        for (d, s) in self.setpoint.iter_mut().zip(shapes) {
+            *d = *s;
+        }
+    }
+}

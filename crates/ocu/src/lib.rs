@@ -23,7 +23,12 @@
 //! and inputs as arguments, so they are tested without devices, sockets or clocks.
 
 pub mod config;
+pub mod display;
+pub mod gamepad;
 pub mod input;
+pub mod keyboard;
+pub mod link_client;
+pub mod log;
 pub mod mapping;
 pub mod operator;
 pub mod script;

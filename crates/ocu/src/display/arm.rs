@@ -1,0 +1,145 @@
+//! The arm panel: the planar backbone from telemetry, drawn on a ratatui canvas.
+//!
+//! The canvas shows the arm's bend plane with the base at the origin, the backbone leaving
+//! it along +z (up on the screen) and +x (right bends, positive curvature) to the right.
+//! Points come from octarm-kin's forward kinematics ([`octarm_kin::forward::backbone_point`]).
+
+use link::SectionTelemetry;
+use octarm_kin::PlanarShape;
+use octarm_kin::forward::{backbone_point, total_length_m};
+use ratatui::Frame;
+use ratatui::layout::Rect;
+use ratatui::style::{Color, Style};
+use ratatui::symbols::Marker;
+use ratatui::text::Span;
+use ratatui::widgets::canvas::{Canvas, Line as CanvasLine};
+use ratatui::widgets::{Block, Borders, Paragraph};
+
+use super::{SECTION_COLOURS, Snapshot};
+
+/// Points sampled per section.
+pub const POINTS_PER_SECTION: usize = 12;
+
+/// The planar shapes in telemetry (non-finite or negative lengths read as zero).
+#[must_use]
+pub fn shapes_from_telemetry(sections: &[SectionTelemetry]) -> Vec<PlanarShape> {
+    sections
+        .iter()
+        .map(|s| {
+            let l = f64::from(s.length_m);
+            let k = f64::from(s.signed_curvature_per_m);
+            PlanarShape {
+                length_m: if l.is_finite() && l > 0.0 { l } else { 0.0 },
+                signed_curvature_per_m: if k.is_finite() { k } else { 0.0 },
+            }
+        })
+        .collect()
+}
+
+/// One polyline per section, `(x_m, z_m)` in the bend plane, base to tip. Sections whose
+/// shape octarm-kin refuses are left empty.
+#[must_use]
+pub fn backbone_polylines(shapes: &[PlanarShape]) -> Vec<Vec<(f64, f64)>> {
+    let mut start = 0.0;
+    let mut out = Vec::with_capacity(shapes.len());
+    for s in shapes {
+        let mut pts = Vec::with_capacity(POINTS_PER_SECTION + 1);
+        for j in 0..=POINTS_PER_SECTION {
+            let arc = start + s.length_m * (j as f64) / (POINTS_PER_SECTION as f64);
+            if let Ok(p) = backbone_point(shapes, arc) {
+                pts.push((p.x, p.z));
+            }
+        }
+        start += s.length_m;
+        out.push(pts);
+    }
+    out
+}
+
+/// Draw the arm panel.
+pub fn draw_arm(frame: &mut Frame<'_>, area: Rect, snap: &Snapshot) {
+    let block = Block::default()
+        .borders(Borders::ALL)
+        .title(" Arm (bend plane, base at bottom) ");
+    let Some(t) = &snap.telemetry else {
+        frame.render_widget(
+            Paragraph::new("waiting for telemetry from the RCS …").block(block),
+            area,
+        );
+        return;
+    };
+    let shapes = shapes_from_telemetry(t.active_section_slice());
+    let lines = backbone_polylines(&shapes);
+    let reach = total_length_m(&shapes).max(0.05) * 1.1;
+    let op = snap.operator;
+    // Terminal cells are about twice as tall as wide: widen x so the arm is not squashed.
+    let aspect = if area.height > 2 {
+        f64::from(area.width.saturating_sub(2)) / (2.0 * f64::from(area.height - 2))
+    } else {
+        1.0
+    };
+    let x_half = reach * aspect.max(0.2);
+    let canvas = Canvas::default()
+        .block(block)
+        .marker(Marker::Braille)
+        .x_bounds([-x_half, x_half])
+        .y_bounds([-reach * 0.5, reach])
+        .paint(move |ctx| {
+            // Base plate.
+            ctx.draw(&CanvasLine::new(
+                -reach * 0.1,
+                0.0,
+                reach * 0.1,
+                0.0,
+                Color::DarkGray,
+            ));
+            for (i, pts) in lines.iter().enumerate() {
+                let colour = SECTION_COLOURS[i % SECTION_COLOURS.len()];
+                for w in pts.windows(2) {
+                    ctx.draw(&CanvasLine::new(w[0].0, w[0].1, w[1].0, w[1].1, colour));
+                }
+            }
+            ctx.layer();
+            for (i, pts) in lines.iter().enumerate() {
+                let Some(&(x, z)) = pts.last() else { continue };
+                let bit = 1u32 << i;
+                let mut label = format!("{i}");
+                if op.cursor as usize == i {
+                    label.insert(0, '>');
+                }
+                for (mask, c) in [(op.active, 'A'), (op.tuned, 'T'), (op.wrapping, 'W')] {
+                    if mask & bit != 0 {
+                        label.push(c);
+                    }
+                }
+                let colour = SECTION_COLOURS[i % SECTION_COLOURS.len()];
+                ctx.print(x, z, Span::styled(label, Style::new().fg(colour)));
+            }
+        });
+    frame.render_widget(canvas, area);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn straight_arm_is_vertical_and_right_curvature_bends_to_plus_x() {
+        let straight = [PlanarShape {
+            length_m: 0.3,
+            signed_curvature_per_m: 0.0,
+        }; 3];
+        let lines = backbone_polylines(&straight);
+        assert_eq!(lines.len(), 3);
+        let tip = *lines[2].last().unwrap();
+        assert!(tip.0.abs() < 1e-9 && (tip.1 - 0.9).abs() < 1e-9, "{tip:?}");
+        let bent = [PlanarShape {
+            length_m: 0.3,
+            signed_curvature_per_m: 2.0,
+        }];
+        let tip = *backbone_polylines(&bent)[0].last().unwrap();
+        // Reference value from notes/kinematics.md: (0.0873, 0, 0.2823).
+        assert!((tip.0 - 0.087_332_192_545).abs() < 1e-9, "{tip:?}");
+        assert!((tip.1 - 0.282_321_236_698).abs() < 1e-9, "{tip:?}");
+    }
+}

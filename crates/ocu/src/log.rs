@@ -1,0 +1,270 @@
+//! The OCU's MCAP run log (via the shared `runlog` crate): raw input events, the operator
+//! state, every command sent, the telemetry received, and link events.
+//!
+//! Topics (all JSON with a JSON schema):
+//! - [`TOPIC_INPUT`]: every [`InputEvent`] as it arrived (before mapping),
+//! - [`TOPIC_OPERATOR`]: the [`OperatorState`] after each event (and every few ticks),
+//! - [`TOPIC_COMMAND`]: every command sent (session, sequence, all fields),
+//! - [`TOPIC_TELEMETRY`]: every authentic telemetry datagram received,
+//! - [`TOPIC_LINK`]: Welcome, rejects, and the link statistics.
+
+use std::path::{Path, PathBuf};
+
+use link::{Command, Telemetry};
+use runlog::{ChannelId, LogSender, Record, RunLog, RunLogBuilder, RunLogError};
+use serde::Serialize;
+
+use crate::input::InputEvent;
+use crate::link_client::LinkStats;
+use crate::operator::{OperatorState, mode_name};
+
+/// Raw input events.
+pub const TOPIC_INPUT: &str = "/ocu/input";
+/// Operator state.
+pub const TOPIC_OPERATOR: &str = "/ocu/operator";
+/// Commands sent.
+pub const TOPIC_COMMAND: &str = "/ocu/command";
+/// Telemetry received.
+pub const TOPIC_TELEMETRY: &str = "/ocu/telemetry";
+/// Link events and statistics.
+pub const TOPIC_LINK: &str = "/ocu/link";
+
+/// Every topic the OCU writes.
+pub const TOPICS: [&str; 5] = [
+    TOPIC_INPUT,
+    TOPIC_OPERATOR,
+    TOPIC_COMMAND,
+    TOPIC_TELEMETRY,
+    TOPIC_LINK,
+];
+
+/// A link event worth logging.
+#[derive(Debug, Clone, Copy, Serialize)]
+#[serde(rename_all = "snake_case", tag = "event")]
+pub enum LinkLogEvent {
+    /// Welcomed by the RCS.
+    Welcomed {
+        /// The RCS's section count.
+        section_count: u8,
+    },
+    /// A datagram was rejected.
+    Rejected {
+        /// The reason's name.
+        reason: &'static str,
+    },
+    /// Periodic statistics.
+    Stats {
+        /// The statistics.
+        stats: LinkStats,
+    },
+}
+
+/// One OCU log record (encoded to JSON in the writer thread).
+#[derive(Debug, Clone)]
+pub enum OcuRecord {
+    /// An input event.
+    Input(InputEvent),
+    /// The operator state.
+    Operator(OperatorState),
+    /// A command as sent.
+    Command(Command),
+    /// Telemetry as received (boxed: it is large).
+    Telemetry(Box<Telemetry>),
+    /// A link event.
+    Link(LinkLogEvent),
+}
+
+fn hex16(b: &[u8; 16]) -> String {
+    b.iter().map(|x| format!("{x:02x}")).collect()
+}
+
+#[derive(Serialize)]
+struct CommandView<'a> {
+    session: String,
+    sequence: u64,
+    sent_at_us: u64,
+    mode: &'a str,
+    stick_x: f32,
+    stick_y: f32,
+    active_sections: u32,
+    tuned_sections: u32,
+    wrapping_sections: u32,
+    direct_section: u8,
+    alpha: f32,
+    max_curvature_rate_per_m_s: f32,
+    max_length_rate_m_s: f32,
+    enable: bool,
+    estop: bool,
+    rearm: bool,
+}
+
+#[derive(Serialize)]
+struct SectionView {
+    length_m: f32,
+    signed_curvature_per_m: f32,
+    actuator_lengths_m: [f32; 3],
+    pressures_kpa: [f32; 3],
+    valve_commands: [f32; 3],
+}
+
+#[derive(Serialize)]
+struct TelemetryView<'a> {
+    sequence: u64,
+    rcs_time_us: u64,
+    last_applied_command: u64,
+    echo_sent_at_us: u64,
+    state: String,
+    fault: String,
+    mode: &'a str,
+    active_sections: u32,
+    tuned_sections: u32,
+    wrapping_sections: u32,
+    direct_section: u8,
+    alpha: f32,
+    max_curvature_rate_per_m_s: f32,
+    max_length_rate_m_s: f32,
+    period_p50_us: u32,
+    period_p99_us: u32,
+    period_max_us: u32,
+    overruns: u32,
+    wake_latency_p99_us: u32,
+    rejected: u32,
+    tip_m: [f32; 3],
+    sections: Vec<SectionView>,
+}
+
+impl Record for OcuRecord {
+    fn encode_json(&self, out: &mut Vec<u8>) -> Result<(), serde_json::Error> {
+        match self {
+            OcuRecord::Input(e) => serde_json::to_writer(out, e),
+            OcuRecord::Operator(s) => serde_json::to_writer(out, s),
+            OcuRecord::Link(l) => serde_json::to_writer(out, l),
+            OcuRecord::Command(c) => serde_json::to_writer(
+                out,
+                &CommandView {
+                    session: hex16(&c.session.0),
+                    sequence: c.sequence,
+                    sent_at_us: c.sent_at_us,
+                    mode: mode_name(c.mode),
+                    stick_x: c.stick_x,
+                    stick_y: c.stick_y,
+                    active_sections: c.active_sections,
+                    tuned_sections: c.tuned_sections,
+                    wrapping_sections: c.wrapping_sections,
+                    direct_section: c.direct_section,
+                    alpha: c.alpha,
+                    max_curvature_rate_per_m_s: c.max_curvature_rate_per_m_s,
+                    max_length_rate_m_s: c.max_length_rate_m_s,
+                    enable: c.flags.enable,
+                    estop: c.flags.estop,
+                    rearm: c.flags.rearm,
+                },
+            ),
+            OcuRecord::Telemetry(t) => serde_json::to_writer(
+                out,
+                &TelemetryView {
+                    sequence: t.sequence,
+                    rcs_time_us: t.rcs_time_us,
+                    last_applied_command: t.last_applied_command,
+                    echo_sent_at_us: t.echo_sent_at_us,
+                    state: format!("{:?}", t.state),
+                    fault: format!("{:?}", t.fault),
+                    mode: mode_name(t.mode),
+                    active_sections: t.active_sections,
+                    tuned_sections: t.tuned_sections,
+                    wrapping_sections: t.wrapping_sections,
+                    direct_section: t.direct_section,
+                    alpha: t.alpha,
+                    max_curvature_rate_per_m_s: t.max_curvature_rate_per_m_s,
+                    max_length_rate_m_s: t.max_length_rate_m_s,
+                    period_p50_us: t.loop_stats.period_p50_us,
+                    period_p99_us: t.loop_stats.period_p99_us,
+                    period_max_us: t.loop_stats.period_max_us,
+                    overruns: t.loop_stats.overruns,
+                    wake_latency_p99_us: t.loop_stats.wake_latency_p99_us,
+                    rejected: t.rejected,
+                    tip_m: t.tip_m,
+                    sections: t
+                        .active_section_slice()
+                        .iter()
+                        .map(|s| SectionView {
+                            length_m: s.length_m,
+                            signed_curvature_per_m: s.signed_curvature_per_m,
+                            actuator_lengths_m: s.actuator_lengths_m,
+                            pressures_kpa: s.pressures_kpa,
+                            valve_commands: s.valve_commands,
+                        })
+                        .collect(),
+                },
+            ),
+        }
+    }
+}
+
+const OBJECT_SCHEMA: &str = r#"{"type":"object"}"#;
+
+/// The OCU's open run log and its channel handles.
+#[derive(Debug)]
+pub struct OcuLog {
+    log: RunLog<OcuRecord>,
+    tx: LogSender<OcuRecord>,
+    input: ChannelId,
+    operator: ChannelId,
+    command: ChannelId,
+    telemetry: ChannelId,
+    link: ChannelId,
+}
+
+impl OcuLog {
+    /// Create `<folder>/ocu-<UTC>.mcap` and start the writer thread.
+    pub fn create(folder: &Path) -> Result<Self, RunLogError> {
+        let mut b = RunLogBuilder::<OcuRecord>::create(folder, "ocu")?;
+        let input = b.register_json(TOPIC_INPUT, "octarm.ocu.InputEvent", OBJECT_SCHEMA)?;
+        let operator =
+            b.register_json(TOPIC_OPERATOR, "octarm.ocu.OperatorState", OBJECT_SCHEMA)?;
+        let command = b.register_json(TOPIC_COMMAND, "octarm.link.Command", OBJECT_SCHEMA)?;
+        let telemetry = b.register_json(TOPIC_TELEMETRY, "octarm.link.Telemetry", OBJECT_SCHEMA)?;
+        let link = b.register_json(TOPIC_LINK, "octarm.ocu.LinkEvent", OBJECT_SCHEMA)?;
+        let log = b.start()?;
+        let tx = log.sender();
+        Ok(Self {
+            log,
+            tx,
+            input,
+            operator,
+            command,
+            telemetry,
+            link,
+        })
+    }
+
+    /// The file being written.
+    #[must_use]
+    pub fn path(&self) -> PathBuf {
+        self.log.path().to_path_buf()
+    }
+
+    /// Log one record (never blocks; overflow is counted by runlog).
+    pub fn record(&self, rec: OcuRecord) {
+        let ch = match &rec {
+            OcuRecord::Input(_) => self.input,
+            OcuRecord::Operator(_) => self.operator,
+            OcuRecord::Command(_) => self.command,
+            OcuRecord::Telemetry(_) => self.telemetry,
+            OcuRecord::Link(_) => self.link,
+        };
+        self.tx.send(ch, runlog::unix_time_ns(), rec);
+    }
+
+    /// Messages dropped so far (queue full).
+    #[must_use]
+    pub fn dropped(&self) -> u64 {
+        self.log.dropped()
+    }
+
+    /// Write the summary and footer.
+    pub fn finish(self) -> Result<runlog::LogStats, RunLogError> {
+        drop(self.tx);
+        self.log.finish()
+    }
+}

@@ -1,0 +1,311 @@
+//! The control path in simulated time: the [`Core`] driven tick by tick with a mock
+//! clock (timestamps and dt passed in), over the emulated plant and the fault injector.
+
+use link::{Command, CommandFlags, Mode};
+use octarm_kin::PlanarShape;
+use proptest::prelude::*;
+use rcs::config::{PlantConfig, RcsConfig};
+use rcs::core::Core;
+use rcs::plant::Plant;
+use rcs::plant::emulated::EmulatedPlant;
+use rcs::plant::faulty::{FaultPlan, FaultyPlant};
+use rcs::state::{Fault, State};
+use rcs::timing::Timestamp;
+
+const DT_NS: u64 = 2_000_000;
+const DT_S: f64 = 0.002;
+
+fn config() -> RcsConfig {
+    RcsConfig::builtin().expect("shipped config is valid")
+}
+
+fn emulated(cfg: &RcsConfig) -> EmulatedPlant {
+    let PlantConfig::Emulated(e) = cfg.plant else { panic!("default plant is emulated") };
+    EmulatedPlant::new(&cfg.arm, e)
+}
+
+/// A simulated loop: tick k happens at k * 2 ms.
+struct Sim<P> {
+    core: Core<P>,
+    k: u64,
+    seq: u64,
+}
+
+impl<P: Plant> Sim<P> {
+    fn new(cfg: &RcsConfig, plant: P) -> Self {
+        Self { core: Core::new(cfg, plant).expect("core"), k: 0, seq: 0 }
+    }
+    fn now(&self) -> Timestamp {
+        Timestamp::from_nanos(self.k * DT_NS)
+    }
+    fn tick(&mut self, cmd: Option<Command>) -> rcs::core::TickOutcome {
+        self.k += 1;
+        let cmd = cmd.map(|mut c| {
+            self.seq += 1;
+            c.sequence = self.seq;
+            c
+        });
+        self.core.tick(self.now(), DT_S, DT_S, cmd.as_ref())
+    }
+    fn run(&mut self, ticks: u64, cmd: Option<Command>, every: u64) {
+        for i in 0..ticks {
+            let c = if i % every == 0 { cmd } else { None };
+            self.tick(c);
+        }
+    }
+}
+
+fn cmd(mode: Mode, x: f32, y: f32, enable: bool) -> Command {
+    Command {
+        mode,
+        stick_x: x,
+        stick_y: y,
+        active_sections: 0b111,
+        tuned_sections: 0b100,
+        wrapping_sections: 0b100,
+        direct_section: 2,
+        alpha: 1.0,
+        max_curvature_rate_per_m_s: 100.0,
+        max_length_rate_m_s: 100.0,
+        flags: CommandFlags { enable, estop: false, rearm: false },
+        ..Command::default()
+    }
+}
+
+/// Documented tolerance: from rest, every actuator's true length is within 2 mm of its
+/// setpoint 1.5 s (simulated) after a step to a curved shape, and within 0.5 mm after 3 s.
+#[test]
+fn controller_reaches_shape_setpoint_within_tolerance_and_time() {
+    let cfg = config();
+    let mut sim = Sim::new(&cfg, emulated(&cfg));
+    let target = [
+        PlanarShape { length_m: 0.35, signed_curvature_per_m: 2.0 },
+        PlanarShape { length_m: 0.30, signed_curvature_per_m: -2.5 },
+        PlanarShape { length_m: 0.24, signed_curvature_per_m: 3.0 },
+    ];
+    sim.core.set_setpoint(&target);
+    let err = |sim: &Sim<EmulatedPlant>| {
+        let sp = sim.core.length_setpoints_m().to_vec();
+        sim.core.plant().true_lengths_m().zip(sp).map(|(l, s)| (l - s).abs()).fold(0.0, f64::max)
+    };
+    sim.run(750, None, 1);
+    assert_eq!(sim.core.state(), State::Idle, "idle holds the setpoint");
+    assert!(err(&sim) < 2e-3, "after 1.5 s: max error {} m", err(&sim));
+    sim.run(750, None, 1);
+    assert!(err(&sim) < 5e-4, "after 3 s: max error {} m", err(&sim));
+    // The measured shape matches the target.
+    for (m, t) in sim.core.measured().iter().zip(&target) {
+        assert!((m.length_m - t.length_m).abs() < 1e-3, "{m:?} vs {t:?}");
+        assert!((m.signed_curvature_per_m - t.signed_curvature_per_m).abs() < 0.15, "{m:?} vs {t:?}");
+    }
+}
+
+#[test]
+fn direct_mode_stick_right_curves_the_tip_right() {
+    let cfg = config();
+    let mut sim = Sim::new(&cfg, emulated(&cfg));
+    // Arm, release, then move with the stick right for 1 s (commands at 50 Hz).
+    sim.run(10, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 10);
+    assert_eq!(sim.core.state(), State::Armed);
+    // At rest every actuator is at its minimum length, where no curvature is feasible:
+    // extend the tip section first (stick up = longer).
+    sim.run(500, Some(cmd(Mode::Direct, 0.0, 1.0, true)), 10);
+    let before = sim.core.setpoint().to_vec();
+    assert!(before[2].length_m > 0.22, "{before:?}");
+    sim.run(500, Some(cmd(Mode::Direct, 1.0, 0.0, true)), 10);
+    assert_eq!(sim.core.state(), State::Moving);
+    let after = sim.core.setpoint().to_vec();
+    assert!(after[2].signed_curvature_per_m > before[2].signed_curvature_per_m + 0.5, "{after:?}");
+    assert_eq!(after[0], before[0], "direct mode drives only the direct section");
+    assert_eq!(after[1], before[1]);
+    // Let the plant follow; the measured tip section curves right too.
+    sim.run(500, Some(cmd(Mode::Direct, 0.0, 0.0, true)), 10);
+    assert!(sim.core.measured()[2].signed_curvature_per_m > 0.5, "{:?}", sim.core.measured());
+    // Stick left: curvature decreases.
+    let k = sim.core.setpoint()[2].signed_curvature_per_m;
+    sim.run(100, Some(cmd(Mode::Direct, -1.0, 0.0, true)), 10);
+    assert!(sim.core.setpoint()[2].signed_curvature_per_m < k);
+}
+
+#[test]
+fn enable_released_holds_the_shape() {
+    let cfg = config();
+    let mut sim = Sim::new(&cfg, emulated(&cfg));
+    sim.run(10, Some(cmd(Mode::CurlingReach, 0.0, 0.0, false)), 10);
+    sim.run(100, Some(cmd(Mode::CurlingReach, -1.0, 0.0, false)), 10);
+    assert_eq!(sim.core.state(), State::Armed);
+    let held = sim.core.setpoint().to_vec();
+    sim.run(200, Some(cmd(Mode::CurlingReach, -1.0, 1.0, false)), 10);
+    assert_eq!(sim.core.setpoint(), &held[..], "no motion without the deadman");
+}
+
+#[test]
+fn stale_holds_within_one_tick_then_lost_faults_and_rearm_works() {
+    let cfg = config();
+    let mut sim = Sim::new(&cfg, emulated(&cfg));
+    sim.run(10, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 10);
+    sim.tick(Some(cmd(Mode::Direct, 1.0, 0.0, true)));
+    let last_cmd_at = sim.now();
+    assert_eq!(sim.core.state(), State::Moving);
+    // No more commands: still moving up to 100 ms, holding at the first tick after.
+    let mut held_at = None;
+    for _ in 0..100 {
+        let out = sim.tick(None);
+        if out.decision.state == State::Holding {
+            held_at = Some(sim.now());
+            break;
+        }
+    }
+    let held_at = held_at.expect("went to holding");
+    let age_ms = held_at.saturating_since(last_cmd_at).as_secs_f64() * 1e3;
+    assert!(age_ms > 100.0 && age_ms <= 100.0 + 2.0, "hold at {age_ms} ms, within one tick of 100 ms");
+    let shape = sim.core.setpoint().to_vec();
+    sim.run(100, None, 1);
+    assert_eq!(sim.core.setpoint(), &shape[..], "holding keeps the shape");
+    // Lost at 500 ms.
+    let mut faulted_at = None;
+    for _ in 0..400 {
+        let out = sim.tick(None);
+        if out.decision.state == State::Fault {
+            faulted_at = Some(sim.now());
+            break;
+        }
+    }
+    let age_ms = faulted_at.expect("faulted").saturating_since(last_cmd_at).as_secs_f64() * 1e3;
+    assert!(age_ms > 500.0 && age_ms <= 502.0, "fault at {age_ms} ms");
+    assert_eq!(sim.core.fault(), Fault::LinkLost);
+    // Latched: fresh commands with enable do not move it.
+    sim.run(50, Some(cmd(Mode::Direct, 1.0, 0.0, true)), 5);
+    assert_eq!(sim.core.state(), State::Fault);
+    assert_eq!(sim.core.setpoint(), &shape[..]);
+    // Re-arm (enable released), then move again.
+    let mut rearm = cmd(Mode::Direct, 0.0, 0.0, false);
+    rearm.flags.rearm = true;
+    sim.tick(Some(rearm));
+    assert_eq!((sim.core.state(), sim.core.fault()), (State::Armed, Fault::None));
+    sim.run(100, Some(cmd(Mode::Direct, 1.0, 0.0, true)), 5);
+    assert_eq!(sim.core.state(), State::Moving);
+}
+
+#[test]
+fn estop_vent_relaxes_the_arm() {
+    let mut cfg = config();
+    cfg.safety.estop_action = rcs::config::EstopAction::Vent;
+    let mut sim = Sim::new(&cfg, emulated(&cfg));
+    sim.core.set_setpoint(&[PlanarShape::straight(0.38), PlanarShape::straight(0.32), PlanarShape::straight(0.26)]);
+    sim.run(1000, None, 1);
+    sim.tick(Some(cmd(Mode::Direct, 0.0, 0.0, false)));
+    let mut e = cmd(Mode::Direct, 0.0, 0.0, false);
+    e.flags.estop = true;
+    sim.tick(Some(e));
+    assert_eq!((sim.core.state(), sim.core.fault()), (State::Fault, Fault::EStop));
+    assert!(sim.core.valves().iter().all(|&u| u == 0.0));
+    sim.run(1500, None, 1);
+    for (i, l) in sim.core.plant().true_lengths_m().enumerate() {
+        let min = cfg.arm.sections[i / 3].geometry.length_limits().min_m;
+        assert!(l - min < 2e-3, "vented actuator {i} at {l}");
+    }
+    // Re-arm resynchronises the setpoint to the (relaxed) measured shape: no jump.
+    let mut rearm = cmd(Mode::Direct, 0.0, 0.0, false);
+    rearm.flags.rearm = true;
+    sim.tick(Some(rearm));
+    assert_eq!(sim.core.state(), State::Armed);
+    assert!((sim.core.setpoint()[0].length_m - 0.30).abs() < 3e-3, "{:?}", sim.core.setpoint());
+}
+
+#[test]
+fn sensor_dropout_becomes_a_plant_fault() {
+    let cfg = config();
+    let plan = FaultPlan { dropout_window_s: Some((0.2, 10.0)), ..FaultPlan::default() };
+    let mut sim = Sim::new(&cfg, FaultyPlant::new(emulated(&cfg), plan, 9));
+    sim.run(90, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
+    assert_eq!(sim.core.state(), State::Armed);
+    sim.run(60, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
+    assert_eq!(sim.core.state(), State::Fault);
+    assert!(matches!(sim.core.fault(), Fault::Plant(_)));
+    assert!(sim.core.valves().iter().all(|u| u.is_finite()));
+}
+
+fn limits_hold<P: Plant>(cfg: &RcsConfig, core: &Core<P>) -> Result<(), TestCaseError> {
+    for (g, s) in core.geometry().iter().zip(core.setpoint()) {
+        prop_assert!(g.is_planar_feasible(s), "setpoint {s:?} infeasible");
+    }
+    for (i, l) in core.length_setpoints_m().iter().enumerate() {
+        let r = cfg.arm.sections[i / 3].geometry.length_limits();
+        prop_assert!(r.contains(*l), "length setpoint {l} outside {r:?}");
+    }
+    for (i, u) in core.valves().iter().enumerate() {
+        let s = &cfg.arm.sections[i / 3];
+        let max = s.full_stroke_pressure_kpa / cfg.arm.supply_pressure_kpa;
+        prop_assert!((0.0..=max + 1e-12).contains(u), "valve {i} command {u}");
+    }
+    Ok(())
+}
+
+fn any_mode() -> impl Strategy<Value = Mode> {
+    (0u8..5).prop_map(|c| Mode::from_code(c).expect("valid code"))
+}
+
+fn any_command() -> impl Strategy<Value = Option<Command>> {
+    let c = (any_mode(), -1.0f32..=1.0, -1.0f32..=1.0, 0u32..0x1_0000, 0u32..0x1_0000, 0u32..0x1_0000, 0u8..16, 0.0f32..20.0, 0.0f32..1e3, 0.0f32..10.0, any::<[bool; 3]>());
+    prop_oneof![
+        1 => Just(None),
+        6 => c.prop_map(|(mode, x, y, a, t, w, d, alpha, kr, lr, [en, es, re])| Some(Command {
+            mode,
+            stick_x: x,
+            stick_y: y,
+            active_sections: a,
+            tuned_sections: t,
+            wrapping_sections: w,
+            direct_section: d,
+            alpha,
+            max_curvature_rate_per_m_s: kr,
+            max_length_rate_m_s: lr,
+            // E-stop rarely, so that sequences also move for long stretches.
+            flags: CommandFlags { enable: en || re, estop: es && re && en, rearm: re && !en },
+            ..Command::default()
+        })),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// Whatever the commands (modes, masks, speeds far above the caps, flags), stalls
+    /// (dt up to 60 ms) and a six-section arm or three: the setpoint stays feasible, the
+    /// length setpoints and valve commands within limits, and the emulated actuators
+    /// within their stops.
+    #[test]
+    fn limits_hold_under_random_command_sequences(
+        six in any::<bool>(),
+        steps in proptest::collection::vec((any_command(), 1u64..30, 1u64..=30), 1..40),
+    ) {
+        let mut cfg = config();
+        if six {
+            cfg.arm = rcs::config::ArmConfig::parse(
+                std::path::Path::new("six-section.toml"),
+                include_str!("../../../config/six-section.toml"),
+            ).expect("valid");
+        }
+        let mut core = Core::new(&cfg, emulated(&cfg)).expect("core");
+        let mut now = 0u64;
+        let mut seq = 0;
+        for (c, hold_ticks, dt_ms) in steps {
+            for k in 0..hold_ticks {
+                let dt_ns = dt_ms * 1_000_000 / 15; // 66 µs .. 2 ms, and stalls below
+                let dt_ns = if k == 0 { dt_ms * 2_000_000 } else { dt_ns.max(100_000) };
+                now += dt_ns;
+                let cmd = if k % 5 == 0 {
+                    c.map(|mut c| { seq += 1; c.sequence = seq; c })
+                } else { None };
+                let dt_s = dt_ns as f64 * 1e-9;
+                core.tick(Timestamp::from_nanos(now), dt_s, dt_s.min(0.004), cmd.as_ref());
+                limits_hold(&cfg, &core)?;
+            }
+        }
+        for (i, l) in core.plant().true_lengths_m().enumerate() {
+            let r = cfg.arm.sections[i / 3].geometry.length_limits();
+            prop_assert!(r.contains(l));
+        }
+    }
+}

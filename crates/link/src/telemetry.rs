@@ -38,8 +38,8 @@ use crate::command::Mode;
 use crate::error::{EmitError, RejectReason};
 use crate::handshake::SessionId;
 use crate::wire::{
-    self, MAX_SECTIONS, MessageType, Reader, TELEMETRY_SECTION_COUNT_OFFSET, Writer, check,
-    telemetry_len,
+    self, MAX_SECTIONS, MessageType, Reader, SECTION_RECORD_LEN, TELEMETRY_SECTION_COUNT_OFFSET,
+    Writer, check, telemetry_len,
 };
 
 /// What the RCS is doing.
@@ -155,26 +155,47 @@ pub struct SectionTelemetry {
 }
 
 impl SectionTelemetry {
+    /// The 11 floats in wire order.
+    fn to_array(self) -> [f32; 11] {
+        let [a0, a1, a2] = self.actuator_lengths_m;
+        let [p0, p1, p2] = self.pressures_kpa;
+        let [v0, v1, v2] = self.valve_commands;
+        [
+            self.length_m,
+            self.signed_curvature_per_m,
+            a0,
+            a1,
+            a2,
+            p0,
+            p1,
+            p2,
+            v0,
+            v1,
+            v2,
+        ]
+    }
+
     fn write(&self, w: &mut Writer<'_>) {
-        w.f32(self.length_m);
-        w.f32(self.signed_curvature_per_m);
-        for v in self
-            .actuator_lengths_m
-            .iter()
-            .chain(&self.pressures_kpa)
-            .chain(&self.valve_commands)
-        {
-            w.f32(*v);
+        // One fixed-size record, so the per-float work has no bounds checks.
+        let mut rec = [0u8; SECTION_RECORD_LEN];
+        for (dst, v) in rec.chunks_exact_mut(4).zip(self.to_array()) {
+            dst.copy_from_slice(&v.to_le_bytes());
         }
+        w.bytes(&rec);
     }
 
     fn read(r: &mut Reader<'_>) -> Result<Self, RejectReason> {
+        let rec: [u8; SECTION_RECORD_LEN] = r.array()?;
+        let mut v = [0f32; 11];
+        for (dst, src) in v.iter_mut().zip(rec.chunks_exact(4)) {
+            *dst = f32::from_le_bytes([src[0], src[1], src[2], src[3]]);
+        }
         Ok(Self {
-            length_m: r.f32()?,
-            signed_curvature_per_m: r.f32()?,
-            actuator_lengths_m: [r.f32()?, r.f32()?, r.f32()?],
-            pressures_kpa: [r.f32()?, r.f32()?, r.f32()?],
-            valve_commands: [r.f32()?, r.f32()?, r.f32()?],
+            length_m: v[0],
+            signed_curvature_per_m: v[1],
+            actuator_lengths_m: [v[2], v[3], v[4]],
+            pressures_kpa: [v[5], v[6], v[7]],
+            valve_commands: [v[8], v[9], v[10]],
         })
     }
 }

@@ -3,6 +3,8 @@
 //! shapes: curl / uncurl, corral / uncorral, the tuned-sweep ratio, and curl–uncurl
 //! round trips.
 
+#![allow(clippy::needless_range_loop)] // parallel before/after slices read clearest by index
+
 mod synergy_common;
 
 use octarm::kin::{PlanarShape, Side};

@@ -3,6 +3,8 @@
 //! moves further out), the result does not depend on the tick rate, inactive sections
 //! never change, zero input changes nothing, and no input — however malformed — panics.
 
+#![allow(clippy::needless_range_loop)] // parallel before/after slices read clearest by index
+
 mod synergy_common;
 
 use octarm::kin::{PlanarShape, Side};

@@ -22,6 +22,7 @@
 //! The pure layers (2, the script parser, the display's drawing from a snapshot) take time
 //! and inputs as arguments, so they are tested without devices, sockets or clocks.
 
+pub mod app;
 pub mod config;
 pub mod display;
 pub mod gamepad;

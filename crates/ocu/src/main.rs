@@ -1,1 +1,158 @@
-fn main() {}
+//! The `ocu` binary: parse arguments, load the config, run the operator loop.
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+use clap::Parser;
+use ocu::app::{AppError, RunOptions, run};
+use ocu::config::{ConfigError, DEFAULT_CONFIG_PATH, OcuConfig};
+use ocu::time::SystemClock;
+
+/// octarm operator control unit: drive the RCS from a gamepad, the keyboard or a script,
+/// through the octopus-inspired grasp synergies, with a live terminal display of the arm.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Args {
+    /// OCU config file (mapping, rates, speeds, alpha). Default: config/ocu.toml if it
+    /// exists, else the built-in copy of it.
+    #[arg(short, long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Replay a time-stamped script of stick positions and button presses (format: see
+    /// docs/ocu-script.md). The run ends at the script's end.
+    #[arg(long, value_name = "FILE")]
+    script: Option<PathBuf>,
+    /// Run without the terminal display (scripts, CI); status is printed every 2 s.
+    #[arg(long)]
+    headless: bool,
+    /// Do not open a gamepad (keyboard or script only).
+    #[arg(long)]
+    no_gamepad: bool,
+    /// Override link.rcs_address (the RCS's UDP address:port).
+    #[arg(long, value_name = "ADDR")]
+    rcs: Option<SocketAddr>,
+    /// Override link.key_file (the 32-byte pre-shared key, mode 0600).
+    #[arg(long, value_name = "FILE")]
+    key_file: Option<PathBuf>,
+    /// Override log.folder (where ocu-<UTC>.mcap is written).
+    #[arg(long, value_name = "DIR")]
+    log_dir: Option<PathBuf>,
+    /// Do not write a run log.
+    #[arg(long)]
+    no_log: bool,
+    /// Stop after this many seconds (default: the script's end, or until quit/SIGINT).
+    #[arg(long, value_name = "SECONDS")]
+    duration_s: Option<f64>,
+    /// Give up if the RCS has not answered the handshake within this many seconds
+    /// (default: keep trying).
+    #[arg(long, value_name = "SECONDS")]
+    connect_timeout_s: Option<f64>,
+    /// Check the configuration and exit.
+    #[arg(long)]
+    check: bool,
+}
+
+#[derive(Debug, thiserror::Error)]
+enum MainError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error(transparent)]
+    App(#[from] AppError),
+    #[error("{0}")]
+    Args(String),
+}
+
+fn secs(name: &str, v: Option<f64>) -> Result<Option<Duration>, MainError> {
+    match v {
+        None => Ok(None),
+        Some(s) if s.is_finite() && s > 0.0 && s < 1e7 => Ok(Some(Duration::from_secs_f64(s))),
+        Some(s) => Err(MainError::Args(format!(
+            "--{name} must be a positive number of seconds, got {s}"
+        ))),
+    }
+}
+
+fn load(args: &Args) -> Result<OcuConfig, MainError> {
+    let mut cfg = match &args.config {
+        Some(p) => OcuConfig::load(p)?,
+        None if Path::new(DEFAULT_CONFIG_PATH).exists() => {
+            OcuConfig::load(Path::new(DEFAULT_CONFIG_PATH))?
+        }
+        None => OcuConfig::default(),
+    };
+    if let Some(a) = args.rcs {
+        cfg.rcs_address = a;
+    }
+    if let Some(k) = &args.key_file {
+        cfg.key_file = Some(k.clone());
+    }
+    if let Some(d) = &args.log_dir {
+        cfg.log_folder.clone_from(d);
+    }
+    Ok(cfg)
+}
+
+fn run_main(args: &Args) -> Result<(), MainError> {
+    let config = load(args)?;
+    let opts = RunOptions {
+        config,
+        script: args.script.clone(),
+        headless: args.headless,
+        no_gamepad: args.no_gamepad,
+        no_log: args.no_log,
+        duration: secs("duration-s", args.duration_s)?,
+        connect_timeout: secs("connect-timeout-s", args.connect_timeout_s)?,
+    };
+    if args.check {
+        ocu::app::load_key(&opts.config)?;
+        println!("config and key OK");
+        return Ok(());
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        // In the display, Ctrl-C arrives as a key (raw mode); this covers headless runs.
+        if let Err(e) = signal_hook::flag::register(sig, Arc::clone(&stop)) {
+            tracing::warn!("cannot install signal handler: {e}");
+        }
+    }
+    let summary = run(&opts, &SystemClock::new(), &stop)?;
+    tracing::info!("stopped: {summary}");
+    if let Some(p) = &summary.log_path {
+        tracing::info!("log written: {}", p.display());
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    // In the display the terminal belongs to the UI: log warnings only, to stderr.
+    let default_level = if args.headless || args.check {
+        "info"
+    } else {
+        "warn"
+    };
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default_level)),
+        )
+        .with_target(false)
+        .with_writer(std::io::stderr)
+        .init();
+    match run_main(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("ocu: error: {e}");
+            ExitCode::from(match e {
+                MainError::Config(_) | MainError::Args(_) => 2,
+                MainError::App(
+                    AppError::Key { .. } | AppError::Script { .. } | AppError::ScriptRead { .. },
+                ) => 2,
+                MainError::App(_) => 1,
+            })
+        }
+    }
+}

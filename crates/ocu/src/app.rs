@@ -1,0 +1,485 @@
+//! The OCU application loop: sources → operator state → link, display and log.
+//!
+//! One thread, paced by the command period (50 Hz by default, absolute deadlines, no
+//! catch-up burst after a stall). Each iteration: gather input events (gamepad, keyboard,
+//! script), advance the operator state (pure), receive telemetry, send a Hello if due, send
+//! the command if due, redraw or print status, log everything. On the way out — script end,
+//! `q`, SIGINT/SIGTERM, `--duration-s` — a few zero commands with enable released are sent so
+//! the RCS sees a clean stop rather than a watchdog timeout, and the log is finished.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use link::Telemetry;
+
+use crate::config::OcuConfig;
+use crate::display::{PadStatus, Snapshot, terminal::Tui};
+use crate::gamepad::GamepadSource;
+use crate::input::{Action, InputEvent};
+use crate::keyboard::{KeyOutcome, KeyboardSource};
+use crate::link_client::{LinkClient, LinkError, LinkEvent, LinkState};
+use crate::log::{LinkLogEvent, OcuLog, OcuRecord};
+use crate::operator::{OperatorConfig, OperatorState};
+use crate::script::{Script, ScriptError, ScriptPlayer};
+use crate::time::{Clock, MonoTime};
+
+/// How a run is set up (the validated config plus command-line choices).
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// The validated configuration (command-line overrides already applied).
+    pub config: OcuConfig,
+    /// Replay this script instead of (in addition to, with the display) live input.
+    pub script: Option<PathBuf>,
+    /// No terminal UI; periodic status lines via tracing.
+    pub headless: bool,
+    /// Do not open the gamepad.
+    pub no_gamepad: bool,
+    /// Do not write a run log.
+    pub no_log: bool,
+    /// Stop after this long (default: script end, or until quit / signal).
+    pub duration: Option<Duration>,
+    /// Wait at most this long for the RCS's Welcome before giving up (`None` = forever).
+    pub connect_timeout: Option<Duration>,
+}
+
+/// What a finished run reports.
+#[derive(Debug, Clone)]
+pub struct RunSummary {
+    /// Commands sent.
+    pub commands_sent: u64,
+    /// Telemetry accepted.
+    pub telemetry_received: u64,
+    /// Telemetry lost (sequence gaps).
+    pub telemetry_lost: u64,
+    /// Datagrams rejected.
+    pub rejected: u64,
+    /// Smoothed round-trip time, µs.
+    pub rtt_smoothed_us: Option<u64>,
+    /// The last telemetry received.
+    pub last_telemetry: Option<Box<Telemetry>>,
+    /// The final operator state.
+    pub final_state: OperatorState,
+    /// The run-log file, if one was written.
+    pub log_path: Option<PathBuf>,
+    /// Log messages dropped (queue full).
+    pub log_dropped: u64,
+}
+
+impl std::fmt::Display for RunSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} commands sent, {} telemetry received ({} lost), {} rejected",
+            self.commands_sent, self.telemetry_received, self.telemetry_lost, self.rejected
+        )?;
+        if let Some(r) = self.rtt_smoothed_us {
+            write!(f, ", rtt {:.2} ms", r as f64 / 1000.0)?;
+        }
+        Ok(())
+    }
+}
+
+/// Why a run could not start or had to stop.
+#[derive(Debug, thiserror::Error)]
+pub enum AppError {
+    /// The key file could not be used.
+    #[error("{source}{hint}")]
+    Key {
+        /// The link crate's error.
+        source: link::keyfile::KeyFileError,
+        /// A hint on what to do.
+        hint: &'static str,
+    },
+    /// The script could not be read.
+    #[error("cannot read script {path}: {source}")]
+    ScriptRead {
+        /// The script.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The script does not parse.
+    #[error("script {path}: {source}")]
+    Script {
+        /// The script.
+        path: PathBuf,
+        /// The parse error (with line).
+        source: ScriptError,
+    },
+    /// The link failed.
+    #[error(transparent)]
+    Link(#[from] LinkError),
+    /// The run log could not be created.
+    #[error("run log: {0}")]
+    Log(#[from] runlog::RunLogError),
+    /// The terminal failed.
+    #[error("terminal: {0}")]
+    Terminal(std::io::Error),
+    /// No Welcome within the connect timeout.
+    #[error(
+        "no answer from the RCS at {addr} within {secs:.1} s (is it running, with the same key?)"
+    )]
+    NoRcs {
+        /// The RCS address.
+        addr: std::net::SocketAddr,
+        /// The timeout.
+        secs: f64,
+    },
+}
+
+/// Load the key the config names (or the default path).
+pub fn load_key(config: &OcuConfig) -> Result<(link::Key, PathBuf), AppError> {
+    let path = match &config.key_file {
+        Some(p) => p.clone(),
+        None => {
+            link::keyfile::default_path().map_err(|source| AppError::Key { source, hint: "" })?
+        }
+    };
+    match link::keyfile::load(&path) {
+        Ok(k) => Ok((k, path)),
+        Err(source) => {
+            let hint = match &source {
+                link::keyfile::KeyFileError::Io { source: e, .. }
+                    if e.kind() == std::io::ErrorKind::NotFound =>
+                {
+                    " — start the RCS once on this machine (it creates the key), or copy the \
+                     RCS's key file here with mode 0600, or pass --key-file"
+                }
+                _ => "",
+            };
+            Err(AppError::Key { source, hint })
+        }
+    }
+}
+
+/// Run the OCU until the script ends, the operator quits, `stop` is set, or the duration
+/// passes.
+pub fn run(
+    opts: &RunOptions,
+    clock: &dyn Clock,
+    stop: &Arc<AtomicBool>,
+) -> Result<RunSummary, AppError> {
+    let cfg = &opts.config;
+    let script = match &opts.script {
+        None => None,
+        Some(path) => {
+            let text = std::fs::read_to_string(path).map_err(|source| AppError::ScriptRead {
+                path: path.clone(),
+                source,
+            })?;
+            Some(Script::parse(&text).map_err(|source| AppError::Script {
+                path: path.clone(),
+                source,
+            })?)
+        }
+    };
+    let (key, key_path) = load_key(cfg)?;
+    let mut op_cfg: OperatorConfig = cfg.operator;
+    if script.is_some() {
+        // A script cannot freeze; the RCS watchdog and enable gating still apply.
+        op_cfg.inactivity_timeout = None;
+    }
+    let mut link = LinkClient::new(
+        cfg.bind_address,
+        cfg.rcs_address,
+        &key,
+        cfg.hello_retry,
+        cfg.telemetry_timeout,
+    )?;
+    let log = if opts.no_log {
+        None
+    } else {
+        Some(OcuLog::create(&cfg.log_folder)?)
+    };
+    let log_path = log.as_ref().map(OcuLog::path);
+    let mut pad = if opts.no_gamepad || script.is_some() {
+        GamepadSource::disabled(if script.is_some() {
+            "script run"
+        } else {
+            "--no-gamepad"
+        })
+    } else {
+        GamepadSource::new(cfg.pad_name.clone())
+    };
+    let mut keyboard = KeyboardSource::new(cfg.keyboard.hold_timeout, cfg.keyboard.deflection);
+    let mut tui = if opts.headless {
+        None
+    } else {
+        Some(Tui::start().map_err(AppError::Terminal)?)
+    };
+    let source = match (&opts.script, tui.is_some()) {
+        (Some(p), true) => format!("script {} + keyboard", p.display()),
+        (Some(p), false) => format!("script {}", p.display()),
+        (None, true) if pad.unavailable_reason().is_none() => "gamepad + keyboard".to_string(),
+        (None, true) => "keyboard".to_string(),
+        (None, false) => "gamepad".to_string(),
+    };
+    tracing::info!(
+        rcs = %cfg.rcs_address,
+        local = %link.local_addr().map_or_else(|_| "?".to_string(), |a| a.to_string()),
+        key = %key_path.display(),
+        log = %log_path.as_ref().map_or_else(|| "off".to_string(), |p| p.display().to_string()),
+        input = %source,
+        "octarm OCU starting"
+    );
+    if let Some(why) = pad.unavailable_reason() {
+        tracing::info!("gamepad: {why}");
+    }
+
+    let start = clock.now();
+    let mut player = script.map(ScriptPlayer::new);
+    let mut state = OperatorState::new(&op_cfg, cfg.sections, start);
+    let mut latest: Option<Box<Telemetry>> = None;
+    let mut next_command = start;
+    let mut next_draw = start;
+    let mut next_status = start;
+    let mut show_help = false;
+    let mut quit = false;
+    let record = |r: OcuRecord| {
+        if let Some(l) = &log {
+            l.record(r);
+        }
+    };
+    let mut events: Vec<InputEvent> = Vec::new();
+
+    loop {
+        let now = clock.now();
+        let elapsed = now.saturating_since(start);
+        if stop.load(Ordering::Relaxed) || opts.duration.is_some_and(|d| elapsed >= d) {
+            break;
+        }
+        if let Some(p) = &player {
+            if opts.duration.is_none() && p.finished(elapsed) {
+                break;
+            }
+        }
+        if let Some(limit) = opts.connect_timeout {
+            if !link.has_session() && elapsed >= limit {
+                return Err(AppError::NoRcs {
+                    addr: cfg.rcs_address,
+                    secs: limit.as_secs_f64(),
+                });
+            }
+        }
+
+        // 1. Input.
+        events.clear();
+        events.extend(pad.poll());
+        if let Some(p) = &mut player {
+            while let Some(e) = p.next_due(elapsed) {
+                events.push(e);
+            }
+        }
+        keyboard.tick(now, &mut events);
+        for ev in events.drain(..) {
+            record(OcuRecord::Input(ev.clone()));
+            match &ev {
+                InputEvent::PadConnected { name } => tracing::info!("gamepad connected: {name}"),
+                InputEvent::PadDisconnected => {
+                    tracing::warn!("gamepad disconnected: stick zeroed, enable dropped");
+                }
+                _ => {}
+            }
+            state = state.apply(&op_cfg, &ev, now);
+            record(OcuRecord::Operator(state));
+        }
+        let ticked = state.tick(&op_cfg, now);
+        if ticked != state {
+            if ticked.inactive_tripped && !state.inactive_tripped {
+                tracing::warn!("no input for the inactivity timeout: stick zeroed, enable dropped");
+            }
+            state = ticked;
+            record(OcuRecord::Operator(state));
+        }
+
+        // 2. Link in.
+        for ev in link.poll(now)? {
+            match ev {
+                LinkEvent::Welcomed { section_count } => {
+                    tracing::info!(section_count, "welcomed by the RCS");
+                    state = state.with_section_count(&op_cfg, section_count);
+                    record(OcuRecord::Link(LinkLogEvent::Welcomed { section_count }));
+                }
+                LinkEvent::Telemetry(t) => {
+                    record(OcuRecord::Telemetry(t.clone()));
+                    latest = Some(t);
+                }
+                LinkEvent::Rejected(r) => {
+                    tracing::debug!(reason = r.name(), "datagram rejected");
+                    record(OcuRecord::Link(LinkLogEvent::Rejected { reason: r.name() }));
+                }
+            }
+        }
+        link.service(now)?;
+
+        // 3. Command out, at the fixed rate (continues while the stick is still).
+        if now >= next_command {
+            let intent = state.intent(now);
+            if let Some(cmd) = link.send_command(&intent, now)? {
+                record(OcuRecord::Command(cmd));
+            }
+            next_command = next_command.saturating_add(cfg.command_period);
+            if next_command <= now {
+                // After a stall: no burst of catch-up commands.
+                next_command = now.saturating_add(cfg.command_period);
+            }
+        }
+
+        // 4. Display / status.
+        if now >= next_status {
+            next_status = now.saturating_add(Duration::from_secs(2));
+            let s = &link.monitor.stats;
+            record(OcuRecord::Link(LinkLogEvent::Stats { stats: *s }));
+            if tui.is_none() {
+                let rcs = latest.as_ref().map_or_else(
+                    || "no telemetry".to_string(),
+                    |t| format!("{:?}/{:?}", t.state, t.fault),
+                );
+                tracing::info!(
+                    link = ?link.monitor.state(now),
+                    rcs = %rcs,
+                    mode = crate::operator::mode_name(state.mode),
+                    gate = ?state.gate(),
+                    stick = %format!("{:+.2},{:+.2}", state.stick_x, state.stick_y),
+                    sent = s.commands_sent,
+                    rx = s.telemetry_received,
+                    lost = s.telemetry_lost,
+                    rtt_ms = s.rtt_smoothed_us.map(|r| r as f64 / 1000.0),
+                    "status"
+                );
+            }
+        }
+        let next_wake = next_command.min(if tui.is_some() {
+            next_draw
+        } else {
+            next_command
+        });
+        match &mut tui {
+            Some(t) => {
+                if now >= next_draw {
+                    next_draw = now.saturating_add(cfg.display_period);
+                    let snap = snapshot(
+                        &state, &op_cfg, &link, now, &pad, &source, &latest, &log_path, show_help,
+                    );
+                    t.draw(&snap).map_err(AppError::Terminal)?;
+                }
+                let wait = clock.now().saturating_since(now);
+                let timeout = next_wake.saturating_since(now).saturating_sub(wait);
+                let keys = t
+                    .keys(timeout.min(Duration::from_millis(50)))
+                    .map_err(AppError::Terminal)?;
+                let now = clock.now();
+                let mut kev = Vec::new();
+                for k in keys {
+                    match keyboard.on_key(k, now, state.enable_held, &mut kev) {
+                        KeyOutcome::Quit => quit = true,
+                        KeyOutcome::ToggleHelp => show_help = !show_help,
+                        KeyOutcome::None => {}
+                    }
+                }
+                for ev in kev {
+                    record(OcuRecord::Input(ev.clone()));
+                    state = state.apply(&op_cfg, &ev, now);
+                    record(OcuRecord::Operator(state));
+                }
+                if quit {
+                    break;
+                }
+            }
+            None => {
+                let wait = next_wake.saturating_since(clock.now());
+                pace(wait.min(Duration::from_millis(50)));
+            }
+        }
+    }
+
+    // Clean stop: release enable, zero the stick, and tell the RCS a few times.
+    let now = clock.now();
+    state = state.apply(
+        &op_cfg,
+        &InputEvent::Action {
+            action: Action::Enable,
+            pressed: false,
+        },
+        now,
+    );
+    state = state.apply(&op_cfg, &InputEvent::Stick { x: 0.0, y: 0.0 }, now);
+    record(OcuRecord::Operator(state));
+    for _ in 0..3 {
+        let now = clock.now();
+        if let Some(cmd) = link.send_command(&state.intent(now), now)? {
+            record(OcuRecord::Command(cmd));
+        }
+        pace(cfg.command_period.min(Duration::from_millis(20)));
+    }
+    drop(tui);
+    let stats = link.monitor.stats;
+    let log_dropped = match log {
+        Some(l) => {
+            let d = l.dropped();
+            l.finish()?;
+            d
+        }
+        None => 0,
+    };
+    Ok(RunSummary {
+        commands_sent: stats.commands_sent,
+        telemetry_received: stats.telemetry_received,
+        telemetry_lost: stats.telemetry_lost,
+        rejected: stats.rejected,
+        rtt_smoothed_us: stats.rtt_smoothed_us,
+        last_telemetry: latest,
+        final_state: state,
+        log_path,
+        log_dropped,
+    })
+}
+
+/// The loop's pacing: a real sleep (at least a fraction of a millisecond, so a loop never
+/// spins). The clock read for all decisions is the `Clock` passed to [`run`].
+fn pace(d: Duration) {
+    std::thread::sleep(d.max(Duration::from_micros(200)));
+}
+
+#[allow(clippy::too_many_arguments)]
+fn snapshot(
+    state: &OperatorState,
+    op_cfg: &OperatorConfig,
+    link: &LinkClient,
+    now: MonoTime,
+    pad: &GamepadSource,
+    source: &str,
+    latest: &Option<Box<Telemetry>>,
+    log_path: &Option<PathBuf>,
+    show_help: bool,
+) -> Snapshot {
+    let pad_status = match (pad.active_name(), pad.unavailable_reason()) {
+        (Some(n), _) => PadStatus::Connected(n.to_string()),
+        (None, Some(why)) => PadStatus::Unavailable(why.to_string()),
+        (None, None) => PadStatus::NoPad,
+    };
+    Snapshot {
+        operator: *state,
+        intent: state.intent(now),
+        alpha_range: (
+            op_cfg.alpha.range.min() as f32,
+            op_cfg.alpha.range.max() as f32,
+        ),
+        link: if link.has_session() {
+            link.monitor.state(now)
+        } else {
+            LinkState::Connecting
+        },
+        link_stats: link.monitor.stats,
+        rcs_addr: link.rcs_addr().to_string(),
+        pad: pad_status,
+        source: source.to_string(),
+        telemetry: latest.as_deref().copied(),
+        log_path: log_path
+            .as_ref()
+            .map_or_else(|| "off".to_string(), |p| p.display().to_string()),
+        show_help,
+    }
+}

@@ -1,0 +1,235 @@
+//! The real loop (real clock, real UDP on loopback) driven by a test OCU speaking the
+//! link protocol. Assertions are on behaviour, with generous waits: the machine may lose
+//! the CPU for tens of milliseconds at any time.
+
+use std::net::{SocketAddr, UdpSocket};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+use link::{Command, CommandFlags, FaultReason, Key, MAX_DATAGRAM_LEN, Mode, RcsState, Telemetry, TelemetryReceiver};
+use rcs::config::RcsConfig;
+use rcs::run::{RcsHandle, RunOptions, RunSummary, plant_from_config, prepare};
+
+struct Rcs {
+    handle: RcsHandle,
+    key: Key,
+    _dir: tempfile::TempDir,
+}
+
+fn start(log: bool) -> Rcs {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut cfg = RcsConfig::builtin().expect("valid");
+    cfg.link.bind = "127.0.0.1:0".parse().expect("addr");
+    cfg.link.key_file = Some(dir.path().join("link.key"));
+    cfg.log.dir = dir.path().join("logs");
+    cfg.log.enabled = log;
+    cfg.loop_.baseline_s = 0.0;
+    cfg.loop_.status_interval_s = 0.5;
+    let plant = plant_from_config(&cfg).expect("plant");
+    let prepared = prepare(cfg, plant).expect("prepare");
+    assert!(prepared.key().created, "first run makes the key");
+    let key = link::keyfile::load(&prepared.key().path).expect("key is loadable by the OCU side");
+    let handle = prepared.spawn(Arc::new(AtomicBool::new(false)), RunOptions::default()).expect("spawn");
+    Rcs { handle, key, _dir: dir }
+}
+
+struct Ocu {
+    sock: UdpSocket,
+    rcs: SocketAddr,
+    link: TelemetryReceiver,
+    buf: [u8; MAX_DATAGRAM_LEN],
+    latest: Option<Telemetry>,
+}
+
+impl Ocu {
+    fn connect(rcs: SocketAddr, key: &Key) -> Self {
+        let sock = UdpSocket::bind("127.0.0.1:0").expect("bind");
+        sock.set_read_timeout(Some(Duration::from_millis(20))).expect("timeout");
+        let mut o = Self { sock, rcs, link: TelemetryReceiver::new(key), buf: [0; MAX_DATAGRAM_LEN], latest: None };
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while o.link.session().is_none() {
+            assert!(Instant::now() < deadline, "no Welcome from the RCS");
+            let n = o.link.hello([7; 16], 1, &mut o.buf).expect("hello");
+            o.sock.send_to(&o.buf[..n], rcs).expect("send");
+            o.pump();
+        }
+        o
+    }
+
+    /// Reads whatever arrived; keeps the newest telemetry.
+    fn pump(&mut self) {
+        let mut b = [0u8; MAX_DATAGRAM_LEN];
+        while let Ok((n, _)) = self.sock.recv_from(&mut b) {
+            if let Ok(link::Outbound::Telemetry(t)) = self.link.handle(&b[..n]) {
+                self.latest = Some(t);
+            }
+            self.sock.set_nonblocking(true).expect("nb");
+        }
+        self.sock.set_nonblocking(false).expect("blocking");
+    }
+
+    /// Signs and sends; returns the datagram.
+    fn send(&mut self, mut c: Command) -> Vec<u8> {
+        let n = self.link.emit_command(&mut c, &mut self.buf).expect("emit");
+        self.sock.send_to(&self.buf[..n], self.rcs).expect("send");
+        self.buf[..n].to_vec()
+    }
+
+    fn send_raw(&self, bytes: &[u8]) {
+        self.sock.send_to(bytes, self.rcs).expect("send");
+    }
+
+    /// Sends `c` at ~50 Hz until the telemetry satisfies `pred` (or `timeout`).
+    fn drive_until(&mut self, c: Option<Command>, timeout: Duration, pred: impl Fn(&Telemetry) -> bool) -> Telemetry {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(c) = c {
+                self.send(c);
+            }
+            self.pump();
+            if let Some(t) = self.latest.filter(|t| pred(t)) {
+                return t;
+            }
+            assert!(Instant::now() < deadline, "condition not reached; last telemetry {:?}", self.latest.map(|t| (t.state, t.fault)));
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Sends `c` at ~50 Hz for `d`.
+    fn drive_for(&mut self, c: Command, d: Duration) {
+        let end = Instant::now() + d;
+        while Instant::now() < end {
+            self.send(c);
+            self.pump();
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+fn cmd(x: f32, y: f32, enable: bool) -> Command {
+    Command {
+        mode: Mode::Direct,
+        stick_x: x,
+        stick_y: y,
+        active_sections: 0b111,
+        direct_section: 2,
+        alpha: 1.0,
+        max_curvature_rate_per_m_s: 50.0,
+        max_length_rate_m_s: 1.0,
+        flags: CommandFlags { enable, ..CommandFlags::default() },
+        ..Command::default()
+    }
+}
+
+const WAIT: Duration = Duration::from_secs(5);
+
+#[test]
+fn commands_move_the_arm_and_the_log_has_every_channel() {
+    let rcs = start(true);
+    let mut ocu = Ocu::connect(rcs.handle.local_addr, &rcs.key);
+    let t = ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| t.state == RcsState::Armed);
+    assert_eq!(t.section_count, 3);
+    // Extend the tip section, then curve it right; the emulated arm follows.
+    ocu.drive_until(Some(cmd(0.0, 1.0, true)), WAIT, |t| t.state == RcsState::Moving);
+    ocu.drive_until(Some(cmd(0.0, 1.0, true)), WAIT, |t| t.sections[2].length_m > 0.235);
+    let t = ocu.drive_until(Some(cmd(1.0, 0.0, true)), WAIT, |t| t.sections[2].signed_curvature_per_m > 0.5);
+    assert!(t.tip_m[0] > 0.0, "tip moves toward +x (right): {:?}", t.tip_m);
+    assert!(t.last_applied_command > 0 && t.echo_sent_at_us == 0);
+    // Only the direct section moved.
+    assert!(t.sections[0].signed_curvature_per_m.abs() < 0.2, "{:?}", t.sections[0]);
+    let path = rcs.handle.log_path.clone().expect("logging");
+    let s: RunSummary = rcs.handle.stop_and_join().expect("clean stop");
+    assert!(s.accepted > 20);
+    assert_eq!(s.log.map(|l| l.dropped), Some(0));
+    let back = runlog::read_back(&path).expect("readable");
+    assert!(back.complete, "finished file has summary and footer");
+    for (topic, _, _) in rcs::logrec::CHANNELS {
+        if topic == "/rcs/reject" {
+            continue; // no rejects in this run
+        }
+        assert!(back.count(topic) > 0, "topic {topic} has messages: {:?}", back.channels.keys());
+    }
+    assert!(back.channels.contains_key("/rcs/reject"), "reject channel registered");
+    assert_eq!(back.channels["/tf"].schema_name, "foxglove.FrameTransforms");
+    assert_eq!(back.channels["/arm/scene"].schema_name, "foxglove.SceneUpdate");
+    let arm = runlog::read_topic(&path, "/rcs/arm").expect("arm");
+    let last: serde_json::Value = serde_json::from_slice(&arm.last().expect("some").data).expect("json");
+    assert_eq!(last["valve_commands"].as_array().map(Vec::len), Some(9));
+}
+
+#[test]
+fn forged_replayed_malformed_datagrams_are_rejected_counted_and_never_acted_on() {
+    let rcs = start(true);
+    let mut ocu = Ocu::connect(rcs.handle.local_addr, &rcs.key);
+    let first = ocu.send(cmd(0.0, 0.0, false));
+    ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| t.state == RcsState::Armed);
+
+    // Forged: a full OCU with the wrong key (its Hello and an e-stop command).
+    let wrong = Key::from_bytes([0x55; 32]);
+    let mut forger = TelemetryReceiver::new(&wrong);
+    let mut b = [0u8; MAX_DATAGRAM_LEN];
+    let n = forger.hello([1; 16], 0, &mut b).expect("hello");
+    ocu.send_raw(&b[..n]);
+    // A forged command needs a session on the forger's side: fake one with a Welcome the
+    // forger signs itself (it never gets a real one).
+    let mut estop = cmd(0.0, 0.0, false);
+    estop.flags.estop = true;
+    estop.session = link::SessionId([9; 16]);
+    estop.sequence = 1_000_000;
+    let n = estop.emit(&link::Authenticator::new(&wrong), &mut b).expect("emit");
+    ocu.send_raw(&b[..n]);
+    // A correctly signed e-stop, truncated by one byte, and with one bit flipped.
+    let mut estop_ok = cmd(0.0, 0.0, false);
+    estop_ok.flags.estop = true;
+    let mut raw = ocu.link.clone();
+    let n = raw.emit_command(&mut estop_ok, &mut b).expect("emit");
+    ocu.send_raw(&b[..n - 1]);
+    let mut flipped = b[..n].to_vec();
+    flipped[n / 2] ^= 0x10;
+    ocu.send_raw(&flipped);
+    // Malformed: garbage, empty, oversize.
+    ocu.send_raw(b"hello rcs");
+    ocu.send_raw(&[]);
+    ocu.send_raw(&vec![0xAB; MAX_DATAGRAM_LEN + 100]);
+    // Replayed: the first command again.
+    ocu.send_raw(&first);
+
+    // Still armed, never faulted; the RCS counted every reject.
+    let t = ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| t.rejected >= 8);
+    assert_eq!(t.state, RcsState::Armed);
+    assert_eq!(t.fault, FaultReason::None);
+    ocu.drive_for(cmd(0.0, 0.0, false), Duration::from_millis(100));
+    let path = rcs.handle.log_path.clone().expect("log");
+    let s = rcs.handle.stop_and_join().expect("stop");
+    assert_eq!(s.final_state, rcs::state::State::Armed);
+    let by = |name: &str| s.rejects.iter().find(|(r, _)| *r == name).map_or(0, |(_, n)| *n);
+    assert!(by("bad_tag") >= 3, "{:?}", s.rejects);
+    assert!(by("bad_length") >= 2, "{:?}", s.rejects);
+    assert!(by("replayed") >= 1, "{:?}", s.rejects);
+    assert!(s.rejects.iter().map(|(_, n)| n).sum::<u32>() >= 8, "{:?}", s.rejects);
+    let back = runlog::read_back(&path).expect("log");
+    assert!(back.count("/rcs/reject") >= 8);
+}
+
+#[test]
+fn link_loss_faults_then_rearm_works() {
+    let rcs = start(false);
+    let mut ocu = Ocu::connect(rcs.handle.local_addr, &rcs.key);
+    ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| t.state == RcsState::Armed);
+    ocu.drive_until(Some(cmd(0.0, 0.5, true)), WAIT, |t| t.state == RcsState::Moving);
+    // Silence: holding, then fault (telemetry keeps coming to the last sender).
+    ocu.drive_until(None, WAIT, |t| t.state == RcsState::Holding || t.state == RcsState::Fault);
+    let t = ocu.drive_until(None, WAIT, |t| t.state == RcsState::Fault);
+    assert_eq!(t.fault, FaultReason::LinkLost);
+    // Commands alone do not clear the fault.
+    ocu.drive_for(cmd(0.0, 0.5, true), Duration::from_millis(200));
+    assert_eq!(ocu.latest.map(|t| t.state), Some(RcsState::Fault));
+    // Re-arm with the deadman released, then move again.
+    let mut rearm = cmd(0.0, 0.0, false);
+    rearm.flags.rearm = true;
+    ocu.drive_until(Some(rearm), WAIT, |t| t.state == RcsState::Armed);
+    ocu.drive_until(Some(cmd(0.0, 0.5, true)), WAIT, |t| t.state == RcsState::Moving);
+    let s = rcs.handle.stop_and_join().expect("stop");
+    assert!(s.stats.ticks > 100);
+}

@@ -35,7 +35,8 @@
 //!
 //! # Flush policy and crash safety
 //! The file is chunked MCAP (zstd, [`CHUNK_SIZE_BYTES`] uncompressed per chunk). The writer
-//! thread waits with `recv_timeout` and, about every flush interval
+//! thread drains the queue, sleeping [`POLL_INTERVAL`] when it is empty (polling, so a send
+//! never has to wake it: no syscall on the control thread) and, about every flush interval
 //! ([`DEFAULT_FLUSH_INTERVAL`], configurable), closes the current chunk and writes it through
 //! to the OS — also when the queue never goes idle. A SIGKILL therefore loses only the last
 //! interval or so (the torn chunk is skipped by readers; [`LogStats::flushed`] says what is
@@ -86,5 +87,6 @@ pub use read::{
 pub use time::{unix_time_ns, unix_time_ns_of, utc_stamp, utc_stamp_from_unix_secs};
 pub use writer::{
     CHUNK_SIZE_BYTES, ChannelId, DEFAULT_CAPACITY, DEFAULT_FLUSH_INTERVAL, LogSender, LogStats,
-    NoRecord, Payload, Record, RunLog, RunLogBuilder, STATS_SCHEMA, STATS_SCHEMA_NAME, STATS_TOPIC,
+    NoRecord, POLL_INTERVAL, Payload, Record, RunLog, RunLogBuilder, STATS_SCHEMA,
+    STATS_SCHEMA_NAME, STATS_TOPIC,
 };

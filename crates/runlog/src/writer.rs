@@ -12,7 +12,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime};
 
-use crossbeam_channel::{Receiver, RecvTimeoutError, Sender};
+use crossbeam_channel::{Receiver, Sender, TryRecvError};
 use mcap::records::MessageHeader;
 
 use crate::error::RunLogError;
@@ -25,6 +25,12 @@ pub const DEFAULT_CAPACITY: usize = 4096;
 /// Default time between flushes. A SIGKILL loses at most about this much (plus whatever was
 /// still queued).
 pub const DEFAULT_FLUSH_INTERVAL: Duration = Duration::from_millis(500);
+
+/// How long the idle writer thread sleeps between polls of the queue. It polls instead of
+/// blocking so that senders never have to wake it (no syscall on the control thread); the
+/// queue must hold this long of traffic plus the sender's stalls (the default capacity holds
+/// seconds).
+pub const POLL_INTERVAL: Duration = Duration::from_millis(2);
 
 /// Target uncompressed MCAP chunk size in bytes. Small, so a chunk also closes by size
 /// between flushes when the log is busy.
@@ -588,11 +594,15 @@ impl<R: Record> WriterThread<R> {
     fn run(mut self) -> Result<LogStats, (&'static str, mcap::McapError)> {
         let mut next_flush = Instant::now() + self.flush_interval;
         loop {
-            let timeout = next_flush.saturating_duration_since(Instant::now());
-            match self.rx.recv_timeout(timeout) {
+            match self.rx.try_recv() {
                 Ok(Item::Message(m)) => self.write_message(m),
-                Ok(Item::Finish) | Err(RecvTimeoutError::Disconnected) => break,
-                Err(RecvTimeoutError::Timeout) => {}
+                Ok(Item::Finish) | Err(TryRecvError::Disconnected) => break,
+                Err(TryRecvError::Empty) => {
+                    // Poll rather than block in `recv`: a parked receiver turns the senders'
+                    // `try_send` into a futex wake-up, a syscall on the control thread.
+                    let until_flush = next_flush.saturating_duration_since(Instant::now());
+                    std::thread::sleep(until_flush.min(POLL_INTERVAL));
+                }
             }
             // Checked after every message too, so a never-idle queue still flushes on time.
             let now = Instant::now();

@@ -13,7 +13,7 @@
 //! All integers are little-endian, floats are IEEE-754 binary32 little-endian. No padding.
 //! The receive order of checks is implemented by [`check_header`] (length, magic, version,
 //! type) followed by the per-message exact length check and the tag
-//! ([`crate::auth::Authenticator::verify`]). The cursors here ([`Reader`], [`Writer`]) return
+//! ([`crate::auth::Authenticator::verify`]). The cursors here ([`Reader`] and the internal writer) return
 //! errors instead of panicking when they run past the end, so no accessor can panic on any
 //! input even if a length constant were wrong.
 

@@ -5,7 +5,7 @@
 //! from the spec with Python's `hmac` module, independently of this crate.
 
 mod common;
-#[path = "vector_defs.rs"]
+#[path = "vectors/defs.rs"]
 mod defs;
 
 use common::vector_key;
@@ -113,4 +113,25 @@ fn vectors_form_a_valid_session() {
     );
     ocu.accept_telemetry(&unhex(V5)).expect("v5");
     ocu.accept_telemetry(&unhex(V6)).expect("v6");
+}
+
+/// docs/protocol.md lists exactly these vectors (so the spec and the tests cannot drift).
+#[test]
+fn protocol_md_contains_every_vector() {
+    let doc = include_str!("../../../docs/protocol.md");
+    let squashed: String = doc.chars().filter(|c| !c.is_whitespace()).collect();
+    for (name, v) in [
+        ("v1", V1),
+        ("v2", V2),
+        ("v3", V3),
+        ("v4", V4),
+        ("v5", V5),
+        ("v6", V6),
+    ] {
+        let v: String = v.chars().filter(|c| !c.is_whitespace()).collect();
+        assert!(
+            squashed.contains(&format!("```{v}```")),
+            "docs/protocol.md does not list vector {name} as a block"
+        );
+    }
 }

@@ -55,6 +55,8 @@ pub struct RunSummary {
     pub telemetry_lost: u64,
     /// Datagrams rejected.
     pub rejected: u64,
+    /// Non-zero reject counters by reason.
+    pub rejects: Vec<(&'static str, u64)>,
     /// Smoothed round-trip time, µs.
     pub rtt_smoothed_us: Option<u64>,
     /// The last telemetry received.
@@ -71,8 +73,12 @@ impl std::fmt::Display for RunSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} commands sent, {} telemetry received ({} lost), {} rejected",
-            self.commands_sent, self.telemetry_received, self.telemetry_lost, self.rejected
+            "{} commands sent, {} telemetry received ({} lost), {} rejected {:?}",
+            self.commands_sent,
+            self.telemetry_received,
+            self.telemetry_lost,
+            self.rejected,
+            self.rejects
         )?;
         if let Some(r) = self.rtt_smoothed_us {
             write!(f, ", rtt {:.2} ms", r as f64 / 1000.0)?;
@@ -236,6 +242,7 @@ pub fn run(
     let mut next_draw = start;
     let mut next_status = start;
     let mut show_help = false;
+    let mut script_start: Option<MonoTime> = None;
     let mut quit = false;
     let record = |r: OcuRecord| {
         if let Some(l) = &log {
@@ -250,8 +257,11 @@ pub fn run(
         if stop.load(Ordering::Relaxed) || opts.duration.is_some_and(|d| elapsed >= d) {
             break;
         }
-        if let Some(p) = &player {
-            if opts.duration.is_none() && p.finished(elapsed) {
+        // A script's clock starts when the RCS first welcomes us, so its timing does not
+        // depend on how long the handshake took.
+        let script_elapsed = script_start.map(|t| now.saturating_since(t));
+        if let (Some(p), Some(se)) = (&player, script_elapsed) {
+            if opts.duration.is_none() && p.finished(se) {
                 break;
             }
         }
@@ -267,8 +277,8 @@ pub fn run(
         // 1. Input.
         events.clear();
         events.extend(pad.poll());
-        if let Some(p) = &mut player {
-            while let Some(e) = p.next_due(elapsed) {
+        if let (Some(p), Some(se)) = (&mut player, script_elapsed) {
+            while let Some(e) = p.next_due(se) {
                 events.push(e);
             }
         }
@@ -300,6 +310,9 @@ pub fn run(
                 LinkEvent::Welcomed { section_count } => {
                     tracing::info!(section_count, "welcomed by the RCS");
                     state = state.with_section_count(&op_cfg, section_count);
+                    if script_start.is_none() {
+                        script_start = Some(now);
+                    }
                     record(OcuRecord::Link(LinkLogEvent::Welcomed { section_count }));
                 }
                 LinkEvent::Telemetry(t) => {
@@ -429,6 +442,7 @@ pub fn run(
         telemetry_received: stats.telemetry_received,
         telemetry_lost: stats.telemetry_lost,
         rejected: stats.rejected,
+        rejects: stats.rejects(),
         rtt_smoothed_us: stats.rtt_smoothed_us,
         last_telemetry: latest,
         final_state: state,

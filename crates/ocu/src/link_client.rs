@@ -47,6 +47,10 @@ pub struct LinkStats {
     /// The last reject reason, if any.
     #[serde(skip)]
     pub last_reject: Option<RejectReason>,
+    /// Rejects per reason, indexed by [`RejectReason::index`].
+    pub rejected_by_reason: [u64; RejectReason::COUNT],
+    /// Datagrams from an address other than the RCS's (ignored, not parsed).
+    pub from_unknown_sender: u64,
     /// Last round-trip time (command sent → telemetry echoing it received), µs.
     pub rtt_last_us: Option<u64>,
     /// Smoothed round-trip time (EWMA, 1/8), µs.
@@ -54,6 +58,18 @@ pub struct LinkStats {
 }
 
 impl LinkStats {
+    /// The non-zero reject counters, by reason name.
+    #[must_use]
+    pub fn rejects(&self) -> Vec<(&'static str, u64)> {
+        RejectReason::ALL
+            .iter()
+            .filter_map(|r| {
+                let n = self.rejected_by_reason[r.index()];
+                (n > 0).then_some((r.name(), n))
+            })
+            .collect()
+    }
+
     /// Fraction of telemetry lost, 0..=1.
     #[must_use]
     pub fn loss_fraction(&self) -> f64 {
@@ -97,6 +113,8 @@ impl LinkMonitor {
                 telemetry_lost: 0,
                 rejected: 0,
                 last_reject: None,
+                rejected_by_reason: [0; RejectReason::COUNT],
+                from_unknown_sender: 0,
                 rtt_last_us: None,
                 rtt_smoothed_us: None,
             },
@@ -162,6 +180,9 @@ impl LinkMonitor {
     pub fn on_reject(&mut self, reason: RejectReason) {
         self.stats.rejected += 1;
         self.stats.last_reject = Some(reason);
+        if let Some(c) = self.stats.rejected_by_reason.get_mut(reason.index()) {
+            *c += 1;
+        }
     }
 }
 
@@ -347,8 +368,7 @@ impl LinkClient {
                 Err(e) => return Err(e.into()),
             };
             if from != self.rcs {
-                self.monitor.on_reject(RejectReason::UnexpectedMessageType);
-                events.push(LinkEvent::Rejected(RejectReason::UnexpectedMessageType));
+                self.monitor.stats.from_unknown_sender += 1;
                 continue;
             }
             match self.receiver.handle(&self.buf[..len]) {

@@ -4,8 +4,9 @@
 //! # Format
 //!
 //! One event per line: `<time_s> <command> [arguments]`. `#` starts a comment; blank lines
-//! are ignored. Times are seconds from the start of the run, non-negative and
-//! non-decreasing. Commands:
+//! are ignored. Times are seconds, non-negative and non-decreasing, counted from the moment
+//! the RCS first welcomes the OCU (so a script's timing does not depend on how long the
+//! handshake took). Commands:
 //!
 //! | command | meaning |
 //! |---|---|

@@ -344,7 +344,9 @@ pub fn run(
         if now >= next_status {
             next_status = now.saturating_add(Duration::from_secs(2));
             let s = &link.monitor.stats;
-            record(OcuRecord::Link(LinkLogEvent::Stats { stats: *s }));
+            record(OcuRecord::Link(LinkLogEvent::Stats {
+                stats: Box::new(*s),
+            }));
             if tui.is_none() {
                 let rcs = latest.as_ref().map_or_else(
                     || "no telemetry".to_string(),

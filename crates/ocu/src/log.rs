@@ -39,7 +39,7 @@ pub const TOPICS: [&str; 5] = [
 ];
 
 /// A link event worth logging.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Serialize)]
 #[serde(rename_all = "snake_case", tag = "event")]
 pub enum LinkLogEvent {
     /// Welcomed by the RCS.
@@ -54,8 +54,8 @@ pub enum LinkLogEvent {
     },
     /// Periodic statistics.
     Stats {
-        /// The statistics.
-        stats: LinkStats,
+        /// The statistics (boxed: they are large).
+        stats: Box<LinkStats>,
     },
 }
 

@@ -58,11 +58,13 @@ fn script_moves_the_emulated_arm_through_a_real_rcs() {
         "0.0 mode wrap_and_pull\n0.0 active all\n0.0 wrapping none\n0.2 enable down\n0.2 stick 0 1\n1.7 stick 0 0\n1.7 wrapping 2\n1.8 stick 1 0\n3.3 stick 0 0\n3.5 enable up\n3.8 end\n",
     )
     .unwrap();
-    let mut config = OcuConfig::default();
-    config.rcs_address = rcs_addr;
-    config.bind_address = "127.0.0.1:0".parse().unwrap();
-    config.key_file = Some(key_path.clone());
-    config.log_folder = dir.path().join("ocu-logs");
+    let config = OcuConfig {
+        rcs_address: rcs_addr,
+        bind_address: "127.0.0.1:0".parse().unwrap(),
+        key_file: Some(key_path.clone()),
+        log_folder: dir.path().join("ocu-logs"),
+        ..OcuConfig::default()
+    };
     let opts = RunOptions {
         config,
         script: Some(script_path),

@@ -1,0 +1,156 @@
+//! The display rendered with ratatui's TestBackend: the arm and every panel are there.
+
+use link::{FaultReason, RcsState, SectionTelemetry, Telemetry};
+use ocu::display::{PadStatus, Snapshot, draw};
+use ocu::link_client::{LinkMonitor, LinkState};
+use ocu::operator::{OperatorConfig, OperatorState};
+use ocu::time::MonoTime;
+use ratatui::Terminal;
+use ratatui::backend::TestBackend;
+use std::time::Duration;
+
+fn text(term: &Terminal<TestBackend>) -> String {
+    let buf = term.backend().buffer();
+    let w = buf.area.width as usize;
+    let cells: Vec<&str> = buf.content().iter().map(|c| c.symbol()).collect();
+    cells
+        .chunks(w)
+        .map(|row| row.concat())
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+fn snapshot(telemetry: Option<Telemetry>) -> Snapshot {
+    let cfg = OperatorConfig::default();
+    let op = OperatorState::new(&cfg, 3, MonoTime::ZERO);
+    let mut m = LinkMonitor::new(Duration::from_millis(500), Duration::from_secs(1));
+    m.on_welcome(MonoTime::ZERO);
+    m.on_telemetry(1, 1, MonoTime::from_micros(2500));
+    Snapshot {
+        operator: op,
+        intent: op.intent(MonoTime::ZERO),
+        alpha_range: (0.0, 5.0),
+        link: LinkState::Up,
+        link_stats: m.stats,
+        rcs_addr: "127.0.0.1:47800".into(),
+        pad: PadStatus::Connected("Test Pad".into()),
+        source: "gamepad + keyboard".into(),
+        telemetry,
+        log_path: "logs/ocu-x.mcap".into(),
+        show_help: true,
+    }
+}
+
+fn telemetry(state: RcsState, fault: FaultReason) -> Telemetry {
+    let mut t = Telemetry {
+        state,
+        fault,
+        section_count: 3,
+        ..Telemetry::default()
+    };
+    for (i, k) in [0.5f32, 2.0, 4.0].iter().enumerate() {
+        t.sections[i] = SectionTelemetry {
+            length_m: 0.3,
+            signed_curvature_per_m: *k,
+            ..SectionTelemetry::default()
+        };
+    }
+    t
+}
+
+#[test]
+fn panels_and_arm_are_drawn() {
+    let mut term = Terminal::new(TestBackend::new(120, 36)).unwrap();
+    let snap = snapshot(Some(telemetry(RcsState::Moving, FaultReason::None)));
+    term.draw(|f| draw(f, &snap)).unwrap();
+    let s = text(&term);
+    for want in [
+        "octarm OCU",
+        "LINK UP",
+        "RCS: MOVING",
+        "pad: Test Pad",
+        " Mode ",
+        "Wrap and pull",
+        "Corralling sweep",
+        "Tuned sweep",
+        "▶ 2 Wrap and pull",
+        " Max speeds ",
+        "curvature 2.00",
+        " Alpha (tuned sweep) ",
+        "α = 1.00",
+        " Sections ",
+        "2 tip",
+        "0 base",
+        "+4.00",
+        " Status ",
+        "enable released",
+        "E-STOP",
+        " Arm ",
+    ] {
+        assert!(s.contains(want), "missing {want:?} in\n{s}");
+    }
+    // The arm: braille dots on the canvas, and the tip label with its marks
+    // (cursor, active, tuned, wrapping).
+    assert!(
+        s.chars().any(|c| ('\u{2801}'..='\u{28FF}').contains(&c)),
+        "no backbone drawn\n{s}"
+    );
+    assert!(s.contains(">2ATW"), "tip label missing\n{s}");
+    assert!(
+        s.contains("0A") && s.contains("1A"),
+        "section labels missing\n{s}"
+    );
+}
+
+#[test]
+fn arm_bends_right_for_positive_curvature() {
+    // With positive curvature the tip label sits right of the base column.
+    let mut term = Terminal::new(TestBackend::new(120, 36)).unwrap();
+    term.draw(|f| {
+        draw(
+            f,
+            &snapshot(Some(telemetry(RcsState::Moving, FaultReason::None))),
+        )
+    })
+    .unwrap();
+    let s = text(&term);
+    let tip_col = s
+        .lines()
+        .find_map(|l| l.find(">2ATW").map(|c| l[..c].chars().count()))
+        .unwrap();
+    // Arm panel is the left 55 % (66 columns); its centre is at ~33.
+    assert!(tip_col > 34, "tip at column {tip_col}\n{s}");
+}
+
+#[test]
+fn fault_in_plain_words_and_waiting_without_telemetry() {
+    let mut term = Terminal::new(TestBackend::new(120, 36)).unwrap();
+    term.draw(|f| {
+        draw(
+            f,
+            &snapshot(Some(telemetry(RcsState::Fault, FaultReason::LinkLost))),
+        )
+    })
+    .unwrap();
+    let s = text(&term);
+    assert!(s.contains("FAULT — press re-arm"), "{s}");
+    assert!(s.contains("link lost: no commands"), "{s}");
+    term.draw(|f| draw(f, &snapshot(None))).unwrap();
+    let s = text(&term);
+    assert!(s.contains("waiting for telemetry"), "{s}");
+    assert!(s.contains("RCS: no telemetry"), "{s}");
+}
+
+#[test]
+fn small_terminal_does_not_panic() {
+    for (w, h) in [(20, 8), (1, 1), (40, 12)] {
+        let mut term = Terminal::new(TestBackend::new(w, h)).unwrap();
+        term.draw(|f| {
+            draw(
+                f,
+                &snapshot(Some(telemetry(RcsState::Armed, FaultReason::None))),
+            )
+        })
+        .unwrap();
+    }
+}

@@ -1,0 +1,114 @@
+//! A bad key file or a bad mapping is refused with a clear message (through the binary, so
+//! the operator sees exactly this).
+
+use std::os::unix::fs::PermissionsExt;
+use std::process::Command;
+
+fn ocu() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ocu"))
+}
+
+#[test]
+fn group_readable_key_file_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let key = dir.path().join("link.key");
+    std::fs::write(&key, "00".repeat(32)).unwrap();
+    std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o644)).unwrap();
+    let out = ocu()
+        .args(["--check", "--headless", "--key-file"])
+        .arg(&key)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("0644") && err.contains("chmod 600"), "{err}");
+    // The same file with 0600 is accepted.
+    std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o600)).unwrap();
+    let out = ocu()
+        .args(["--check", "--headless", "--key-file"])
+        .arg(&key)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn missing_key_file_says_where_it_comes_from() {
+    let dir = tempfile::tempdir().unwrap();
+    let key = dir.path().join("nope.key");
+    let out = ocu()
+        .args(["--check", "--headless", "--key-file"])
+        .arg(&key)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("nope.key") && err.contains("start the RCS once"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bad_mapping_names_file_key_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("ocu.toml");
+    std::fs::write(
+        &cfg,
+        "[gamepad]\ndeadzone = 0.1\n\n[buttons]\nestop = \"big_red\"\n",
+    )
+    .unwrap();
+    let out = ocu()
+        .arg("--check")
+        .arg("--config")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains(&format!("{}:5:", cfg.display())), "{err}");
+    assert!(
+        err.contains("buttons.estop") && err.contains("big_red"),
+        "{err}"
+    );
+}
+
+#[test]
+fn bad_script_names_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let key = dir.path().join("link.key");
+    std::fs::write(&key, "00".repeat(32)).unwrap();
+    std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o600)).unwrap();
+    let script = dir.path().join("s.txt");
+    std::fs::write(&script, "0 enable down\n1 stick 0 2\n").unwrap();
+    let out = ocu()
+        .args(["--headless", "--no-log", "--key-file"])
+        .arg(&key)
+        .arg("--script")
+        .arg(&script)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("line 2") && err.contains("out of range"),
+        "{err}"
+    );
+}
+
+#[test]
+fn shipped_scripts_parse() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/scripts");
+    let mut n = 0;
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        let text = std::fs::read_to_string(&p).unwrap();
+        ocu::script::Script::parse(&text).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        n += 1;
+    }
+    assert!(n >= 1);
+}

@@ -346,6 +346,10 @@ fn draw_status(frame: &mut Frame<'_>, area: Rect, snap: &Snapshot) {
             format!("Fault: {}", fault_words(t.fault)),
             Style::new().fg(Color::Red).add_modifier(Modifier::BOLD),
         ),
+        Some(t) if t.state == RcsState::Armed && snap.intent.enable => Span::styled(
+            "RCS waits for enable to be released once: release it and press again",
+            Style::new().fg(Color::Yellow),
+        ),
         _ => Span::raw(""),
     };
     let n = op.section_count;

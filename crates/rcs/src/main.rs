@@ -106,7 +106,6 @@ fn main() -> ExitCode {
     match run(&args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            tracing::error!("{e}");
             eprintln!("rcs: error: {e}");
             ExitCode::from(match e {
                 RunError::Config(_) | RunError::PlantNotBuilt(_) => 2,

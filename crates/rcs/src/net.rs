@@ -229,3 +229,53 @@ impl Net {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use link::TelemetryReceiver;
+
+    #[test]
+    fn drain_keeps_only_the_newest_command_and_counts_rejects() {
+        let key = Key::from_bytes([3; 32]);
+        let mut net = Net::bind("127.0.0.1:0".parse().expect("addr"), &key, 3).expect("bind");
+        let addr = net.local_addr().expect("addr");
+        let client = UdpSocket::bind("127.0.0.1:0").expect("bind");
+        client
+            .set_read_timeout(Some(std::time::Duration::from_secs(2)))
+            .expect("timeout");
+        let mut ocu = TelemetryReceiver::new(&key);
+        let mut b = [0u8; MAX_DATAGRAM_LEN];
+        let n = ocu.hello([1; 16], 0, &mut b).expect("hello");
+        client.send_to(&b[..n], addr).expect("send");
+        let mut offers = 0;
+        for _ in 0..200 {
+            net.drain(|_| {}, |_, _| {}, |_| offers += 1);
+            if offers > 0 {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        let (n, _) = client.recv_from(&mut b).expect("welcome");
+        ocu.on_welcome(&b[..n]).expect("valid welcome");
+        // Ten commands wait in the socket (as after a stall of the RCS), plus junk.
+        for _ in 0..10 {
+            let n = ocu
+                .emit_command(&mut Command::default(), &mut b)
+                .expect("emit");
+            client.send_to(&b[..n], addr).expect("send");
+        }
+        client.send_to(b"junk", addr).expect("send");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        let (mut accepted, mut rejected) = (0, 0);
+        let newest = net.drain(|_| rejected += 1, |_, _| accepted += 1, |_| {});
+        assert_eq!(newest.map(|c| c.sequence), Some(10));
+        assert_eq!((accepted, rejected), (10, 1));
+        assert_eq!(net.rejects().total(), 1);
+        assert_eq!(net.peer(), Some(client.local_addr().expect("addr")));
+        assert!(
+            net.drain(|_| {}, |_, _| {}, |_| {}).is_none(),
+            "socket drained"
+        );
+    }
+}

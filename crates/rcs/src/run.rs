@@ -196,11 +196,18 @@ impl<P: Plant + Send + 'static> Prepared<P> {
         let log_path = self.log_path();
         let key = self.key.clone();
         let stop2 = Arc::clone(&stop);
+        let (tx, rx) = std::sync::mpsc::sync_channel(64);
         let thread = std::thread::Builder::new()
             .name("rcs-loop".into())
-            .spawn(move || run_loop(self, &MonotonicClock, &stop2, &opts))
+            .spawn(move || {
+                run_loop(self, &MonotonicClock, &stop2, &opts, |e| {
+                    // Never blocks: a full queue drops the line (the log has it all).
+                    let _ = tx.try_send(e);
+                })
+            })
             .map_err(|e| RunError::Thread(e.to_string()))?;
         Ok(RcsHandle {
+            events: rx,
             local_addr,
             log_path,
             key,
@@ -221,6 +228,7 @@ pub struct RcsHandle {
     pub key: KeyInfo,
     stop: Arc<AtomicBool>,
     thread: JoinHandle<Result<RunSummary, RunError>>,
+    events: std::sync::mpsc::Receiver<Event>,
 }
 
 impl RcsHandle {
@@ -230,7 +238,18 @@ impl RcsHandle {
     }
 
     /// Waits for the loop to end.
+    ///
+    /// Status lines and state changes are printed here (via tracing, on this thread):
+    /// the loop thread never does terminal I/O.
     pub fn join(self) -> Result<RunSummary, RunError> {
+        while !self.thread.is_finished() {
+            if let Ok(e) = self.events.recv_timeout(Duration::from_millis(100)) {
+                e.trace();
+            }
+        }
+        while let Ok(e) = self.events.try_recv() {
+            e.trace();
+        }
         self.thread
             .join()
             .map_err(|_| RunError::Thread("panicked".into()))?
@@ -240,6 +259,79 @@ impl RcsHandle {
     pub fn stop_and_join(self) -> Result<RunSummary, RunError> {
         self.stop();
         self.join()
+    }
+}
+
+/// Something the operator should see, sent by value from the loop thread to the thread
+/// that prints (see [`RcsHandle::join`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Event {
+    /// A session was offered to an OCU.
+    Offered(SocketAddr),
+    /// The state changed.
+    StateChanged {
+        /// Before.
+        from: State,
+        /// After.
+        to: State,
+        /// The fault after.
+        fault: Fault,
+    },
+    /// The periodic status line.
+    Status {
+        /// State.
+        state: State,
+        /// The window's figures.
+        window: StatsSnapshot,
+        /// Baseline wake latency p99 (µs).
+        baseline_wake_p99_us: Option<u64>,
+        /// Rejected datagrams so far.
+        rejected: u32,
+        /// Log records dropped so far.
+        log_dropped: u64,
+    },
+}
+
+impl Event {
+    /// Prints the event via tracing.
+    pub fn trace(&self) {
+        match *self {
+            Self::Offered(to) => tracing::info!("session offered to {to}"),
+            Self::StateChanged {
+                from,
+                to: State::Fault,
+                fault,
+            } => {
+                tracing::warn!(
+                    "state {} -> fault ({})",
+                    state_name(from),
+                    fault_name(fault)
+                );
+            }
+            Self::StateChanged { from, to, .. } => {
+                tracing::info!("state {} -> {}", state_name(from), state_name(to))
+            }
+            Self::Status {
+                state,
+                window: w,
+                baseline_wake_p99_us,
+                rejected,
+                log_dropped,
+            } => tracing::info!(
+                "status: {} | {:.1} Hz, period p50/p99/max {}/{}/{} us, wake p99 {} us (bare-loop baseline {}), work p99 {} us, overruns {} | rejects {} | log dropped {}",
+                state_name(state),
+                w.rate_hz,
+                w.period_p50_us,
+                w.period_p99_us,
+                w.period_max_us,
+                w.wake_p99_us,
+                baseline_wake_p99_us.map_or_else(|| "-".to_string(), |b| format!("{b} us")),
+                w.work_p99_us,
+                w.overruns,
+                rejected,
+                log_dropped
+            ),
+        }
     }
 }
 
@@ -488,6 +580,7 @@ pub fn run_loop<P: Plant, C: Clock>(
     clock: &C,
     stop: &AtomicBool,
     opts: &RunOptions,
+    mut events: impl FnMut(Event),
 ) -> Result<RunSummary, RunError> {
     let Prepared {
         cfg,
@@ -577,7 +670,7 @@ pub fn run_loop<P: Plant, C: Clock>(
                     LogRecord::Command(command_record(c, from, now)),
                 );
             },
-            |o| tracing::info!("session offered to {}", o.to),
+            |o| events(Event::Offered(o.to)),
         );
 
         let out = core.tick(now, t.period_ns as f64 * 1e-9, t.dt_s(), cmd.as_ref());
@@ -592,19 +685,11 @@ pub fn run_loop<P: Plant, C: Clock>(
                     tick,
                 }),
             );
-            if out.decision.state == State::Fault {
-                tracing::warn!(
-                    "state {} -> fault ({})",
-                    state_name(prev),
-                    fault_name(out.decision.fault)
-                );
-            } else {
-                tracing::info!(
-                    "state {} -> {}",
-                    state_name(prev),
-                    state_name(out.decision.state)
-                );
-            }
+            events(Event::StateChanged {
+                from: prev,
+                to: out.decision.state,
+                fault: out.decision.fault,
+            });
         }
         log.send(CH_ARM, now, LogRecord::Arm(arm_record(&core, tick, &t)));
         if tick % scene_every == 0 {
@@ -635,20 +720,13 @@ pub fn run_loop<P: Plant, C: Clock>(
                     rejected: net.rejects().total(),
                 }),
             );
-            tracing::info!(
-                "status: {} | {:.1} Hz, period p50/p99/max {}/{}/{} us, wake p99 {} us (baseline {}), work p99 {} us, overruns {} | rejects {} | log dropped {}",
-                state_name(core.state()),
-                w.rate_hz,
-                w.period_p50_us,
-                w.period_p99_us,
-                w.period_max_us,
-                w.wake_p99_us,
-                baseline.map_or_else(|| "-".to_string(), |b| format!("{} us", b.wake_p99_us)),
-                w.work_p99_us,
-                w.overruns,
-                net.rejects().total(),
-                log.dropped()
-            );
+            events(Event::Status {
+                state: core.state(),
+                window: w,
+                baseline_wake_p99_us: baseline.map(|b| b.wake_p99_us),
+                rejected: net.rejects().total(),
+                log_dropped: log.dropped(),
+            });
         }
         stats.record_work(clock.now().as_nanos().saturating_sub(now.as_nanos()));
     }

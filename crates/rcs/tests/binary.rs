@@ -23,7 +23,10 @@ impl Setup {
             .replace("status_interval_s = 2.0", "status_interval_s = 0.5");
         let key = dir.path().join("link.key");
         let logs = dir.path().join("logs");
-        rcs = rcs.replace("key_file = \"\"", &format!("key_file = \"{}\"", key.display()));
+        rcs = rcs.replace(
+            "key_file = \"\"",
+            &format!("key_file = \"{}\"", key.display()),
+        );
         rcs = rcs.replace("dir = \"logs\"", &format!("dir = \"{}\"", logs.display()));
         for (a, b) in rcs_edit {
             assert!(rcs.contains(a), "edit target {a:?} not in rcs.toml");
@@ -66,7 +69,10 @@ impl Setup {
 }
 
 fn line_of(text: &str, needle: &str) -> usize {
-    text.lines().position(|l| l.contains(needle)).expect("needle in text") + 1
+    text.lines()
+        .position(|l| l.contains(needle))
+        .expect("needle in text")
+        + 1
 }
 
 #[test]
@@ -82,16 +88,28 @@ fn bad_arm_value_names_file_key_and_line_and_exits_before_the_plant() {
     assert!(err.contains("section[1].length_min_m"), "{err}");
     assert!(err.contains("greater than length_max_m"), "{err}");
     assert!(!s.logs().exists(), "nothing started: no log folder");
-    assert!(!s.dir.path().join("link.key").exists(), "nothing started: no key made");
+    assert!(
+        !s.dir.path().join("link.key").exists(),
+        "nothing started: no key made"
+    );
 }
 
 #[test]
 fn bad_rcs_values_name_key_and_line() {
     for (edit, key) in [
-        (("stale_ms = 100", "stale_ms = \"soon\""), "watchdog.stale_ms"),
-        (("estop_action = \"hold\"", "estop_action = \"panic\""), "safety.estop_action"),
+        (
+            ("stale_ms = 100", "stale_ms = \"soon\""),
+            "watchdog.stale_ms",
+        ),
+        (
+            ("estop_action = \"hold\"", "estop_action = \"panic\""),
+            "safety.estop_action",
+        ),
         (("rate_hz = 500", "rate_hz = 0"), "loop.rate_hz"),
-        (("kp_per_m = 20.0", "kp_per_m = 20.0\nkp_typo = 1"), "controller.kp_typo"),
+        (
+            ("kp_per_m = 20.0", "kp_per_m = 20.0\nkp_typo = 1"),
+            "controller.kp_typo",
+        ),
     ] {
         let s = Setup::new(&[edit], &[]);
         let out = s.output(&[]);
@@ -122,7 +140,11 @@ fn only_log(dir: &Path) -> PathBuf {
         .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
         .collect();
     assert_eq!(files.len(), 1, "{files:?}");
-    assert!(files[0].file_name().is_some_and(|n| n.to_string_lossy().starts_with("rcs-")));
+    assert!(
+        files[0]
+            .file_name()
+            .is_some_and(|n| n.to_string_lossy().starts_with("rcs-"))
+    );
     files[0].clone()
 }
 
@@ -152,7 +174,9 @@ fn sigkilled_run_is_readable_up_to_its_last_flush() {
     let mut child = s.spawn();
     let path = wait_for_flushed_log(&s.logs());
     std::thread::sleep(Duration::from_millis(700));
-    let before_kill = runlog::read_back(&path).expect("readable while running").count("/rcs/arm");
+    let before_kill = runlog::read_back(&path)
+        .expect("readable while running")
+        .count("/rcs/arm");
     child.kill().expect("SIGKILL");
     child.wait().expect("reaped");
     let back = runlog::read_back(&path).expect("readable after SIGKILL");

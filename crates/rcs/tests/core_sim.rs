@@ -20,7 +20,9 @@ fn config() -> RcsConfig {
 }
 
 fn emulated(cfg: &RcsConfig) -> EmulatedPlant {
-    let PlantConfig::Emulated(e) = cfg.plant else { panic!("default plant is emulated") };
+    let PlantConfig::Emulated(e) = cfg.plant else {
+        panic!("default plant is emulated")
+    };
     EmulatedPlant::new(&cfg.arm, e)
 }
 
@@ -33,7 +35,11 @@ struct Sim<P> {
 
 impl<P: Plant> Sim<P> {
     fn new(cfg: &RcsConfig, plant: P) -> Self {
-        Self { core: Core::new(cfg, plant).expect("core"), k: 0, seq: 0 }
+        Self {
+            core: Core::new(cfg, plant).expect("core"),
+            k: 0,
+            seq: 0,
+        }
     }
     fn now(&self) -> Timestamp {
         Timestamp::from_nanos(self.k * DT_NS)
@@ -67,7 +73,11 @@ fn cmd(mode: Mode, x: f32, y: f32, enable: bool) -> Command {
         alpha: 1.0,
         max_curvature_rate_per_m_s: 100.0,
         max_length_rate_m_s: 100.0,
-        flags: CommandFlags { enable, estop: false, rearm: false },
+        flags: CommandFlags {
+            enable,
+            estop: false,
+            rearm: false,
+        },
         ..Command::default()
     }
 }
@@ -79,14 +89,28 @@ fn controller_reaches_shape_setpoint_within_tolerance_and_time() {
     let cfg = config();
     let mut sim = Sim::new(&cfg, emulated(&cfg));
     let target = [
-        PlanarShape { length_m: 0.35, signed_curvature_per_m: 2.0 },
-        PlanarShape { length_m: 0.30, signed_curvature_per_m: -2.5 },
-        PlanarShape { length_m: 0.24, signed_curvature_per_m: 3.0 },
+        PlanarShape {
+            length_m: 0.35,
+            signed_curvature_per_m: 2.0,
+        },
+        PlanarShape {
+            length_m: 0.30,
+            signed_curvature_per_m: -2.5,
+        },
+        PlanarShape {
+            length_m: 0.24,
+            signed_curvature_per_m: 3.0,
+        },
     ];
     sim.core.set_setpoint(&target);
     let err = |sim: &Sim<EmulatedPlant>| {
         let sp = sim.core.length_setpoints_m().to_vec();
-        sim.core.plant().true_lengths_m().zip(sp).map(|(l, s)| (l - s).abs()).fold(0.0, f64::max)
+        sim.core
+            .plant()
+            .true_lengths_m()
+            .zip(sp)
+            .map(|(l, s)| (l - s).abs())
+            .fold(0.0, f64::max)
     };
     sim.run(750, None, 1);
     assert_eq!(sim.core.state(), State::Idle, "idle holds the setpoint");
@@ -96,7 +120,10 @@ fn controller_reaches_shape_setpoint_within_tolerance_and_time() {
     // The measured shape matches the target.
     for (m, t) in sim.core.measured().iter().zip(&target) {
         assert!((m.length_m - t.length_m).abs() < 1e-3, "{m:?} vs {t:?}");
-        assert!((m.signed_curvature_per_m - t.signed_curvature_per_m).abs() < 0.15, "{m:?} vs {t:?}");
+        assert!(
+            (m.signed_curvature_per_m - t.signed_curvature_per_m).abs() < 0.15,
+            "{m:?} vs {t:?}"
+        );
     }
 }
 
@@ -115,12 +142,22 @@ fn direct_mode_stick_right_curves_the_tip_right() {
     sim.run(500, Some(cmd(Mode::Direct, 1.0, 0.0, true)), 10);
     assert_eq!(sim.core.state(), State::Moving);
     let after = sim.core.setpoint().to_vec();
-    assert!(after[2].signed_curvature_per_m > before[2].signed_curvature_per_m + 0.5, "{after:?}");
-    assert_eq!(after[0], before[0], "direct mode drives only the direct section");
+    assert!(
+        after[2].signed_curvature_per_m > before[2].signed_curvature_per_m + 0.5,
+        "{after:?}"
+    );
+    assert_eq!(
+        after[0], before[0],
+        "direct mode drives only the direct section"
+    );
     assert_eq!(after[1], before[1]);
     // Let the plant follow; the measured tip section curves right too.
     sim.run(500, Some(cmd(Mode::Direct, 0.0, 0.0, true)), 10);
-    assert!(sim.core.measured()[2].signed_curvature_per_m > 0.5, "{:?}", sim.core.measured());
+    assert!(
+        sim.core.measured()[2].signed_curvature_per_m > 0.5,
+        "{:?}",
+        sim.core.measured()
+    );
     // Stick left: curvature decreases.
     let k = sim.core.setpoint()[2].signed_curvature_per_m;
     sim.run(100, Some(cmd(Mode::Direct, -1.0, 0.0, true)), 10);
@@ -136,7 +173,11 @@ fn enable_released_holds_the_shape() {
     assert_eq!(sim.core.state(), State::Armed);
     let held = sim.core.setpoint().to_vec();
     sim.run(200, Some(cmd(Mode::CurlingReach, -1.0, 1.0, false)), 10);
-    assert_eq!(sim.core.setpoint(), &held[..], "no motion without the deadman");
+    assert_eq!(
+        sim.core.setpoint(),
+        &held[..],
+        "no motion without the deadman"
+    );
 }
 
 #[test]
@@ -158,7 +199,10 @@ fn stale_holds_within_one_tick_then_lost_faults_and_rearm_works() {
     }
     let held_at = held_at.expect("went to holding");
     let age_ms = held_at.saturating_since(last_cmd_at).as_secs_f64() * 1e3;
-    assert!(age_ms > 100.0 && age_ms <= 100.0 + 2.0, "hold at {age_ms} ms, within one tick of 100 ms");
+    assert!(
+        age_ms > 100.0 && age_ms <= 100.0 + 2.0,
+        "hold at {age_ms} ms, within one tick of 100 ms"
+    );
     let shape = sim.core.setpoint().to_vec();
     sim.run(100, None, 1);
     assert_eq!(sim.core.setpoint(), &shape[..], "holding keeps the shape");
@@ -171,7 +215,11 @@ fn stale_holds_within_one_tick_then_lost_faults_and_rearm_works() {
             break;
         }
     }
-    let age_ms = faulted_at.expect("faulted").saturating_since(last_cmd_at).as_secs_f64() * 1e3;
+    let age_ms = faulted_at
+        .expect("faulted")
+        .saturating_since(last_cmd_at)
+        .as_secs_f64()
+        * 1e3;
     assert!(age_ms > 500.0 && age_ms <= 502.0, "fault at {age_ms} ms");
     assert_eq!(sim.core.fault(), Fault::LinkLost);
     // Latched: fresh commands with enable do not move it.
@@ -182,7 +230,10 @@ fn stale_holds_within_one_tick_then_lost_faults_and_rearm_works() {
     let mut rearm = cmd(Mode::Direct, 0.0, 0.0, false);
     rearm.flags.rearm = true;
     sim.tick(Some(rearm));
-    assert_eq!((sim.core.state(), sim.core.fault()), (State::Armed, Fault::None));
+    assert_eq!(
+        (sim.core.state(), sim.core.fault()),
+        (State::Armed, Fault::None)
+    );
     sim.run(100, Some(cmd(Mode::Direct, 1.0, 0.0, true)), 5);
     assert_eq!(sim.core.state(), State::Moving);
 }
@@ -192,13 +243,20 @@ fn estop_vent_relaxes_the_arm() {
     let mut cfg = config();
     cfg.safety.estop_action = rcs::config::EstopAction::Vent;
     let mut sim = Sim::new(&cfg, emulated(&cfg));
-    sim.core.set_setpoint(&[PlanarShape::straight(0.38), PlanarShape::straight(0.32), PlanarShape::straight(0.26)]);
+    sim.core.set_setpoint(&[
+        PlanarShape::straight(0.38),
+        PlanarShape::straight(0.32),
+        PlanarShape::straight(0.26),
+    ]);
     sim.run(1000, None, 1);
     sim.tick(Some(cmd(Mode::Direct, 0.0, 0.0, false)));
     let mut e = cmd(Mode::Direct, 0.0, 0.0, false);
     e.flags.estop = true;
     sim.tick(Some(e));
-    assert_eq!((sim.core.state(), sim.core.fault()), (State::Fault, Fault::EStop));
+    assert_eq!(
+        (sim.core.state(), sim.core.fault()),
+        (State::Fault, Fault::EStop)
+    );
     assert!(sim.core.valves().iter().all(|&u| u == 0.0));
     sim.run(1500, None, 1);
     for (i, l) in sim.core.plant().true_lengths_m().enumerate() {
@@ -210,13 +268,20 @@ fn estop_vent_relaxes_the_arm() {
     rearm.flags.rearm = true;
     sim.tick(Some(rearm));
     assert_eq!(sim.core.state(), State::Armed);
-    assert!((sim.core.setpoint()[0].length_m - 0.30).abs() < 3e-3, "{:?}", sim.core.setpoint());
+    assert!(
+        (sim.core.setpoint()[0].length_m - 0.30).abs() < 3e-3,
+        "{:?}",
+        sim.core.setpoint()
+    );
 }
 
 #[test]
 fn sensor_dropout_becomes_a_plant_fault() {
     let cfg = config();
-    let plan = FaultPlan { dropout_window_s: Some((0.2, 10.0)), ..FaultPlan::default() };
+    let plan = FaultPlan {
+        dropout_window_s: Some((0.2, 10.0)),
+        ..FaultPlan::default()
+    };
     let mut sim = Sim::new(&cfg, FaultyPlant::new(emulated(&cfg), plan, 9));
     sim.run(90, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
     assert_eq!(sim.core.state(), State::Armed);
@@ -247,7 +312,19 @@ fn any_mode() -> impl Strategy<Value = Mode> {
 }
 
 fn any_command() -> impl Strategy<Value = Option<Command>> {
-    let c = (any_mode(), -1.0f32..=1.0, -1.0f32..=1.0, 0u32..0x1_0000, 0u32..0x1_0000, 0u32..0x1_0000, 0u8..16, 0.0f32..20.0, 0.0f32..1e3, 0.0f32..10.0, any::<[bool; 3]>());
+    let c = (
+        any_mode(),
+        -1.0f32..=1.0,
+        -1.0f32..=1.0,
+        0u32..0x1_0000,
+        0u32..0x1_0000,
+        0u32..0x1_0000,
+        0u8..16,
+        0.0f32..20.0,
+        0.0f32..1e3,
+        0.0f32..10.0,
+        any::<[bool; 3]>(),
+    );
     prop_oneof![
         1 => Just(None),
         6 => c.prop_map(|(mode, x, y, a, t, w, d, alpha, kr, lr, [en, es, re])| Some(Command {
@@ -269,7 +346,7 @@ fn any_command() -> impl Strategy<Value = Option<Command>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
     /// Whatever the commands (modes, masks, speeds far above the caps, flags), stalls
     /// (dt up to 60 ms) and a six-section arm or three: the setpoint stays feasible, the
@@ -308,4 +385,29 @@ proptest! {
             prop_assert!(r.contains(l));
         }
     }
+}
+
+/// A stall of the RCS itself (no tick for 300 ms) with a fresh command waiting when it
+/// wakes does not trip the watchdog: command age is measured from the drain.
+#[test]
+fn own_stall_with_fresh_command_waiting_does_not_trip_the_watchdog() {
+    let cfg = config();
+    let mut sim = Sim::new(&cfg, emulated(&cfg));
+    sim.run(10, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
+    sim.run(10, Some(cmd(Mode::Direct, 0.0, 1.0, true)), 5);
+    assert_eq!(sim.core.state(), State::Moving);
+    let before = sim.core.setpoint()[2].length_m;
+    sim.k += 150; // 300 ms without a tick
+    let mut c = cmd(Mode::Direct, 0.0, 1.0, true);
+    sim.seq += 1;
+    c.sequence = sim.seq;
+    sim.k += 1;
+    // The loop bounds the synergy dt to 2 periods, however long the stall.
+    let out = sim.core.tick(sim.now(), 0.302, 0.004, Some(&c));
+    assert_eq!(out.decision.state, State::Moving);
+    let moved = sim.core.setpoint()[2].length_m - before;
+    assert!(
+        moved > 0.0 && moved <= 0.06 * 0.004 + 1e-9,
+        "bounded step {moved}"
+    );
 }

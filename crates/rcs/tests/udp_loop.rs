@@ -7,7 +7,10 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
-use link::{Command, CommandFlags, FaultReason, Key, MAX_DATAGRAM_LEN, Mode, RcsState, Telemetry, TelemetryReceiver};
+use link::{
+    Command, CommandFlags, FaultReason, Key, MAX_DATAGRAM_LEN, Mode, RcsState, Telemetry,
+    TelemetryReceiver,
+};
 use rcs::config::RcsConfig;
 use rcs::run::{RcsHandle, RunOptions, RunSummary, plant_from_config, prepare};
 
@@ -30,8 +33,14 @@ fn start(log: bool) -> Rcs {
     let prepared = prepare(cfg, plant).expect("prepare");
     assert!(prepared.key().created, "first run makes the key");
     let key = link::keyfile::load(&prepared.key().path).expect("key is loadable by the OCU side");
-    let handle = prepared.spawn(Arc::new(AtomicBool::new(false)), RunOptions::default()).expect("spawn");
-    Rcs { handle, key, _dir: dir }
+    let handle = prepared
+        .spawn(Arc::new(AtomicBool::new(false)), RunOptions::default())
+        .expect("spawn");
+    Rcs {
+        handle,
+        key,
+        _dir: dir,
+    }
 }
 
 struct Ocu {
@@ -45,8 +54,15 @@ struct Ocu {
 impl Ocu {
     fn connect(rcs: SocketAddr, key: &Key) -> Self {
         let sock = UdpSocket::bind("127.0.0.1:0").expect("bind");
-        sock.set_read_timeout(Some(Duration::from_millis(20))).expect("timeout");
-        let mut o = Self { sock, rcs, link: TelemetryReceiver::new(key), buf: [0; MAX_DATAGRAM_LEN], latest: None };
+        sock.set_read_timeout(Some(Duration::from_millis(20)))
+            .expect("timeout");
+        let mut o = Self {
+            sock,
+            rcs,
+            link: TelemetryReceiver::new(key),
+            buf: [0; MAX_DATAGRAM_LEN],
+            latest: None,
+        };
         let deadline = Instant::now() + Duration::from_secs(5);
         while o.link.session().is_none() {
             assert!(Instant::now() < deadline, "no Welcome from the RCS");
@@ -81,7 +97,12 @@ impl Ocu {
     }
 
     /// Sends `c` at ~50 Hz until the telemetry satisfies `pred` (or `timeout`).
-    fn drive_until(&mut self, c: Option<Command>, timeout: Duration, pred: impl Fn(&Telemetry) -> bool) -> Telemetry {
+    fn drive_until(
+        &mut self,
+        c: Option<Command>,
+        timeout: Duration,
+        pred: impl Fn(&Telemetry) -> bool,
+    ) -> Telemetry {
         let deadline = Instant::now() + timeout;
         loop {
             if let Some(c) = c {
@@ -91,7 +112,11 @@ impl Ocu {
             if let Some(t) = self.latest.filter(|t| pred(t)) {
                 return t;
             }
-            assert!(Instant::now() < deadline, "condition not reached; last telemetry {:?}", self.latest.map(|t| (t.state, t.fault)));
+            assert!(
+                Instant::now() < deadline,
+                "condition not reached; last telemetry {:?}",
+                self.latest.map(|t| (t.state, t.fault))
+            );
             std::thread::sleep(Duration::from_millis(20));
         }
     }
@@ -117,7 +142,10 @@ fn cmd(x: f32, y: f32, enable: bool) -> Command {
         alpha: 1.0,
         max_curvature_rate_per_m_s: 50.0,
         max_length_rate_m_s: 1.0,
-        flags: CommandFlags { enable, ..CommandFlags::default() },
+        flags: CommandFlags {
+            enable,
+            ..CommandFlags::default()
+        },
         ..Command::default()
     }
 }
@@ -128,16 +156,32 @@ const WAIT: Duration = Duration::from_secs(5);
 fn commands_move_the_arm_and_the_log_has_every_channel() {
     let rcs = start(true);
     let mut ocu = Ocu::connect(rcs.handle.local_addr, &rcs.key);
-    let t = ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| t.state == RcsState::Armed);
+    let t = ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
+        t.state == RcsState::Armed
+    });
     assert_eq!(t.section_count, 3);
     // Extend the tip section, then curve it right; the emulated arm follows.
-    ocu.drive_until(Some(cmd(0.0, 1.0, true)), WAIT, |t| t.state == RcsState::Moving);
-    ocu.drive_until(Some(cmd(0.0, 1.0, true)), WAIT, |t| t.sections[2].length_m > 0.235);
-    let t = ocu.drive_until(Some(cmd(1.0, 0.0, true)), WAIT, |t| t.sections[2].signed_curvature_per_m > 0.5);
-    assert!(t.tip_m[0] > 0.0, "tip moves toward +x (right): {:?}", t.tip_m);
+    ocu.drive_until(Some(cmd(0.0, 1.0, true)), WAIT, |t| {
+        t.state == RcsState::Moving
+    });
+    ocu.drive_until(Some(cmd(0.0, 1.0, true)), WAIT, |t| {
+        t.sections[2].length_m > 0.235
+    });
+    let t = ocu.drive_until(Some(cmd(1.0, 0.0, true)), WAIT, |t| {
+        t.sections[2].signed_curvature_per_m > 0.5
+    });
+    assert!(
+        t.tip_m[0] > 0.0,
+        "tip moves toward +x (right): {:?}",
+        t.tip_m
+    );
     assert!(t.last_applied_command > 0 && t.echo_sent_at_us == 0);
     // Only the direct section moved.
-    assert!(t.sections[0].signed_curvature_per_m.abs() < 0.2, "{:?}", t.sections[0]);
+    assert!(
+        t.sections[0].signed_curvature_per_m.abs() < 0.2,
+        "{:?}",
+        t.sections[0]
+    );
     let path = rcs.handle.log_path.clone().expect("logging");
     let s: RunSummary = rcs.handle.stop_and_join().expect("clean stop");
     assert!(s.accepted > 20);
@@ -148,13 +192,24 @@ fn commands_move_the_arm_and_the_log_has_every_channel() {
         if topic == "/rcs/reject" {
             continue; // no rejects in this run
         }
-        assert!(back.count(topic) > 0, "topic {topic} has messages: {:?}", back.channels.keys());
+        assert!(
+            back.count(topic) > 0,
+            "topic {topic} has messages: {:?}",
+            back.channels.keys()
+        );
     }
-    assert!(back.channels.contains_key("/rcs/reject"), "reject channel registered");
+    assert!(
+        back.channels.contains_key("/rcs/reject"),
+        "reject channel registered"
+    );
     assert_eq!(back.channels["/tf"].schema_name, "foxglove.FrameTransforms");
-    assert_eq!(back.channels["/arm/scene"].schema_name, "foxglove.SceneUpdate");
+    assert_eq!(
+        back.channels["/arm/scene"].schema_name,
+        "foxglove.SceneUpdate"
+    );
     let arm = runlog::read_topic(&path, "/rcs/arm").expect("arm");
-    let last: serde_json::Value = serde_json::from_slice(&arm.last().expect("some").data).expect("json");
+    let last: serde_json::Value =
+        serde_json::from_slice(&arm.last().expect("some").data).expect("json");
     assert_eq!(last["valve_commands"].as_array().map(Vec::len), Some(9));
 }
 
@@ -163,7 +218,9 @@ fn forged_replayed_malformed_datagrams_are_rejected_counted_and_never_acted_on()
     let rcs = start(true);
     let mut ocu = Ocu::connect(rcs.handle.local_addr, &rcs.key);
     let first = ocu.send(cmd(0.0, 0.0, false));
-    ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| t.state == RcsState::Armed);
+    ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
+        t.state == RcsState::Armed
+    });
 
     // Forged: a full OCU with the wrong key (its Hello and an e-stop command).
     let wrong = Key::from_bytes([0x55; 32]);
@@ -177,7 +234,9 @@ fn forged_replayed_malformed_datagrams_are_rejected_counted_and_never_acted_on()
     estop.flags.estop = true;
     estop.session = link::SessionId([9; 16]);
     estop.sequence = 1_000_000;
-    let n = estop.emit(&link::Authenticator::new(&wrong), &mut b).expect("emit");
+    let n = estop
+        .emit(&link::Authenticator::new(&wrong), &mut b)
+        .expect("emit");
     ocu.send_raw(&b[..n]);
     // A correctly signed e-stop, truncated by one byte, and with one bit flipped.
     let mut estop_ok = cmd(0.0, 0.0, false);
@@ -203,11 +262,20 @@ fn forged_replayed_malformed_datagrams_are_rejected_counted_and_never_acted_on()
     let path = rcs.handle.log_path.clone().expect("log");
     let s = rcs.handle.stop_and_join().expect("stop");
     assert_eq!(s.final_state, rcs::state::State::Armed);
-    let by = |name: &str| s.rejects.iter().find(|(r, _)| *r == name).map_or(0, |(_, n)| *n);
+    let by = |name: &str| {
+        s.rejects
+            .iter()
+            .find(|(r, _)| *r == name)
+            .map_or(0, |(_, n)| *n)
+    };
     assert!(by("bad_tag") >= 3, "{:?}", s.rejects);
     assert!(by("bad_length") >= 2, "{:?}", s.rejects);
     assert!(by("replayed") >= 1, "{:?}", s.rejects);
-    assert!(s.rejects.iter().map(|(_, n)| n).sum::<u32>() >= 8, "{:?}", s.rejects);
+    assert!(
+        s.rejects.iter().map(|(_, n)| n).sum::<u32>() >= 8,
+        "{:?}",
+        s.rejects
+    );
     let back = runlog::read_back(&path).expect("log");
     assert!(back.count("/rcs/reject") >= 8);
 }
@@ -216,10 +284,16 @@ fn forged_replayed_malformed_datagrams_are_rejected_counted_and_never_acted_on()
 fn link_loss_faults_then_rearm_works() {
     let rcs = start(false);
     let mut ocu = Ocu::connect(rcs.handle.local_addr, &rcs.key);
-    ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| t.state == RcsState::Armed);
-    ocu.drive_until(Some(cmd(0.0, 0.5, true)), WAIT, |t| t.state == RcsState::Moving);
+    ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
+        t.state == RcsState::Armed
+    });
+    ocu.drive_until(Some(cmd(0.0, 0.5, true)), WAIT, |t| {
+        t.state == RcsState::Moving
+    });
     // Silence: holding, then fault (telemetry keeps coming to the last sender).
-    ocu.drive_until(None, WAIT, |t| t.state == RcsState::Holding || t.state == RcsState::Fault);
+    ocu.drive_until(None, WAIT, |t| {
+        t.state == RcsState::Holding || t.state == RcsState::Fault
+    });
     let t = ocu.drive_until(None, WAIT, |t| t.state == RcsState::Fault);
     assert_eq!(t.fault, FaultReason::LinkLost);
     // Commands alone do not clear the fault.
@@ -229,7 +303,9 @@ fn link_loss_faults_then_rearm_works() {
     let mut rearm = cmd(0.0, 0.0, false);
     rearm.flags.rearm = true;
     ocu.drive_until(Some(rearm), WAIT, |t| t.state == RcsState::Armed);
-    ocu.drive_until(Some(cmd(0.0, 0.5, true)), WAIT, |t| t.state == RcsState::Moving);
+    ocu.drive_until(Some(cmd(0.0, 0.5, true)), WAIT, |t| {
+        t.state == RcsState::Moving
+    });
     let s = rcs.handle.stop_and_join().expect("stop");
     assert!(s.stats.ticks > 100);
 }

@@ -23,7 +23,8 @@ fn connected() -> (CommandAcceptor, TelemetryReceiver, [u8; COMMAND_LEN]) {
     let mut hello = [0u8; HELLO_LEN];
     ocu.hello([1; 16], 0, &mut hello).expect("hello");
     let welcome = rcs.on_hello(&hello, [2; 16]).expect("welcome");
-    ocu.on_welcome(welcome.as_bytes()).expect("welcome accepted");
+    ocu.on_welcome(welcome.as_bytes())
+        .expect("welcome accepted");
     let mut cmd = Command {
         mode: Mode::TunedSweep,
         stick_x: 0.3,
@@ -37,7 +38,8 @@ fn connected() -> (CommandAcceptor, TelemetryReceiver, [u8; COMMAND_LEN]) {
     };
     let mut first = [0u8; COMMAND_LEN];
     ocu.emit_command(&mut cmd, &mut first).expect("emit");
-    rcs.accept_command(&first).expect("first command makes the session current");
+    rcs.accept_command(&first)
+        .expect("first command makes the session current");
     let mut next = [0u8; COMMAND_LEN];
     ocu.emit_command(&mut cmd, &mut next).expect("emit");
     (rcs, ocu, next)

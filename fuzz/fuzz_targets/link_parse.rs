@@ -54,11 +54,19 @@ fuzz_target!(|input: &[u8]| {
     let _ = link::wire::check_header(&d);
 
     let mut rcs = CommandAcceptor::new(&key(), 3).expect("valid section count");
-    let before = (rcs.current_session(), rcs.pending_session(), rcs.last_sequence());
+    let before = (
+        rcs.current_session(),
+        rcs.pending_session(),
+        rcs.last_sequence(),
+    );
     if rcs.handle(&d, || [0x42; 16]).is_err() {
         assert_eq!(
             before,
-            (rcs.current_session(), rcs.pending_session(), rcs.last_sequence())
+            (
+                rcs.current_session(),
+                rcs.pending_session(),
+                rcs.last_sequence()
+            )
         );
     }
     let mut ocu = TelemetryReceiver::new(&key());

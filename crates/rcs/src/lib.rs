@@ -28,6 +28,8 @@
 //! shape setpoint is clamped to the feasible set before it becomes actuator lengths, and
 //! valve commands never exceed the full-stroke pressure, so no command sequence can drive
 //! the arm past its limits.
+#![warn(missing_docs)]
+
 pub mod config;
 pub mod control;
 pub mod core;

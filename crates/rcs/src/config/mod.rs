@@ -16,6 +16,7 @@
 //! built-in defaults are exactly the shipped files.
 
 mod error;
+#[allow(missing_docs)]
 pub mod raw;
 
 use std::net::SocketAddr;
@@ -752,8 +753,8 @@ fn validate(
         &caps.tuned_sweep,
     ];
     let mut speed_caps = [SpeedCap {
-        curvature_rate_per_m_s: 2.0,
-        length_rate_m_s: 0.05,
+        curvature_rate_per_m_s: 3.0,
+        length_rate_m_s: 0.06,
     }; 5];
     for (i, rc) in raw_caps.iter().enumerate() {
         if let Some(rc) = rc {
@@ -763,7 +764,7 @@ fn validate(
                     ctx,
                     &key("curvature_rate_per_m_s"),
                     rc.curvature_rate_per_m_s.as_ref(),
-                    2.0,
+                    3.0,
                     0.0,
                     1000.0,
                 )?,
@@ -771,7 +772,7 @@ fn validate(
                     ctx,
                     &key("length_rate_m_s"),
                     rc.length_rate_m_s.as_ref(),
-                    0.05,
+                    0.06,
                     0.0,
                     10.0,
                 )?,
@@ -866,6 +867,15 @@ mod tests {
         assert_eq!(c.watchdog.stale_ms, 100.0);
         assert_eq!(c.watchdog.lost_ms, 500.0);
         assert!(matches!(c.plant, PlantConfig::Emulated(_)));
+    }
+
+    /// The code's defaults (used for keys left out) are exactly the shipped file's values.
+    #[test]
+    fn defaults_equal_the_shipped_file() {
+        let minimal =
+            RcsConfig::from_strs("arm = \"octarm-v.toml\"\n", BUILTIN_ARM_TOML).expect("valid");
+        let shipped = RcsConfig::builtin().expect("valid");
+        assert_eq!(minimal, shipped);
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! The TOML files as serde sees them: every leaf that validation may refuse is wrapped in
 //! [`Spanned`] so that a semantically bad value (e.g. `length_min_m > length_max_m`) is
 //! reported with its line, just like a syntax error. Optional fields take the defaults of
-//! [`super::defaults`]. Unknown keys are refused (`deny_unknown_fields`), so a typo is an
+//! validation in [`super`] (the defaults equal `config/rcs.toml`). Unknown keys are refused (`deny_unknown_fields`), so a typo is an
 //! error rather than a silently ignored setting.
 
 use serde::Deserialize;

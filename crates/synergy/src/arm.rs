@@ -24,6 +24,8 @@
 //! remainder to the next section in its order, which is what makes the result
 //! independent of the tick rate.
 
+use core::cell::Cell;
+
 use octarm_kin::{PlanarShape, SectionGeometry, Side};
 
 use crate::error::SynergyError;
@@ -71,6 +73,10 @@ pub struct Arm<'a> {
     shapes: &'a mut [PlanarShape],
     moved: SectionSet,
     at_limit: SectionSet,
+    /// Feasible maximum curvature per section toward (right, left) at its current length,
+    /// computed on first use (NaN = not yet; `-1` = the length is infeasible). Depends on
+    /// the length only, so [`Arm::drive_length`] clears it.
+    max_cache: [[Cell<f64>; 2]; MAX_SECTIONS],
 }
 
 /// The step of `value` toward `bound` at `rate` for `dt_s`: time to the bound, new value.
@@ -168,6 +174,7 @@ impl<'a> Arm<'a> {
             shapes,
             moved: SectionSet::EMPTY,
             at_limit: SectionSet::EMPTY,
+            max_cache: core::array::from_fn(|_| [Cell::new(f64::NAN), Cell::new(f64::NAN)]),
         })
     }
 
@@ -244,14 +251,26 @@ impl<'a> Arm<'a> {
     /// when the length is infeasible.
     #[must_use]
     pub fn curvature_bound_toward(&self, i: usize, side: Side) -> f64 {
-        let (Some(g), Some(s)) = (self.geometry.get(i), self.shapes.get(i)) else {
-            return 0.0;
-        };
-        let c = side.sign() * s.signed_curvature_per_m;
-        match g.max_planar_curvature_per_m(s.length_m, side) {
-            Ok(max) => max.max(c),
-            Err(_) => c.max(0.0),
+        let c = self.curvature_toward(i, side);
+        match self.feasible_max_toward(i, side) {
+            Some(max) => max.max(c),
+            None => c.max(0.0),
         }
+    }
+
+    /// The feasible maximum curvature toward `side` at section `i`'s current length
+    /// (cached), `None` if the length is outside the limits (or `i` is out of range).
+    fn feasible_max_toward(&self, i: usize, side: Side) -> Option<f64> {
+        let cell = &self.max_cache.get(i)?[usize::from(side == Side::Left)];
+        let mut max = cell.get();
+        if max.is_nan() {
+            let (g, s) = (self.geometry.get(i)?, self.shapes.get(i)?);
+            max = g
+                .max_planar_curvature_per_m(s.length_m, side)
+                .unwrap_or(-1.0);
+            cell.set(max);
+        }
+        (max >= 0.0).then_some(max)
     }
 
     /// `true` if section `i` cannot curve further toward `side` (the paper's "at maximum
@@ -382,6 +401,11 @@ impl<'a> Arm<'a> {
         let bound = if rate_m_s > 0.0 { hi } else { lo };
         let (new, m) = advance(s, bound, rate_m_s, dt_s, Stop::Limit);
         self.shapes[i].length_m = new;
+        if new != s {
+            for cell in &self.max_cache[i] {
+                cell.set(f64::NAN);
+            }
+        }
         self.record(i, new != s, &m);
         m
     }

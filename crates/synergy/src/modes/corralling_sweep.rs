@@ -7,7 +7,7 @@
 //! > 3. Select the most distal section that is not at maximum curvature.
 //! > 4. Increase the curvature of this section. Go to step 1.
 //!
-//! > [Uncorral] is the opposite of the *corral* algorithm and has the effect of
+//! > \[Uncorral\] is the opposite of the *corral* algorithm and has the effect of
 //! > practically unrolling the manipulator from a curled configuration in a sweeping
 //! > motion until the manipulator is again at a straight, zero curvature configuration.
 //!

@@ -20,7 +20,9 @@ use octarm::rcs::timing::{Clock, MonotonicClock, Timestamp};
 const DT_NS: u64 = 2_000_000;
 
 fn moving_core(cfg: &RcsConfig) -> (Core<EmulatedPlant>, Command) {
-    let PlantConfig::Emulated(e) = cfg.plant else { panic!("emulated") };
+    let PlantConfig::Emulated(e) = cfg.plant else {
+        panic!("emulated")
+    };
     let mut core = Core::new(cfg, EmulatedPlant::new(&cfg.arm, e)).expect("core");
     let n = cfg.arm.section_count();
     let mut c = Command {
@@ -31,7 +33,10 @@ fn moving_core(cfg: &RcsConfig) -> (Core<EmulatedPlant>, Command) {
         max_curvature_rate_per_m_s: 2.0,
         max_length_rate_m_s: 0.05,
         alpha: 1.0,
-        flags: CommandFlags { enable: false, ..CommandFlags::default() },
+        flags: CommandFlags {
+            enable: false,
+            ..CommandFlags::default()
+        },
         ..Command::default()
     };
     c.sequence = 1;
@@ -46,7 +51,11 @@ fn control_tick(c: &mut Criterion) {
     let mut group = c.benchmark_group("control_tick");
     let three = RcsConfig::builtin().expect("valid");
     let mut six = three.clone();
-    six.arm = ArmConfig::parse("six-section.toml".as_ref(), include_str!("../config/six-section.toml")).expect("valid");
+    six.arm = ArmConfig::parse(
+        "six-section.toml".as_ref(),
+        include_str!("../config/six-section.toml"),
+    )
+    .expect("valid");
     for (name, cfg) in [("3_sections", &three), ("6_sections", &six)] {
         let (mut core, mut cmd) = moving_core(cfg);
         let mut k = 3u64;
@@ -56,7 +65,12 @@ fn control_tick(c: &mut Criterion) {
                 // A fresh command every tick keeps the watchdog happy and the arm moving;
                 // the shape wanders between its limits, so every branch is exercised.
                 cmd.sequence = k;
-                let out = core.tick(Timestamp::from_nanos(k * DT_NS), 0.002, 0.002, Some(black_box(&cmd)));
+                let out = core.tick(
+                    Timestamp::from_nanos(k * DT_NS),
+                    0.002,
+                    0.002,
+                    Some(black_box(&cmd)),
+                );
                 black_box(out)
             });
         });

@@ -19,9 +19,13 @@ fn arm(n: usize) -> Vec<SectionShape> {
 
 fn conversions(c: &mut Criterion) {
     let g = geometry();
-    c.bench_function("lengths_to_shape", |b| b.iter(|| g.lengths_to_shape(black_box([0.27, 0.31, 0.32]))));
+    c.bench_function("lengths_to_shape", |b| {
+        b.iter(|| g.lengths_to_shape(black_box([0.27, 0.31, 0.32])))
+    });
     let shape = SectionShape::new(0.3, 5.0, 0.5).expect("shape");
-    c.bench_function("shape_to_lengths", |b| b.iter(|| g.shape_to_lengths(black_box(&shape))));
+    c.bench_function("shape_to_lengths", |b| {
+        b.iter(|| g.shape_to_lengths(black_box(&shape)))
+    });
 }
 
 fn forward_kinematics(c: &mut Criterion) {
@@ -38,10 +42,17 @@ fn forward_kinematics(c: &mut Criterion) {
 fn jacobians(c: &mut Criterion) {
     let shapes = arm(3);
     let mut out = [JacobianBlock::zeros(); 3];
-    c.bench_function("jacobian_shape/3", |b| b.iter(|| tip_jacobian_shape(black_box(shapes.as_slice()), &mut out)));
+    c.bench_function("jacobian_shape/3", |b| {
+        b.iter(|| tip_jacobian_shape(black_box(shapes.as_slice()), &mut out))
+    });
     let g = [geometry(); 3];
-    let lengths: Vec<[f64; 3]> = shapes.iter().map(|s| g[0].shape_to_lengths(s).expect("lengths")).collect();
-    c.bench_function("jacobian_lengths/3", |b| b.iter(|| tip_jacobian_lengths(&g, black_box(&lengths), &mut out)));
+    let lengths: Vec<[f64; 3]> = shapes
+        .iter()
+        .map(|s| g[0].shape_to_lengths(s).expect("lengths"))
+        .collect();
+    c.bench_function("jacobian_lengths/3", |b| {
+        b.iter(|| tip_jacobian_lengths(&g, black_box(&lengths), &mut out))
+    });
 }
 
 criterion_group!(benches, conversions, forward_kinematics, jacobians);

@@ -256,13 +256,27 @@ impl SectionGeometry {
         [0, 1, 2].map(|i| self.radius_m * (self.cos_sigma[i] * cp + self.sin_sigma[i] * sp))
     }
 
+    /// The lever arms for the planar bend planes, `phi = 0` (`sign = 1`) and `phi = π`
+    /// (`sign = -1`), without trigonometry: the synergies ask for these every tick.
+    pub(crate) fn planar_lever_arms_m(&self, sign: f64) -> [f64; 3] {
+        self.cos_sigma.map(|c| sign * self.radius_m * c)
+    }
+
     /// The largest curvature (1/m) reachable at backbone length `length_m` in bend plane
     /// `bend_plane_rad` without any actuator leaving its limits, and at most the
     /// curvature cap. Fails with [`KinError::OutOfLimits`] if `length_m` itself lies
     /// outside the limits (then not even the straight section is feasible).
     pub fn max_curvature_per_m(&self, length_m: f64, bend_plane_rad: f64) -> Result<f64, KinError> {
-        finite(length_m)?;
         finite(bend_plane_rad)?;
+        self.max_curvature_with_levers(length_m, self.lever_arms_m(bend_plane_rad))
+    }
+
+    pub(crate) fn max_curvature_with_levers(
+        &self,
+        length_m: f64,
+        levers_m: [f64; 3],
+    ) -> Result<f64, KinError> {
+        finite(length_m)?;
         if length_m <= 0.0 {
             return Err(KinError::NonPositiveLength);
         }
@@ -271,7 +285,7 @@ impl SectionGeometry {
         }
         let s = length_m;
         let mut max = self.curvature_cap_per_m;
-        for c in self.lever_arms_m(bend_plane_rad) {
+        for c in levers_m {
             // l_i = s - s*kappa*c: shortens if c > 0, lengthens if c < 0.
             let bound = if c > 0.0 {
                 (s - self.limits.min_m) / (s * c)
@@ -293,8 +307,16 @@ impl SectionGeometry {
         curvature_per_m: f64,
         bend_plane_rad: f64,
     ) -> Result<LengthRange, KinError> {
-        finite(curvature_per_m)?;
         finite(bend_plane_rad)?;
+        self.length_range_with_levers(curvature_per_m, self.lever_arms_m(bend_plane_rad))
+    }
+
+    pub(crate) fn length_range_with_levers(
+        &self,
+        curvature_per_m: f64,
+        levers_m: [f64; 3],
+    ) -> Result<LengthRange, KinError> {
+        finite(curvature_per_m)?;
         if curvature_per_m < 0.0 {
             return Err(KinError::NegativeCurvature);
         }
@@ -302,7 +324,7 @@ impl SectionGeometry {
             return Err(KinError::OutOfLimits);
         }
         let (mut lo, mut hi) = (0.0_f64, f64::INFINITY);
-        for c in self.lever_arms_m(bend_plane_rad) {
+        for c in levers_m {
             // l_i = s * k_i with k_i = 1 - kappa*c.
             let k = 1.0 - curvature_per_m * c;
             if !(k > 0.0) {

@@ -95,7 +95,7 @@ impl SectionGeometry {
     /// Largest curvature magnitude (1/m) reachable toward `side` at backbone length
     /// `length_m` — where the synergies' "at maximum curvature" comes from.
     pub fn max_planar_curvature_per_m(&self, length_m: f64, side: Side) -> Result<f64, KinError> {
-        self.max_curvature_per_m(length_m, side.bend_plane_rad())
+        self.max_curvature_with_levers(length_m, self.planar_lever_arms_m(side.sign()))
     }
 
     /// The signed-curvature interval `[-max_left, max_right]` (1/m) reachable at
@@ -120,26 +120,48 @@ impl SectionGeometry {
         self.length_range_m(shape.curvature_per_m, shape.bend_plane_rad)
     }
 
-    /// Planar shape → actuator lengths.
+    /// Planar shape → actuator lengths, `l_i = s (1 - k d cos sigma_i)` (no trigonometry).
+    /// Fails like [`SectionGeometry::shape_to_lengths`].
     pub fn planar_to_lengths(&self, shape: &PlanarShape) -> Result<[f64; 3], KinError> {
-        self.shape_to_lengths(&shape.to_spatial())
+        shape.to_spatial().check()?;
+        let lengths = self.planar_lengths_unchecked(shape);
+        if lengths.iter().any(|&l| !(l > 0.0)) {
+            return Err(KinError::NonPositiveLength);
+        }
+        Ok(lengths)
+    }
+
+    fn planar_lengths_unchecked(&self, shape: &PlanarShape) -> [f64; 3] {
+        let levers = self.planar_lever_arms_m(1.0);
+        levers.map(|c| shape.length_m * (1.0 - shape.signed_curvature_per_m * c))
     }
 
     /// `true` if the planar shape is feasible (see [`SectionGeometry::is_feasible`]).
     #[must_use]
     pub fn is_planar_feasible(&self, shape: &PlanarShape) -> bool {
-        self.is_feasible(&shape.to_spatial())
+        shape.to_spatial().check().is_ok()
+            && shape.signed_curvature_per_m.abs() <= self.curvature_cap_per_m() * (1.0 + 1e-12)
+            && self
+                .planar_lengths_unchecked(shape)
+                .iter()
+                .all(|&l| self.length_limits().contains(l))
     }
 
     /// The planar shape clamped into the feasible set: length first, then curvature on
-    /// the same side.
+    /// the same side. Non-finite fields are replaced (length by `l_min`, curvature by 0).
     #[must_use]
     pub fn clamp_planar(&self, shape: &PlanarShape) -> PlanarShape {
-        let c = self.clamp_shape(&shape.to_spatial());
-        let side = Side::of(shape.signed_curvature_per_m).unwrap_or(Side::Right);
+        let s = self.length_limits().clamp(shape.length_m);
+        let k = if shape.signed_curvature_per_m.is_finite() {
+            shape.signed_curvature_per_m
+        } else {
+            0.0
+        };
+        let side = Side::of(k).unwrap_or(Side::Right);
+        let max = self.max_planar_curvature_per_m(s, side).unwrap_or(0.0);
         PlanarShape {
-            length_m: c.length_m,
-            signed_curvature_per_m: side.sign() * c.curvature_per_m,
+            length_m: s,
+            signed_curvature_per_m: side.sign() * k.abs().min(max),
         }
     }
 }

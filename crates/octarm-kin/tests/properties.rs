@@ -266,4 +266,32 @@ proptest! {
         }
         let _ = Rotation3::<f64>::identity();
     }
+
+    #[test]
+    fn planar_forms_agree_with_spatial(g in geometry_strategy(), t in -0.1..1.1f64, k in -40.0..40.0f64) {
+        let lim = g.length_limits();
+        let s = lim.min_m + t * (lim.max_m - lim.min_m);
+        let planar = PlanarShape { length_m: s, signed_curvature_per_m: k };
+        let spatial = planar.to_spatial();
+        prop_assert_eq!(g.is_planar_feasible(&planar), g.is_feasible(&spatial));
+        match (g.planar_to_lengths(&planar), g.shape_to_lengths(&spatial)) {
+            (Ok(a), Ok(b)) => for i in 0..3 { prop_assert!((a[i] - b[i]).abs() < 1e-12) },
+            (a, b) => prop_assert_eq!(a.is_ok(), b.is_ok()),
+        }
+        let c = g.clamp_planar(&planar);
+        let cs = g.clamp_shape(&spatial).to_planar();
+        prop_assert!((c.length_m - cs.length_m).abs() < 1e-12);
+        prop_assert!((c.signed_curvature_per_m - cs.signed_curvature_per_m).abs() < 1e-9);
+        for side in [octarm_kin::Side::Left, octarm_kin::Side::Right] {
+            let a = g.max_planar_curvature_per_m(s, side);
+            let b = g.max_curvature_per_m(s, side.bend_plane_rad());
+            match (a, b) {
+                (Ok(a), Ok(b)) => prop_assert!((a - b).abs() <= 1e-9 * (1.0 + b)),
+                (a, b) => prop_assert_eq!(a.is_ok(), b.is_ok()),
+            }
+        }
+        if let (Ok(a), Ok(b)) = (g.planar_length_range_m(k), g.length_range_m(k.abs(), spatial.bend_plane_rad)) {
+            prop_assert!((a.min_m - b.min_m).abs() < 1e-12 && (a.max_m - b.max_m).abs() < 1e-12);
+        }
+    }
 }

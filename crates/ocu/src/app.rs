@@ -67,6 +67,10 @@ pub struct RunSummary {
     pub log_path: Option<PathBuf>,
     /// Log messages dropped (queue full).
     pub log_dropped: u64,
+    /// A fault that kept the RCS from following the run: one that began during the run, or
+    /// the fault the RCS was still in when the run ended. E-stops are left out (the operator
+    /// or the script asked for them).
+    pub rcs_fault: Option<link::FaultReason>,
 }
 
 impl std::fmt::Display for RunSummary {
@@ -220,7 +224,8 @@ pub fn run(
         (Some(p), false) => format!("script {}", p.display()),
         (None, true) if pad.unavailable_reason().is_none() => "gamepad + keyboard".to_string(),
         (None, true) => "keyboard".to_string(),
-        (None, false) => "gamepad".to_string(),
+        (None, false) if pad.unavailable_reason().is_none() => "gamepad".to_string(),
+        (None, false) => "none (headless without gamepad or script)".to_string(),
     };
     tracing::info!(
         rcs = %cfg.rcs_address,
@@ -238,6 +243,8 @@ pub fn run(
     let mut player = script.map(ScriptPlayer::new);
     let mut state = OperatorState::new(&op_cfg, cfg.sections, start);
     let mut latest: Option<Box<Telemetry>> = None;
+    let mut view_reach_m = 0.0_f64;
+    let mut rcs_fault: Option<link::FaultReason> = None;
     let mut next_command = start;
     let mut next_draw = start;
     let mut next_status = start;
@@ -317,6 +324,24 @@ pub fn run(
                 }
                 LinkEvent::Telemetry(t) => {
                     record(OcuRecord::Telemetry(t.clone()));
+                    let was_fault = latest
+                        .as_ref()
+                        .is_some_and(|l| l.state == link::RcsState::Fault);
+                    if t.state == link::RcsState::Fault
+                        && !was_fault
+                        && latest.is_some()
+                        && t.fault != link::FaultReason::EStop
+                    {
+                        tracing::warn!("RCS fault: {}", crate::display::fault_words(t.fault));
+                        rcs_fault.get_or_insert(t.fault);
+                    }
+                    let length: f64 = t
+                        .active_section_slice()
+                        .iter()
+                        .map(|s| f64::from(s.length_m))
+                        .filter(|l| l.is_finite() && *l > 0.0)
+                        .sum();
+                    view_reach_m = view_reach_m.max(length);
                     latest = Some(t);
                 }
                 LinkEvent::Rejected(r) => {
@@ -348,15 +373,22 @@ pub fn run(
                 stats: Box::new(*s),
             }));
             if tui.is_none() {
-                let rcs = latest.as_ref().map_or_else(
-                    || "no telemetry".to_string(),
-                    |t| format!("{:?}/{:?}", t.state, t.fault),
-                );
+                let rcs = match latest.as_ref() {
+                    None => "no telemetry".to_string(),
+                    Some(t) if t.state == link::RcsState::Fault => {
+                        format!("FAULT ({})", crate::display::fault_words(t.fault))
+                    }
+                    Some(t) => crate::display::rcs_state_short(t.state).to_string(),
+                };
+                let tip = latest.as_ref().map_or_else(String::new, |t| {
+                    format!("x {:+.3} z {:+.3} m", t.tip_m[0], t.tip_m[2])
+                });
                 tracing::info!(
                     link = ?link.monitor.state(now),
                     rcs = %rcs,
+                    tip = %tip,
                     mode = crate::operator::mode_name(state.mode),
-                    gate = ?state.gate(),
+                    gate = %crate::display::gate_words(state.gate()),
                     stick = %format!("{:+.2},{:+.2}", state.stick_x, state.stick_y),
                     sent = s.commands_sent,
                     rx = s.telemetry_received,
@@ -375,9 +407,10 @@ pub fn run(
             Some(t) => {
                 if now >= next_draw {
                     next_draw = now.saturating_add(cfg.display_period);
-                    let snap = snapshot(
+                    let mut snap = snapshot(
                         &state, &op_cfg, &link, now, &pad, &source, &latest, &log_path, show_help,
                     );
+                    snap.view_reach_m = view_reach_m;
                     t.draw(&snap).map_err(AppError::Terminal)?;
                 }
                 let wait = clock.now().saturating_since(now);
@@ -430,6 +463,11 @@ pub fn run(
         pace(cfg.command_period.min(Duration::from_millis(20)));
     }
     drop(tui);
+    if let Some(t) = latest.as_ref() {
+        if t.state == link::RcsState::Fault && t.fault != link::FaultReason::EStop {
+            rcs_fault.get_or_insert(t.fault);
+        }
+    }
     let stats = link.monitor.stats;
     let log_dropped = match log {
         Some(l) => {
@@ -450,6 +488,7 @@ pub fn run(
         final_state: state,
         log_path,
         log_dropped,
+        rcs_fault,
     })
 }
 
@@ -493,6 +532,8 @@ fn snapshot(
         pad: pad_status,
         source: source.to_string(),
         telemetry: latest.as_deref().copied(),
+        telemetry_age: link.monitor.telemetry_age(now),
+        view_reach_m: 0.0,
         log_path: log_path
             .as_ref()
             .map_or_else(|| "off".to_string(), |p| p.display().to_string()),

@@ -354,7 +354,12 @@ impl Ctx<'_> {
                     Err(self.at(
                         key,
                         s.span().start,
-                        format!("must be a number in [{lo}, {hi}], got {x}"),
+                        // Bounds may come from f32 constants: print them as f32 so 0.9
+                        // does not read 0.8999999761581421.
+                        format!(
+                            "must be a number in [{}, {}], got {x}",
+                            lo as f32, hi as f32
+                        ),
                     ))
                 }
             }
@@ -811,6 +816,14 @@ mod tests {
         let e = parse("[gamepad]\ninvert_x = \"yes\"\n").unwrap_err();
         assert_eq!(e.line(), Some(2), "{e}");
         assert_eq!(e.key(), Some("gamepad.invert_x"), "{e}");
+    }
+
+    #[test]
+    fn range_bounds_print_as_written() {
+        let e = parse("[gamepad]\ndeadzone = 0.95\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("[0, 0.9]"), "{e}");
     }
 
     #[test]

@@ -7,10 +7,14 @@
 //! drops enable — gilrs keeps stale cached axis values, which are never read here) and the
 //! next matching connected pad, if any, is taken.
 //!
+//! gilrs runs without its default filters (deadzone, jitter, d-pad axis → buttons): the
+//! mapping applies the configured radial deadzone once, and turns d-pad axes into hat
+//! buttons itself.
+//!
 //! If gilrs cannot start (no input subsystem, e.g. in a container), the OCU runs without a
 //! pad and says why ([`GamepadSource::unavailable_reason`]).
 
-use gilrs::{Axis, Button, EventType, GamepadId, Gilrs};
+use gilrs::{Axis, Button, EventType, GamepadId, Gilrs, GilrsBuilder};
 
 use crate::input::{InputEvent, PadAxis, PadButton};
 
@@ -102,7 +106,11 @@ impl GamepadSource {
     /// Start gilrs. Never fails: without gamepad support the source is empty and says why.
     #[must_use]
     pub fn new(name_filter: Option<String>) -> Self {
-        match Gilrs::new() {
+        // No gilrs default filters: its per-pad radial deadzone would compound with the
+        // configured one (`gamepad.deadzone`, applied by the mapping), and its jitter filter
+        // hides the small changes that show a stick is alive (the inactivity rule). D-pad
+        // axes arrive as `DPadX` / `DPadY` and the mapping turns them into hat buttons.
+        match GilrsBuilder::new().with_default_filters(false).build() {
             Ok(g) => Self {
                 gilrs: Some(g),
                 unavailable: None,

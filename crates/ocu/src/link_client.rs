@@ -133,6 +133,13 @@ impl LinkMonitor {
         }
     }
 
+    /// How long ago the last authentic datagram from the RCS (Welcome or telemetry)
+    /// arrived, if any has.
+    #[must_use]
+    pub fn telemetry_age(&self, now: MonoTime) -> Option<Duration> {
+        self.last_rx_at.map(|t| now.saturating_since(t))
+    }
+
     /// True when a Hello should go out at `now`: not welcomed, or stale, and the retry
     /// period has passed since the last Hello.
     #[must_use]

@@ -15,7 +15,7 @@ use ocu::time::SystemClock;
 /// octarm operator control unit: drive the RCS from a gamepad, the keyboard or a script,
 /// through the octopus-inspired grasp synergies, with a live terminal display of the arm.
 #[derive(Debug, Parser)]
-#[command(version, about)]
+#[command(version, about, after_help = AFTER_HELP)]
 struct Args {
     /// OCU config file (mapping, rates, speeds, alpha). Default: config/ocu.toml if it
     /// exists, else the built-in copy of it.
@@ -55,6 +55,25 @@ struct Args {
     check: bool,
 }
 
+const AFTER_HELP: &str = "\
+Input: a gamepad (hold the enable button to move; mapping in config/ocu.toml), the keyboard \
+in the display (e enable, arrows stick, Tab mode, x e-stop, r re-arm, h all keys, q quit), \
+or --script FILE.
+
+Environment:
+  OCTARM_KEY_FILE  key file used when link.key_file is \"\" and --key-file is not given
+                   (else ${XDG_CONFIG_HOME:-$HOME/.config}/octarm/link.key, where the RCS
+                   creates it)
+  RUST_LOG         log filter for the messages on stderr (default: info headless, warn
+                   with the display)
+
+Exit status:
+  0  the run ended normally (script end, q, SIGINT/SIGTERM, --duration-s)
+  1  the run failed (socket, terminal, run log, no answer within --connect-timeout-s)
+  2  bad arguments, config, key file or script (the message names file, key and line)
+  3  a script run ended, but the RCS faulted during it (or was left in a fault), so the
+     arm did not follow the script";
+
 #[derive(Debug, thiserror::Error)]
 enum MainError {
     #[error(transparent)]
@@ -63,6 +82,11 @@ enum MainError {
     App(#[from] AppError),
     #[error("{0}")]
     Args(String),
+    #[error(
+        "the RCS faulted during the script ({0}): the arm did not follow it \
+         (scripts should start with `0.00 rearm`)"
+    )]
+    ScriptFault(&'static str),
 }
 
 fn secs(name: &str, v: Option<f64>) -> Result<Option<Duration>, MainError> {
@@ -123,6 +147,13 @@ fn run_main(args: &Args) -> Result<(), MainError> {
     if let Some(p) = &summary.log_path {
         tracing::info!("log written: {}", p.display());
     }
+    if let Some(f) = summary.rcs_fault {
+        let words = ocu::display::fault_words(f);
+        if opts.script.is_some() {
+            return Err(MainError::ScriptFault(words));
+        }
+        tracing::warn!("the RCS faulted during the run: {words}");
+    }
     Ok(())
 }
 
@@ -152,6 +183,7 @@ fn main() -> ExitCode {
                     AppError::Key { .. } | AppError::Script { .. } | AppError::ScriptRead { .. },
                 ) => 2,
                 MainError::App(_) => 1,
+                MainError::ScriptFault(_) => 3,
             })
         }
     }

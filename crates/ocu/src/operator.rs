@@ -14,7 +14,9 @@
 //! - **Inactivity**: if no input event has arrived for `inactivity_timeout` while the stick is
 //!   off-centre (a frozen or out-of-range wireless pad), the stick goes to zero and enable
 //!   drops.
-//! - **E-stop** is latched here until re-arm; re-arm sends the `rearm` flag for a short pulse.
+//! - **E-stop** is latched here until re-arm; re-arm sends the `rearm` flag for a short pulse
+//!   and drops enable (the RCS re-arms only with enable released), so motion resumes only
+//!   after a fresh enable press.
 
 use core::time::Duration;
 
@@ -446,7 +448,10 @@ impl OperatorState {
                 s.rearm_until = None;
             }
             Action::Rearm => {
+                // The RCS re-arms only with enable released (and, once armed, waits for a
+                // fresh press), so re-arm drops enable here: the operator presses it again.
                 s.estop_latched = false;
+                s.enable_held = false;
                 s.rearm_until = Some(now.saturating_add(cfg.rearm_pulse));
             }
             Action::ModeNext => s.mode = MODES[(mode_index(s.mode) + 1) % MODES.len()],
@@ -626,9 +631,35 @@ mod tests {
         );
         s = s.apply(&cfg, &press(Action::Rearm), t(5));
         assert!(s.intent(t(5)).rearm);
+        assert!(
+            !s.intent(t(5)).enable,
+            "re-arm goes out with enable released"
+        );
         assert!(!s.intent(t(5)).estop);
         let s2 = s.tick(&cfg, t(5 + 600));
         assert!(!s2.intent(t(5 + 600)).rearm);
+    }
+
+    #[test]
+    fn rearm_with_enable_held_drops_enable_until_pressed_again() {
+        let cfg = OperatorConfig::default();
+        let release = |a: Action| InputEvent::Action {
+            action: a,
+            pressed: false,
+        };
+        let mut s = OperatorState::new(&cfg, 3, t(0));
+        s = s.apply(&cfg, &press(Action::Enable), t(1));
+        s = s.apply(&cfg, &InputEvent::Stick { x: 0.5, y: 0.0 }, t(1));
+        s = s.apply(&cfg, &press(Action::Rearm), t(2));
+        let i = s.intent(t(2));
+        assert!(i.rearm && !i.enable && i.stick_x == 0.0, "{i:?}");
+        // Still physically held: nothing moves until a release and a fresh press.
+        s = s.apply(&cfg, &release(Action::Rearm), t(3));
+        assert!(!s.intent(t(3)).enable);
+        s = s.apply(&cfg, &release(Action::Enable), t(4));
+        s = s.apply(&cfg, &press(Action::Enable), t(5));
+        assert!(s.intent(t(5)).enable);
+        assert_eq!(s.intent(t(5)).stick_x, 0.5);
     }
 
     #[test]

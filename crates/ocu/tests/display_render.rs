@@ -36,8 +36,10 @@ fn snapshot(telemetry: Option<Telemetry>) -> Snapshot {
         pad: PadStatus::Connected("Test Pad".into()),
         source: "gamepad + keyboard".into(),
         telemetry,
+        telemetry_age: Some(Duration::from_millis(20)),
+        view_reach_m: 0.0,
         log_path: "logs/ocu-x.mcap".into(),
-        show_help: true,
+        show_help: false,
     }
 }
 
@@ -153,4 +155,88 @@ fn small_terminal_does_not_panic() {
         })
         .unwrap();
     }
+}
+
+#[test]
+fn key_hint_and_full_help_fit_on_a_40_row_terminal() {
+    // Without help, the one-line key hint is visible; with help, every key is listed.
+    let mut term = Terminal::new(TestBackend::new(120, 40)).unwrap();
+    let mut snap = snapshot(Some(telemetry(RcsState::Armed, FaultReason::None)));
+    snap.show_help = false;
+    term.draw(|f| draw(f, &snap)).unwrap();
+    let s = text(&term);
+    assert!(s.contains("h: all keys"), "key hint missing\n{s}");
+    assert!(s.contains("keyboard: e"), "enable hint missing\n{s}");
+    snap.show_help = true;
+    term.draw(|f| draw(f, &snap)).unwrap();
+    let s = text(&term);
+    for (keys, action) in ocu::keyboard::KEY_HELP {
+        assert!(
+            s.contains(&format!("{keys:>15}  {action}")),
+            "help row {keys:?} missing\n{s}"
+        );
+    }
+}
+
+#[test]
+fn link_loss_is_shown_in_plain_words_not_the_last_state() {
+    let mut term = Terminal::new(TestBackend::new(120, 40)).unwrap();
+    let mut snap = snapshot(Some(telemetry(RcsState::Moving, FaultReason::None)));
+    snap.link = LinkState::Stale;
+    snap.telemetry_age = Some(Duration::from_millis(3400));
+    term.draw(|f| draw(f, &snap)).unwrap();
+    let s = text(&term);
+    assert!(s.contains("LINK LOST"), "{s}");
+    assert!(s.contains("not heard from for 3.4 s (last: moving)"), "{s}");
+    assert!(
+        !s.contains("RCS: MOVING"),
+        "stale state shown as current\n{s}"
+    );
+    assert!(s.contains("is it running?"), "{s}");
+}
+
+#[test]
+fn fault_line_is_not_pushed_out_by_a_long_gate_line() {
+    let mut term = Terminal::new(TestBackend::new(100, 40)).unwrap();
+    let snap = snapshot(Some(telemetry(
+        RcsState::Fault,
+        FaultReason::LimitViolation,
+    )));
+    term.draw(|f| draw(f, &snap)).unwrap();
+    let s = text(&term);
+    assert!(s.contains("Fault: limit violation"), "{s}");
+    assert!(s.contains("h: all keys"), "{s}");
+}
+
+#[test]
+fn arm_view_keeps_its_scale_so_lengthening_shows() {
+    // The same 0.3 m arm drawn in a view sized for 1.2 m is about a quarter as tall as when
+    // the view fits it.
+    fn rows_with_dots(s: &str) -> usize {
+        s.lines()
+            .filter(|l| {
+                l.chars()
+                    .take(60)
+                    .any(|c| ('\u{2801}'..='\u{28FF}').contains(&c))
+            })
+            .count()
+    }
+    let mut t = telemetry(RcsState::Armed, FaultReason::None);
+    for s in &mut t.sections[..3] {
+        s.length_m = 0.1;
+        s.signed_curvature_per_m = 0.0;
+    }
+    let mut term = Terminal::new(TestBackend::new(120, 40)).unwrap();
+    let mut snap = snapshot(Some(t));
+    term.draw(|f| draw(f, &snap)).unwrap();
+    let fit = rows_with_dots(&text(&term));
+    snap.view_reach_m = 1.2;
+    term.draw(|f| draw(f, &snap)).unwrap();
+    let s = text(&term);
+    let fixed = rows_with_dots(&s);
+    assert!(
+        fixed * 2 < fit,
+        "fit {fit} rows, fixed view {fixed} rows\n{s}"
+    );
+    assert!(s.contains("0.300 m"), "arm length in the title\n{s}");
 }

@@ -112,3 +112,50 @@ fn shipped_scripts_parse() {
     }
     assert!(n >= 1);
 }
+
+#[test]
+fn shipped_scripts_parse_rearm_first_and_end() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/scripts");
+    let mut n = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        ocu::script::Script::parse(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let first = text
+            .lines()
+            .map(|l| l.split('#').next().unwrap_or("").trim())
+            .find(|l| !l.is_empty())
+            .unwrap_or("");
+        assert_eq!(
+            first,
+            "0.00 rearm",
+            "{}: start with a re-arm",
+            path.display()
+        );
+        n += 1;
+    }
+    assert!(n >= 4, "Fig. 3, 4a, 4b and 5 scripts expected, found {n}");
+}
+
+#[test]
+fn help_documents_exit_status_and_environment() {
+    let out = ocu().arg("--help").output().unwrap();
+    let s = String::from_utf8_lossy(&out.stdout);
+    for want in [
+        "--script",
+        "--headless",
+        "--no-gamepad",
+        "--rcs",
+        "--key-file",
+        "--log-dir",
+        "--no-log",
+        "--duration-s",
+        "--connect-timeout-s",
+        "--check",
+        "OCTARM_KEY_FILE",
+        "Exit status",
+        "3  a script run ended",
+    ] {
+        assert!(s.contains(want), "--help lacks {want:?}\n{s}");
+    }
+}

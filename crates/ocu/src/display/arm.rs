@@ -56,12 +56,24 @@ pub fn backbone_polylines(shapes: &[PlanarShape]) -> Vec<Vec<(f64, f64)>> {
     out
 }
 
+/// The height of the arm view, m: `view_reach_m` (the longest the arm has been), or the
+/// arm's current length if that is longer (or unknown), with a 10 % margin.
+#[must_use]
+pub fn view_reach_m(total_length_m: f64, view_reach_m: f64) -> f64 {
+    let v = if view_reach_m.is_finite() {
+        view_reach_m
+    } else {
+        0.0
+    };
+    total_length_m.max(v).max(0.05) * 1.1
+}
+
 /// Draw the arm panel.
 pub fn draw_arm(frame: &mut Frame<'_>, area: Rect, snap: &Snapshot) {
-    let block = Block::default()
-        .borders(Borders::ALL)
-        .title(" Arm (bend plane, base at bottom) ");
     let Some(t) = &snap.telemetry else {
+        let block = Block::default()
+            .borders(Borders::ALL)
+            .title(" Arm (bend plane, base at bottom) ");
         frame.render_widget(
             Paragraph::new("waiting for telemetry from the RCS …").block(block),
             area,
@@ -70,7 +82,16 @@ pub fn draw_arm(frame: &mut Frame<'_>, area: Rect, snap: &Snapshot) {
     };
     let shapes = shapes_from_telemetry(t.active_section_slice());
     let lines = backbone_polylines(&shapes);
-    let reach = total_length_m(&shapes).max(0.05) * 1.1;
+    let length = total_length_m(&shapes);
+    let reach = view_reach_m(length, snap.view_reach_m);
+    let tip = lines.iter().rev().find_map(|p| p.last().copied());
+    let title = match tip {
+        Some((x, z)) => {
+            format!(" Arm (base at bottom) · {length:.3} m · tip x {x:+.3} z {z:+.3} m ")
+        }
+        None => " Arm (bend plane, base at bottom) ".to_string(),
+    };
+    let block = Block::default().borders(Borders::ALL).title(title);
     let op = snap.operator;
     // Terminal cells are about twice as tall as wide: widen x so the arm is not squashed.
     let aspect = if area.height > 2 {

@@ -13,17 +13,20 @@
 //! - **Alpha** as a slider (gauge over the configured range);
 //! - **Sections** table: sets, curvature and length per section;
 //! - **Status**: link (RTT, loss, rejects), gamepad, RCS state and fault in plain words,
-//!   stick and enable gate, and the key help.
+//!   stick and enable gate, and a one-line key hint;
+//! - **Help** (`h`): every key, drawn over the arm and side panels.
 
 pub mod arm;
 pub mod terminal;
 
 use link::{FaultReason, RcsState, Telemetry};
 use ratatui::Frame;
+use std::time::Duration;
+
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Block, Borders, Gauge, List, ListItem, Paragraph, Row, Table, Wrap};
+use ratatui::widgets::{Block, Borders, Clear, Gauge, List, ListItem, Paragraph, Row, Table, Wrap};
 
 use crate::keyboard::KEY_HELP;
 use crate::link_client::{LinkState, LinkStats};
@@ -73,6 +76,11 @@ pub struct Snapshot {
     pub source: String,
     /// The latest telemetry, if any.
     pub telemetry: Option<Telemetry>,
+    /// How long ago the RCS was last heard from (`None`: never).
+    pub telemetry_age: Option<Duration>,
+    /// Height of the arm view, m: the longest the arm has been in this run (so the picture
+    /// grows as the arm lengthens instead of being rescaled to fit); 0 = fit the arm.
+    pub view_reach_m: f64,
     /// The run-log file.
     pub log_path: String,
     /// Show the key help.
@@ -84,10 +92,22 @@ pub struct Snapshot {
 pub fn rcs_state_words(state: RcsState) -> &'static str {
     match state {
         RcsState::Idle => "IDLE — waiting for an operator",
-        RcsState::Armed => "ARMED — hold enable to move",
+        RcsState::Armed => "ARMED — enable to move",
         RcsState::Moving => "MOVING",
         RcsState::Holding => "HOLDING — commands late, shape held",
         RcsState::Fault => "FAULT — press re-arm",
+    }
+}
+
+/// The RCS state in one word.
+#[must_use]
+pub fn rcs_state_short(state: RcsState) -> &'static str {
+    match state {
+        RcsState::Idle => "idle",
+        RcsState::Armed => "armed",
+        RcsState::Moving => "moving",
+        RcsState::Holding => "holding",
+        RcsState::Fault => "fault",
     }
 }
 
@@ -109,9 +129,12 @@ pub fn fault_words(fault: FaultReason) -> &'static str {
 pub fn gate_words(gate: Gate) -> &'static str {
     match gate {
         Gate::Open => "ENABLED",
-        Gate::EnableReleased => "enable released (hold enable to move)",
-        Gate::EStopLatched => "E-STOP latched (press re-arm)",
-        Gate::Inactive => "zeroed: no input for too long (press enable again)",
+        Gate::EnableReleased => "enable released: hold the enable button (keyboard: e) to move",
+        Gate::EStopLatched => "E-STOP latched (press re-arm, keyboard: r)",
+        Gate::Inactive => {
+            "zeroed: no pad input for the inactivity timeout with the stick off-centre \
+             (press enable again)"
+        }
         Gate::PadLost => "zeroed: gamepad disconnected (press enable again)",
     }
 }
@@ -133,7 +156,7 @@ pub fn draw(frame: &mut Frame<'_>, snap: &Snapshot) {
     let [top, body, bottom] = Layout::vertical([
         Constraint::Length(3),
         Constraint::Min(10),
-        Constraint::Length(if snap.show_help { 7 } else { 4 }),
+        Constraint::Length(STATUS_LINES + 2),
     ])
     .areas(frame.area());
     draw_header(frame, top, snap);
@@ -152,13 +175,62 @@ pub fn draw(frame: &mut Frame<'_>, snap: &Snapshot) {
     draw_alpha(frame, alpha_area, snap);
     draw_sections(frame, sections_area, snap);
     draw_status(frame, bottom, snap);
+    if snap.show_help {
+        draw_help(frame, body, snap);
+    }
+}
+
+/// Lines inside the status panel.
+const STATUS_LINES: u16 = 4;
+
+/// True when the RCS has not been heard from for the telemetry timeout.
+fn link_lost(snap: &Snapshot) -> bool {
+    snap.link == LinkState::Stale
+}
+
+fn age_words(age: Option<Duration>) -> String {
+    age.map_or_else(
+        || "ever".to_string(),
+        |a| format!("{:.1} s", a.as_secs_f64()),
+    )
+}
+
+fn draw_help(frame: &mut Frame<'_>, body: Rect, snap: &Snapshot) {
+    let rows = KEY_HELP.len() as u16 + 4;
+    let h = rows.min(body.height);
+    let w = 58.min(body.width);
+    let area = Rect {
+        x: body.x + (body.width - w) / 2,
+        y: body.y + (body.height - h) / 2,
+        width: w,
+        height: h,
+    };
+    let mut lines: Vec<Line<'_>> = KEY_HELP
+        .iter()
+        .map(|(k, a)| Line::from(format!("{k:>15}  {a}")))
+        .collect();
+    lines.push(Line::from(""));
+    lines.push(Line::from(match &snap.pad {
+        PadStatus::Connected(n) => format!("gamepad: {n} (buttons: config/ocu.toml)"),
+        PadStatus::NoPad => "gamepad: none connected (plug one in)".to_string(),
+        PadStatus::Unavailable(why) => format!("gamepad unavailable: {why}"),
+    }));
+    frame.render_widget(Clear, area);
+    frame.render_widget(
+        Paragraph::new(lines).wrap(Wrap { trim: false }).block(
+            Block::default()
+                .borders(Borders::ALL)
+                .title(" Keys (h: close) "),
+        ),
+        area,
+    );
 }
 
 fn draw_header(frame: &mut Frame<'_>, area: Rect, snap: &Snapshot) {
     let (link_text, link_style) = match snap.link {
         LinkState::Up => ("LINK UP", Style::new().fg(Color::Green)),
         LinkState::Connecting => ("CONNECTING", Style::new().fg(Color::Yellow)),
-        LinkState::Stale => ("LINK STALE", Style::new().fg(Color::Red)),
+        LinkState::Stale => ("LINK LOST", Style::new().fg(Color::Red)),
     };
     let s = &snap.link_stats;
     let rtt = s.rtt_smoothed_us.map_or_else(
@@ -169,6 +241,14 @@ fn draw_header(frame: &mut Frame<'_>, area: Rect, snap: &Snapshot) {
         None => (
             "RCS: no telemetry".to_string(),
             Style::new().fg(Color::DarkGray),
+        ),
+        Some(t) if link_lost(snap) => (
+            format!(
+                "RCS: not heard from for {} (last: {})",
+                age_words(snap.telemetry_age),
+                rcs_state_short(t.state)
+            ),
+            Style::new().fg(Color::Red).add_modifier(Modifier::BOLD),
         ),
         Some(t) => {
             let style = match t.state {
@@ -183,7 +263,7 @@ fn draw_header(frame: &mut Frame<'_>, area: Rect, snap: &Snapshot) {
     let pad = match &snap.pad {
         PadStatus::Connected(n) => format!("pad: {n}"),
         PadStatus::NoPad => "pad: none connected".to_string(),
-        PadStatus::Unavailable(_) => "pad: unavailable".to_string(),
+        PadStatus::Unavailable(why) => format!("pad: off ({why})"),
     };
     let line = Line::from(vec![
         Span::styled(link_text, link_style.add_modifier(Modifier::BOLD)),
@@ -342,26 +422,37 @@ fn draw_status(frame: &mut Frame<'_>, area: Rect, snap: &Snapshot) {
         _ => Style::new().fg(Color::Yellow),
     };
     let fault = match &snap.telemetry {
+        Some(_) if link_lost(snap) => Span::styled(
+            format!(
+                "Link lost: nothing from the RCS for {} — is it running? (it holds, then \
+                 faults; press re-arm when it is back)",
+                age_words(snap.telemetry_age)
+            ),
+            Style::new().fg(Color::Red).add_modifier(Modifier::BOLD),
+        ),
         Some(t) if t.state == RcsState::Fault || t.fault != FaultReason::None => Span::styled(
-            format!("Fault: {}", fault_words(t.fault)),
+            format!(
+                "Fault: {} — press re-arm (keyboard: r)",
+                fault_words(t.fault)
+            ),
             Style::new().fg(Color::Red).add_modifier(Modifier::BOLD),
         ),
         Some(t) if t.state == RcsState::Armed && snap.intent.enable => Span::styled(
-            "RCS waits for enable to be released once: release it and press again",
+            "RCS waits for an enable release: release enable, then press it again",
             Style::new().fg(Color::Yellow),
         ),
         _ => Span::raw(""),
     };
     let n = op.section_count;
-    let mut lines = vec![
+    let lines = vec![
         Line::from(vec![
             Span::styled(gate_words(gate), gate_style),
             Span::raw(format!(
-                " │ stick x {:+.2} y {:+.2} │ sent x {:+.2} y {:+.2} │ ",
+                " │ stick x {:+.2} y {:+.2} │ sent x {:+.2} y {:+.2}",
                 op.stick_x, op.stick_y, snap.intent.stick_x, snap.intent.stick_y
             )),
-            fault,
         ]),
+        Line::from(fault),
         Line::from(format!(
             "active {} tuned {} wrapping {} │ input: {} │ log: {}",
             mask_str(op.active, n),
@@ -370,22 +461,14 @@ fn draw_status(frame: &mut Frame<'_>, area: Rect, snap: &Snapshot) {
             snap.source,
             snap.log_path
         )),
+        Line::from(
+            "h: all keys · e: enable · arrows: stick · Tab: mode · x: E-STOP · r: re-arm · q: quit",
+        ),
     ];
-    if let PadStatus::Unavailable(why) = &snap.pad {
-        if snap.show_help {
-            lines.push(Line::from(format!("gamepad unavailable: {why}")));
-        }
-    }
-    if snap.show_help {
-        let help: Vec<String> = KEY_HELP.iter().map(|(k, a)| format!("{k}: {a}")).collect();
-        lines.push(Line::from(help.join(" · ")));
-    } else {
-        lines.push(Line::from("h: key help · e: enable · x: E-STOP · q: quit"));
-    }
+    // No wrapping: each line keeps its row (a long line is cut at the edge rather than
+    // pushing the key hint out of the panel).
     frame.render_widget(
-        Paragraph::new(lines)
-            .wrap(Wrap { trim: true })
-            .block(Block::default().borders(Borders::ALL).title(" Status ")),
+        Paragraph::new(lines).block(Block::default().borders(Borders::ALL).title(" Status ")),
         area,
     );
 }

@@ -91,6 +91,28 @@ impl Controller {
         self.integral.fill(0.0);
     }
 
+    /// Bumpless start: sets each integrator so that the output for `setpoints_m` equals
+    /// the valve command that holds the *sensed* pressure (`pressure / supply`), so taking
+    /// over an arm that is already pressurised (at start-up, or when arming resynchronises
+    /// the setpoint to the measured shape) does not move it while the integrator would
+    /// otherwise relearn the model error. The integrator limit still applies; a missing
+    /// reading leaves that integrator at 0.
+    pub fn start_bumpless(&mut self, setpoints_m: &[f64], readings: &[Reading]) {
+        for (i, m) in self.models.iter().enumerate() {
+            let (Some(&l_ref), Some(r)) = (setpoints_m.get(i), readings.get(i)) else {
+                break;
+            };
+            let held = r.pressure_kpa / m.supply_pressure_kpa;
+            let ff = m.feedforward(l_ref.clamp(m.length_min_m, m.length_max_m));
+            let lim = self.gains.integral_limit;
+            self.integral[i] = if (held - ff).is_finite() {
+                (held - ff).clamp(-lim, lim)
+            } else {
+                0.0
+            };
+        }
+    }
+
     /// One control step: setpoints (m) and readings in, valve commands out (all slices
     /// of the actuator count; extra elements are ignored, missing ones left untouched).
     pub fn update(

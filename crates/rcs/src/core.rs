@@ -7,7 +7,9 @@
 //! 2. sensor dropout longer than `safety.sensor_dropout_ticks` or a plant-reported fault
 //!    counts as a plant fault;
 //! 3. the [`Safety`] state machine decides: move, hold or vent (and resynchronises the
-//!    shape setpoint to the measured shape when arming);
+//!    shape setpoint to the measured shape when arming, taking over the sensed pressures
+//!    bumplessly). Only e-stop with `estop_action = vent` vents; idle, armed, holding
+//!    and other faults hold the current shape, so a pre-pressurised arm stays put;
 //! 4. when moving, the synergy [`Engine`] steps the shape setpoint with the newest
 //!    command, its dt bounded by the scheduler, its speeds clamped to the configured caps;
 //! 5. the setpoint is clamped to feasible, turned into actuator lengths, and the
@@ -83,7 +85,8 @@ pub enum CoreError {
 
 impl<P: Plant> Core<P> {
     /// A core for `config`'s arm over `plant`, in state Idle with the shape setpoint at
-    /// the arm's rest shape (read from the plant).
+    /// the shape the plant is in (read from its sensors) and the controller started
+    /// bumplessly from the sensed pressures: the arm is held where it is.
     pub fn new(config: &RcsConfig, mut plant: P) -> Result<Self, CoreError> {
         let arm = &config.arm;
         let n = arm.section_count();
@@ -107,6 +110,9 @@ impl<P: Plant> Core<P> {
         let mut setpoint = measured.clone();
         let mut length_setpoints_m = vec![0.0; 3 * n];
         shapes_to_setpoints(&geometry, &mut setpoint, &mut length_setpoints_m);
+        // Hold the arm where it is (a pre-pressurised arm is not vented nor moved).
+        let mut controller = Controller::new(arm, config.controller);
+        controller.start_bumpless(&length_setpoints_m, &readings);
         Ok(Self {
             speed_caps: s.speed_caps,
             alpha,
@@ -114,7 +120,7 @@ impl<P: Plant> Core<P> {
             plant,
             safety: Safety::new(config.watchdog, config.safety.estop_action),
             engine: Engine::new(),
-            controller: Controller::new(arm, config.controller),
+            controller,
             setpoint,
             measured,
             length_setpoints_m,
@@ -166,7 +172,6 @@ impl<P: Plant> Core<P> {
         if decision.resync {
             self.setpoint.copy_from_slice(&self.measured);
             self.engine.reset();
-            self.controller.reset();
         }
 
         let mut report = None;
@@ -184,6 +189,11 @@ impl<P: Plant> Core<P> {
             &mut self.setpoint,
             &mut self.length_setpoints_m,
         );
+        if decision.resync {
+            // Take over from the sensed pressures: arming does not bump the arm.
+            self.controller
+                .start_bumpless(&self.length_setpoints_m, &self.readings);
+        }
         if decision.motion == Motion::Vent {
             self.valves.fill(0.0);
             self.controller.reset();

@@ -22,9 +22,12 @@
 //! - [`rt`]: optional SCHED_FIFO, CPU affinity and mlockall, with warnings when refused.
 //!
 //! ## Safety in one paragraph
-//! Only authentic, fresh commands of the current session move the arm (link crate). The
-//! RCS holds the shape when commands are 100 ms old and faults (latched) at 500 ms; e-stop
-//! holds or vents; re-arming needs an explicit request with the deadman released. Every
+//! Only authentic, fresh commands of the current session move the arm (link crate); an
+//! authentic command held back on the way and released later is dropped as stale when it
+//! is more than `watchdog.max_command_delay_ms` late ([`net::DelayGate`]). The RCS holds
+//! the shape when commands are 100 ms old and faults (latched) at 500 ms; e-stop holds or
+//! vents; idle, armed and holding hold the current shape (a pre-pressurised arm is never
+//! vented by itself; the RCS vents only on e-stop-vent and at shutdown); re-arming needs an explicit request with the deadman released. Every
 //! shape setpoint is clamped to the feasible set before it becomes actuator lengths, and
 //! valve commands never exceed the full-stroke pressure, so no command sequence can drive
 //! the arm past its limits.

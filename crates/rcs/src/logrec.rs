@@ -70,8 +70,10 @@ pub struct CommandRec {
 /// A rejected datagram.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct RejectRec {
-    /// Reason name (link's `RejectReason::name`).
+    /// Reason name (link's `RejectReason::name`, or `"delayed"`).
     pub reason: &'static str,
+    /// For `"delayed"`: how late the command was (µs over the session's best delay).
+    pub excess_delay_us: Option<u64>,
     /// Source address.
     #[serde(serialize_with = "ser_addr")]
     pub from: SocketAddr,
@@ -298,7 +300,7 @@ const COMMAND_SCHEMA: &str = r#"{"type":"object","description":"An accepted oper
 "direct_section":{"type":"integer"},"alpha":{"type":"number"},"max_curvature_rate_per_m_s":{"type":"number"},
 "max_length_rate_m_s":{"type":"number"},"enable":{"type":"boolean"},"estop":{"type":"boolean"},"rearm":{"type":"boolean"}}}"#;
 const REJECT_SCHEMA: &str = r#"{"type":"object","description":"A rejected datagram","properties":{
-"reason":{"type":"string"},"from":{"type":"string"},"len":{"type":"integer"},"total":{"type":"integer"}}}"#;
+"reason":{"type":"string"},"excess_delay_us":{"type":["integer","null"]},"from":{"type":"string"},"len":{"type":"integer"},"total":{"type":"integer"}}}"#;
 const STATE_SCHEMA: &str = r#"{"type":"object","description":"An RCS state change","properties":{
 "from":{"type":"string"},"to":{"type":"string"},"fault":{"type":"string"},"tick":{"type":"integer"}}}"#;
 const ARM_SCHEMA: &str = r#"{"type":"object","description":"Per-tick arm state; shapes are [length_m, signed_curvature_per_m] per section, actuator arrays 3 per section base first","properties":{

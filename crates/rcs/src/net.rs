@@ -6,15 +6,34 @@
 //! accepted command, so after a stall of the RCS itself the fresh commands waiting in
 //! the socket are used (and the watchdog sees them as fresh), while older ones are
 //! dropped rather than executed late.
+//!
+//! **Delayed commands.** An attacker on the network can hold an authentic command back
+//! and release it later; the link crate accepts it if it is still the newest. The
+//! [`DelayGate`] (the link crate's [`DelayMonitor`], reset per session) measures how much
+//! later than the session's best one-way delay each accepted command arrived, comparing
+//! the OCU's send timestamps with the RCS's receive times without assuming the clocks
+//! agree. If the newest command of a tick is late by more than
+//! `watchdog.max_command_delay_ms` (default: the stale timeout), it is dropped and
+//! counted as [`RejectKind::Delayed`] (`"delayed"` in logs and summaries; included in
+//! telemetry's reject total): it is never acted on, so the watchdog holds and faults as if
+//! it had not arrived. Older commands drained in the same tick are superseded anyway and
+//! are not judged, so a stall of the RCS itself (commands waiting in the socket) does not
+//! count as delay. Limits: the first command of a session sets the baseline, so a link
+//! that is slow from the start is not flagged; the delay can grow unnoticed at
+//! `watchdog.clock_drift_ppm` of elapsed time; the OCU must stamp `sent_at_us` from a
+//! monotonic clock (a client that does not stamp at all is rejected as delayed after the
+//! bound).
 
 use std::io;
 use std::net::{SocketAddr, UdpSocket};
 use std::path::{Path, PathBuf};
 
 use link::{
-    Command, CommandAcceptor, Inbound, Key, MAX_DATAGRAM_LEN, RejectCounters, RejectReason,
-    Telemetry, keyfile,
+    Command, CommandAcceptor, DelayMonitor, Inbound, Key, MAX_DATAGRAM_LEN, RejectCounters,
+    RejectReason, SessionId, Telemetry, keyfile,
 };
+
+use crate::config::WatchdogConfig;
 
 /// Largest number of datagrams read in one tick (a flood cannot starve the loop; the
 /// rest is read next tick).
@@ -88,11 +107,86 @@ pub fn load_key(path: Option<&Path>, create: bool) -> Result<(Key, KeyInfo), Net
     }
 }
 
+/// Why the RCS dropped a datagram.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RejectKind {
+    /// The link crate refused it (forged, malformed, replayed, wrong session, …).
+    Link(RejectReason),
+    /// An authentic, in-sequence command that arrived too late to be fresh.
+    Delayed {
+        /// How much later than the session's best one-way delay it arrived (µs).
+        excess_delay_us: u64,
+    },
+}
+
+impl RejectKind {
+    /// A stable snake_case name for logs and summaries (the link reason's name, or
+    /// `"delayed"`).
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Link(r) => r.name(),
+            Self::Delayed { .. } => "delayed",
+        }
+    }
+}
+
+/// Pure (no socket, no clock) check that an authentic command is not late: the link
+/// crate's [`DelayMonitor`] with the RCS's bound, reset whenever the session changes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DelayGate {
+    monitor: DelayMonitor,
+    max_excess_delay_us: u64,
+    session: Option<SessionId>,
+}
+
+impl DelayGate {
+    /// A gate that refuses commands more than `max_excess_delay_us` late, tolerating
+    /// `drift_allowance_ppm` of clock drift.
+    #[must_use]
+    pub const fn new(max_excess_delay_us: u64, drift_allowance_ppm: u32) -> Self {
+        Self {
+            monitor: DelayMonitor::new(drift_allowance_ppm),
+            max_excess_delay_us,
+            session: None,
+        }
+    }
+
+    /// The gate the watchdog configuration asks for.
+    #[must_use]
+    pub fn from_config(w: &WatchdogConfig) -> Self {
+        Self::new(w.max_command_delay_us(), w.clock_drift_ppm)
+    }
+
+    /// Records an accepted command received at `received_at_us` (RCS monotonic clock);
+    /// returns how late it is (µs over the session's best delay). A command of another
+    /// session than the previous one starts over (it becomes the new baseline).
+    pub fn observe(&mut self, cmd: &Command, received_at_us: u64) -> u64 {
+        if self.session != Some(cmd.session) {
+            self.monitor.reset();
+            self.session = Some(cmd.session);
+        }
+        self.monitor.observe(cmd.sent_at_us, received_at_us)
+    }
+
+    /// True if `excess_delay_us` (from [`Self::observe`]) is over the bound.
+    #[must_use]
+    pub const fn is_late(&self, excess_delay_us: u64) -> bool {
+        excess_delay_us > self.max_excess_delay_us
+    }
+
+    /// The bound (µs).
+    #[must_use]
+    pub const fn max_excess_delay_us(&self) -> u64 {
+        self.max_excess_delay_us
+    }
+}
+
 /// A rejected datagram.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Rejected {
     /// Why.
-    pub reason: RejectReason,
+    pub reason: RejectKind,
     /// From where.
     pub from: SocketAddr,
     /// Its length (bytes; more than [`MAX_DATAGRAM_LEN`] means "too long").
@@ -111,7 +205,9 @@ pub struct Offered {
 pub struct Net {
     socket: UdpSocket,
     acceptor: CommandAcceptor,
+    gate: DelayGate,
     rejects: RejectCounters,
+    delayed: u32,
     peer: Option<SocketAddr>,
     buf: Box<[u8; MAX_DATAGRAM_LEN + 1]>,
     out: Box<[u8; MAX_DATAGRAM_LEN]>,
@@ -119,8 +215,14 @@ pub struct Net {
 }
 
 impl Net {
-    /// Binds `addr` (non-blocking) for an arm of `section_count` sections.
-    pub fn bind(addr: SocketAddr, key: &Key, section_count: u8) -> Result<Self, NetError> {
+    /// Binds `addr` (non-blocking) for an arm of `section_count` sections; `gate` judges
+    /// whether accepted commands are late.
+    pub fn bind(
+        addr: SocketAddr,
+        key: &Key,
+        section_count: u8,
+        gate: DelayGate,
+    ) -> Result<Self, NetError> {
         let socket = UdpSocket::bind(addr).map_err(|source| NetError::Bind { addr, source })?;
         socket
             .set_nonblocking(true)
@@ -129,7 +231,9 @@ impl Net {
         Ok(Self {
             socket,
             acceptor,
+            gate,
             rejects: RejectCounters::new(),
+            delayed: 0,
             peer: None,
             buf: Box::new([0; MAX_DATAGRAM_LEN + 1]),
             out: Box::new([0; MAX_DATAGRAM_LEN]),
@@ -142,10 +246,31 @@ impl Net {
         self.socket.local_addr()
     }
 
-    /// Reject counters by reason.
+    /// Reject counters of the link crate's reasons (without [`Self::delayed`]).
     #[must_use]
     pub fn rejects(&self) -> &RejectCounters {
         &self.rejects
+    }
+
+    /// Authentic commands dropped as delayed ([`RejectKind::Delayed`]).
+    #[must_use]
+    pub fn delayed(&self) -> u32 {
+        self.delayed
+    }
+
+    /// Every rejected datagram: link reasons plus delayed (telemetry's `rejected`).
+    #[must_use]
+    pub fn rejected_total(&self) -> u32 {
+        self.rejects.total().saturating_add(self.delayed)
+    }
+
+    /// Non-zero reject counts by name, the link reasons in index order, then `"delayed"`.
+    pub fn reject_counts(&self) -> impl Iterator<Item = (&'static str, u32)> + '_ {
+        self.rejects
+            .iter()
+            .map(|(r, n)| (r.name(), n))
+            .chain(core::iter::once(("delayed", self.delayed)))
+            .filter(|(_, n)| *n > 0)
     }
 
     /// Telemetry send failures.
@@ -160,16 +285,19 @@ impl Net {
         self.peer
     }
 
-    /// Reads every waiting datagram (up to [`MAX_DATAGRAMS_PER_TICK`]): answers Hellos,
-    /// counts and reports rejects, and returns the newest accepted command (and every
-    /// accepted one through `on_accept`, for the log).
+    /// Reads every waiting datagram (up to [`MAX_DATAGRAMS_PER_TICK`]) at `now_us` (RCS
+    /// monotonic clock, µs): answers Hellos, counts and reports rejects, and returns the
+    /// newest accepted command unless it is late ([`DelayGate`]; then it is reported as
+    /// [`RejectKind::Delayed`] and `None` is returned). Every command that is used or
+    /// superseded goes through `on_accept` (for the log); a delayed one does not.
     pub fn drain(
         &mut self,
+        now_us: u64,
         mut on_reject: impl FnMut(Rejected),
         mut on_accept: impl FnMut(&Command, SocketAddr),
         mut on_offer: impl FnMut(Offered),
     ) -> Option<Command> {
-        let mut newest = None;
+        let mut newest: Option<(Command, SocketAddr, usize, u64)> = None;
         for _ in 0..MAX_DATAGRAMS_PER_TICK {
             let (len, from) = match self.socket.recv_from(&mut self.buf[..]) {
                 Ok(x) => x,
@@ -188,9 +316,14 @@ impl Net {
             });
             match result {
                 Ok(Inbound::Command(cmd)) => {
-                    self.peer = Some(from);
-                    on_accept(&cmd, from);
-                    newest = Some(cmd);
+                    // Every accepted command feeds the monitor (its best-delay floor);
+                    // only the newest is judged: older ones are superseded anyway.
+                    let late_us = self.gate.observe(&cmd, now_us);
+                    if let Some((older, older_from, _, _)) =
+                        newest.replace((cmd, from, len, late_us))
+                    {
+                        on_accept(&older, older_from);
+                    }
                 }
                 Ok(Inbound::Welcome(w)) if !rng_failed => {
                     if self.socket.send_to(w.as_bytes(), from).is_err() {
@@ -205,11 +338,29 @@ impl Net {
                 }
                 Err(reason) => {
                     self.rejects.record(reason);
-                    on_reject(Rejected { reason, from, len });
+                    on_reject(Rejected {
+                        reason: RejectKind::Link(reason),
+                        from,
+                        len,
+                    });
                 }
             }
         }
-        newest
+        let (cmd, from, len, late_us) = newest?;
+        if self.gate.is_late(late_us) {
+            self.delayed = self.delayed.saturating_add(1);
+            on_reject(Rejected {
+                reason: RejectKind::Delayed {
+                    excess_delay_us: late_us,
+                },
+                from,
+                len,
+            });
+            return None;
+        }
+        self.peer = Some(from);
+        on_accept(&cmd, from);
+        Some(cmd)
     }
 
     /// Signs and sends `telemetry` to the peer (no-op without a current session).
@@ -235,22 +386,23 @@ mod tests {
     use super::*;
     use link::TelemetryReceiver;
 
-    #[test]
-    fn drain_keeps_only_the_newest_command_and_counts_rejects() {
-        let key = Key::from_bytes([3; 32]);
-        let mut net = Net::bind("127.0.0.1:0".parse().expect("addr"), &key, 3).expect("bind");
+    const GATE: DelayGate = DelayGate::new(100_000, 200);
+
+    /// An RCS `Net` on an ephemeral port and a connected OCU side.
+    fn connected(key: &Key) -> (Net, SocketAddr, UdpSocket, TelemetryReceiver) {
+        let mut net = Net::bind("127.0.0.1:0".parse().expect("addr"), key, 3, GATE).expect("bind");
         let addr = net.local_addr().expect("addr");
         let client = UdpSocket::bind("127.0.0.1:0").expect("bind");
         client
             .set_read_timeout(Some(std::time::Duration::from_secs(2)))
             .expect("timeout");
-        let mut ocu = TelemetryReceiver::new(&key);
+        let mut ocu = TelemetryReceiver::new(key);
         let mut b = [0u8; MAX_DATAGRAM_LEN];
         let n = ocu.hello([1; 16], 0, &mut b).expect("hello");
         client.send_to(&b[..n], addr).expect("send");
         let mut offers = 0;
         for _ in 0..200 {
-            net.drain(|_| {}, |_, _| {}, |_| offers += 1);
+            net.drain(0, |_| {}, |_, _| {}, |_| offers += 1);
             if offers > 0 {
                 break;
             }
@@ -258,24 +410,131 @@ mod tests {
         }
         let (n, _) = client.recv_from(&mut b).expect("welcome");
         ocu.on_welcome(&b[..n]).expect("valid welcome");
+        (net, addr, client, ocu)
+    }
+
+    fn send_at(ocu: &mut TelemetryReceiver, client: &UdpSocket, addr: SocketAddr, sent_at_us: u64) {
+        let mut b = [0u8; MAX_DATAGRAM_LEN];
+        let mut c = Command {
+            sent_at_us,
+            ..Command::default()
+        };
+        let n = ocu.emit_command(&mut c, &mut b).expect("emit");
+        client.send_to(&b[..n], addr).expect("send");
+    }
+
+    /// Drains until a datagram has been handled (loopback delivery is not instant).
+    fn drain_settled(net: &mut Net, now_us: u64) -> (Option<Command>, Vec<Rejected>, usize) {
+        std::thread::sleep(std::time::Duration::from_millis(30));
+        let (mut rej, mut acc) = (Vec::new(), 0);
+        let newest = net.drain(now_us, |r| rej.push(r), |_, _| acc += 1, |_| {});
+        (newest, rej, acc)
+    }
+
+    #[test]
+    fn drain_keeps_only_the_newest_command_and_counts_rejects() {
+        let key = Key::from_bytes([3; 32]);
+        let (mut net, addr, client, mut ocu) = connected(&key);
         // Ten commands wait in the socket (as after a stall of the RCS), plus junk.
         for _ in 0..10 {
-            let n = ocu
-                .emit_command(&mut Command::default(), &mut b)
-                .expect("emit");
-            client.send_to(&b[..n], addr).expect("send");
+            send_at(&mut ocu, &client, addr, 0);
         }
         client.send_to(b"junk", addr).expect("send");
-        std::thread::sleep(std::time::Duration::from_millis(50));
-        let (mut accepted, mut rejected) = (0, 0);
-        let newest = net.drain(|_| rejected += 1, |_, _| accepted += 1, |_| {});
+        let (newest, rej, accepted) = drain_settled(&mut net, 0);
         assert_eq!(newest.map(|c| c.sequence), Some(10));
-        assert_eq!((accepted, rejected), (10, 1));
+        assert_eq!((accepted, rej.len()), (10, 1));
         assert_eq!(net.rejects().total(), 1);
+        assert_eq!(net.rejected_total(), 1);
         assert_eq!(net.peer(), Some(client.local_addr().expect("addr")));
         assert!(
-            net.drain(|_| {}, |_, _| {}, |_| {}).is_none(),
+            net.drain(0, |_| {}, |_, _| {}, |_| {}).is_none(),
             "socket drained"
         );
+    }
+
+    #[test]
+    fn delay_gate_measures_against_the_session_floor_and_resets_per_session() {
+        let mut g = GATE;
+        let at = |session: u8, sent_at_us: u64| Command {
+            session: SessionId([session; 16]),
+            sent_at_us,
+            ..Command::default()
+        };
+        // OCU clock 5 s behind the RCS's, 1 ms base delay.
+        let rcs = |ocu: u64| ocu + 5_000_000 + 1_000;
+        assert_eq!(g.observe(&at(1, 0), rcs(0)), 0);
+        let l = g.observe(&at(1, 20_000), rcs(20_000));
+        assert!(!g.is_late(l), "{l}");
+        // Held back 150 ms on the way.
+        let late = g.observe(&at(1, 40_000), rcs(40_000) + 150_000);
+        assert!(late.abs_diff(150_000) < 100 && g.is_late(late), "{late}");
+        // Exactly at the bound is still fresh; 1 µs over is late.
+        assert!(!g.is_late(100_000) && g.is_late(100_001));
+        let just_under = g.observe(&at(1, 60_000), rcs(60_000) + 99_000);
+        assert!(!g.is_late(just_under), "{just_under}");
+        // A new session whose clock relation differs completely starts over: its first
+        // command is the baseline, not "late" against the old session's floor.
+        assert_eq!(g.observe(&at(2, 0), rcs(80_000) + 400_000), 0);
+        let l = g.observe(&at(2, 20_000), rcs(100_000) + 400_000);
+        assert!(!g.is_late(l), "{l}");
+    }
+
+    #[test]
+    fn a_held_back_command_is_dropped_as_delayed_and_not_used() {
+        let key = Key::from_bytes([4; 32]);
+        let (mut net, addr, client, mut ocu) = connected(&key);
+        // OCU clock: 1_000_000 µs ahead of "now"; base delay 2 ms.
+        let ocu_t = |rcs_us: u64| rcs_us + 1_000_000;
+        let mut now = 10_000u64;
+        send_at(&mut ocu, &client, addr, ocu_t(now - 2_000));
+        let (c, rej, _) = drain_settled(&mut net, now);
+        assert!(c.is_some() && rej.is_empty());
+        // A command stamped at `now + 20 ms` is held back by an attacker and delivered
+        // 300 ms later: authentic, the newest, and refused as delayed.
+        let held_sent = ocu_t(now + 20_000 - 2_000);
+        send_at(&mut ocu, &client, addr, held_sent);
+        now += 320_000;
+        let (c, rej, accepted) = drain_settled(&mut net, now);
+        assert_eq!(c, None, "a delayed command is never used");
+        assert_eq!(accepted, 0, "a delayed command is not logged as accepted");
+        assert_eq!(rej.len(), 1);
+        let RejectKind::Delayed { excess_delay_us } = rej[0].reason else {
+            panic!("{:?}", rej[0])
+        };
+        assert!(
+            excess_delay_us.abs_diff(300_000) < 1_000,
+            "{excess_delay_us}"
+        );
+        assert_eq!(rej[0].reason.name(), "delayed");
+        assert_eq!((net.delayed(), net.rejects().total()), (1, 0));
+        assert_eq!(net.rejected_total(), 1);
+        assert_eq!(
+            net.reject_counts().collect::<Vec<_>>(),
+            vec![("delayed", 1)]
+        );
+        // Fresh commands are used again.
+        send_at(&mut ocu, &client, addr, ocu_t(now + 20_000 - 2_000));
+        now += 20_000;
+        let (c, rej, _) = drain_settled(&mut net, now);
+        assert!(c.is_some() && rej.is_empty(), "{rej:?}");
+    }
+
+    #[test]
+    fn an_rcs_stall_with_commands_waiting_is_not_counted_as_delay() {
+        let key = Key::from_bytes([5; 32]);
+        let (mut net, addr, client, mut ocu) = connected(&key);
+        let mut now = 1_000u64;
+        send_at(&mut ocu, &client, addr, now - 500);
+        assert!(drain_settled(&mut net, now).0.is_some());
+        // The RCS does not drain for 400 ms while the OCU sends every 20 ms: the older
+        // waiting commands look late, but only the newest (fresh) one is judged.
+        for k in 1..=20 {
+            send_at(&mut ocu, &client, addr, now + k * 20_000 - 500);
+        }
+        now += 400_000 + 300;
+        let (c, rej, accepted) = drain_settled(&mut net, now);
+        assert_eq!(c.map(|c| c.sequence), Some(21));
+        assert!(rej.is_empty(), "{rej:?}");
+        assert_eq!((accepted, net.delayed()), (20, 0));
     }
 }

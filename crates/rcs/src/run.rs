@@ -30,7 +30,7 @@ use crate::core::{Core, CoreError};
 use crate::logrec::{
     self, ArmRec, CommandRec, LogRecord, RejectRec, SceneRec, StateRec, TimingRec,
 };
-use crate::net::{KeyInfo, Net, NetError, load_key};
+use crate::net::{DelayGate, KeyInfo, Net, NetError, RejectKind, load_key};
 use crate::plant::Plant;
 use crate::plant::emulated::EmulatedPlant;
 use crate::rt::{self, RealtimeOutcome};
@@ -98,7 +98,12 @@ pub fn prepare<P: Plant>(cfg: RcsConfig, plant: P) -> Result<Prepared<P>, RunErr
     let core = Core::new(&cfg, plant)?;
     let (key, key_info) = load_key(cfg.link.key_file.as_deref(), cfg.link.create_key_if_missing)?;
     let n = u8::try_from(cfg.arm.section_count()).unwrap_or(u8::MAX);
-    let net = Net::bind(cfg.link.bind, &key, n)?;
+    let net = Net::bind(
+        cfg.link.bind,
+        &key,
+        n,
+        DelayGate::from_config(&cfg.watchdog),
+    )?;
     let local_addr = net.local_addr().unwrap_or(cfg.link.bind);
     let log = if cfg.log.enabled {
         let mut b = RunLogBuilder::<LogRecord>::create(&cfg.log.dir, "rcs")?
@@ -167,7 +172,7 @@ impl<P: Plant> Prepared<P> {
             .log_path()
             .map_or_else(|| "off".to_string(), |p| p.display().to_string());
         format!(
-            "octarm RCS {}\n  config   {} (arm: {})\n  arm      {}: {} sections, {} valves [{}]\n  plant    {}\n  loop     {} Hz, watchdog stale {} ms / lost {} ms, e-stop {:?}\n  link     udp://{} (telemetry {} Hz)\n  key      {}\n  log      {}",
+            "octarm RCS {}\n  config   {} (arm: {})\n  arm      {}: {} sections, {} valves [{}]\n  plant    {}\n  loop     {} Hz, watchdog stale {} ms / lost {} ms / late command {} ms, e-stop {:?}\n  link     udp://{} (telemetry {} Hz)\n  key      {}\n  log      {}",
             env!("CARGO_PKG_VERSION"),
             c.source.display(),
             c.arm_source.display(),
@@ -179,6 +184,7 @@ impl<P: Plant> Prepared<P> {
             c.loop_.rate_hz,
             c.watchdog.stale_ms,
             c.watchdog.lost_ms,
+            c.watchdog.max_command_delay_ms,
             c.safety.estop_action,
             self.local_addr,
             c.link.telemetry_rate_hz,
@@ -285,8 +291,10 @@ pub enum Event {
         window: StatsSnapshot,
         /// Baseline wake latency p99 (µs).
         baseline_wake_p99_us: Option<u64>,
-        /// Rejected datagrams so far.
+        /// Rejected datagrams so far (all reasons, delayed included).
         rejected: u32,
+        /// Authentic commands dropped as delayed so far.
+        delayed: u32,
         /// Log records dropped so far.
         log_dropped: u64,
     },
@@ -316,9 +324,10 @@ impl Event {
                 window: w,
                 baseline_wake_p99_us,
                 rejected,
+                delayed,
                 log_dropped,
             } => tracing::info!(
-                "status: {} | {:.1} Hz, period p50/p99/max {}/{}/{} us, wake p99 {} us (bare-loop baseline {}), work p99 {} us, overruns {} | rejects {} | log dropped {}",
+                "status: {} | {:.1} Hz, period p50/p99/max {}/{}/{} us, wake p99 {} us (bare-loop baseline {}), work p99 {} us, overruns {} | rejects {} (delayed {}) | log dropped {}",
                 state_name(state),
                 w.rate_hz,
                 w.period_p50_us,
@@ -329,6 +338,7 @@ impl Event {
                 w.work_p99_us,
                 w.overruns,
                 rejected,
+                delayed,
                 log_dropped
             ),
         }
@@ -647,8 +657,9 @@ pub fn run_loop<P: Plant, C: Clock>(
         stats.record_wake(t.period_ns, t.wake_latency_ns, t.missed);
         tick += 1;
 
-        let mut rejected_now = net.rejects().total();
+        let mut rejected_now = net.rejected_total();
         let cmd = net.drain(
+            now.as_nanos() / 1000,
             |r| {
                 rejected_now = rejected_now.saturating_add(1);
                 log.send(
@@ -656,6 +667,10 @@ pub fn run_loop<P: Plant, C: Clock>(
                     now,
                     LogRecord::Reject(RejectRec {
                         reason: r.reason.name(),
+                        excess_delay_us: match r.reason {
+                            RejectKind::Delayed { excess_delay_us } => Some(excess_delay_us),
+                            RejectKind::Link(_) => None,
+                        },
                         from: r.from,
                         len: r.len,
                         total: rejected_now,
@@ -704,7 +719,7 @@ pub fn run_loop<P: Plant, C: Clock>(
                 &core,
                 now_us,
                 &stats.last_window(),
-                net.rejects().total(),
+                net.rejected_total(),
             );
             net.send_telemetry(&mut telemetry);
         }
@@ -717,25 +732,31 @@ pub fn run_loop<P: Plant, C: Clock>(
                     kind: "window",
                     stats: w,
                     log_dropped: log.dropped(),
-                    rejected: net.rejects().total(),
+                    rejected: net.rejected_total(),
                 }),
             );
             events(Event::Status {
                 state: core.state(),
                 window: w,
                 baseline_wake_p99_us: baseline.map(|b| b.wake_p99_us),
-                rejected: net.rejects().total(),
+                rejected: net.rejected_total(),
+                delayed: net.delayed(),
                 log_dropped: log.dropped(),
             });
         }
         stats.record_work(clock.now().as_nanos().saturating_sub(now.as_nanos()));
     }
 
-    // Leave the valves closed: the pneumatic arm relaxes to its rest shape.
+    // Shutdown vents: every valve to 0. The emulated arm, like a real one, then relaxes to
+    // its fully contracted rest shape (a real arm sags under gravity on the way), so park
+    // it where it can relax safely before stopping. Idle, armed, holding and faults never
+    // vent (only e-stop with `safety.estop_action = "vent"` does); a killed process writes
+    // nothing, and real valves then keep their last command unless their driver has its
+    // own timeout (the hardware issue).
     let n = core.plant().actuator_count();
     let _ = core.plant_mut().write_valves(&vec![0.0; n]);
     let run = stats.run();
-    let rejected_total = net.rejects().total();
+    let rejected_total = net.rejected_total();
     log.send(
         CH_TIMING,
         clock.now(),
@@ -755,12 +776,7 @@ pub fn run_loop<P: Plant, C: Clock>(
     Ok(RunSummary {
         stats: run,
         baseline,
-        rejects: net
-            .rejects()
-            .iter()
-            .filter(|(_, n)| *n > 0)
-            .map(|(r, n)| (r.name(), n))
-            .collect(),
+        rejects: net.reject_counts().collect(),
         rejected_total,
         accepted,
         final_state: core.state(),

@@ -211,13 +211,7 @@ mod tests {
     const MS: u64 = 1_000_000;
 
     fn sm(action: EstopAction) -> Safety {
-        Safety::new(
-            WatchdogConfig {
-                stale_ms: 100.0,
-                lost_ms: 500.0,
-            },
-            action,
-        )
+        Safety::new(WatchdogConfig::DEFAULT, action)
     }
     fn cmd(enable: bool) -> Option<OperatorFlags> {
         Some(OperatorFlags {

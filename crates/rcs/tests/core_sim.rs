@@ -2,7 +2,7 @@
 //! clock (timestamps and dt passed in), over the emulated plant and the fault injector.
 
 use link::{Command, CommandFlags, Mode};
-use octarm_kin::PlanarShape;
+use octarm_kin::{PlanarShape, Side};
 use proptest::prelude::*;
 use rcs::config::{PlantConfig, RcsConfig};
 use rcs::core::Core;
@@ -131,14 +131,11 @@ fn controller_reaches_shape_setpoint_within_tolerance_and_time() {
 fn direct_mode_stick_right_curves_the_tip_right() {
     let cfg = config();
     let mut sim = Sim::new(&cfg, emulated(&cfg));
-    // Arm, release, then move with the stick right for 1 s (commands at 50 Hz).
+    // Arm, release, then move with the stick right for 1 s (commands at 50 Hz). The
+    // emulated arm starts straight at mid-stroke, so it can bend at once.
     sim.run(10, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 10);
     assert_eq!(sim.core.state(), State::Armed);
-    // At rest every actuator is at its minimum length, where no curvature is feasible:
-    // extend the tip section first (stick up = longer).
-    sim.run(500, Some(cmd(Mode::Direct, 0.0, 1.0, true)), 10);
     let before = sim.core.setpoint().to_vec();
-    assert!(before[2].length_m > 0.22, "{before:?}");
     sim.run(500, Some(cmd(Mode::Direct, 1.0, 0.0, true)), 10);
     assert_eq!(sim.core.state(), State::Moving);
     let after = sim.core.setpoint().to_vec();
@@ -162,6 +159,115 @@ fn direct_mode_stick_right_curves_the_tip_right() {
     let k = sim.core.setpoint()[2].signed_curvature_per_m;
     sim.run(100, Some(cmd(Mode::Direct, -1.0, 0.0, true)), 10);
     assert!(sim.core.setpoint()[2].signed_curvature_per_m < k);
+}
+
+/// The emulated arm starts straight at mid-stroke, pre-pressurised (the default
+/// `plant.emulated.initial_stroke_fraction = 0.5`), and the RCS holds it there through
+/// idle, arming, armed and holding: no venting, no bump.
+#[test]
+fn pre_pressurised_arm_is_held_where_it_is_until_the_operator_moves_it() {
+    let cfg = config();
+    let mut sim = Sim::new(&cfg, emulated(&cfg));
+    let start: Vec<f64> = sim.core.plant().true_lengths_m().collect();
+    for (i, l) in start.iter().enumerate() {
+        let r = cfg.arm.sections[i / 3].geometry.length_limits();
+        assert!((l - (r.min_m + r.max_m) / 2.0).abs() < 1e-9, "mid-stroke");
+    }
+    for s in sim.core.setpoint() {
+        assert!(
+            s.signed_curvature_per_m.abs() < 0.1,
+            "starts straight: {s:?}"
+        );
+    }
+    let mut worst = 0.0f64;
+    let mut check = |sim: &Sim<EmulatedPlant>| {
+        for (l, l0) in sim.core.plant().true_lengths_m().zip(&start) {
+            worst = worst.max((l - l0).abs());
+        }
+        assert!(
+            sim.core.valves().iter().all(|&u| u > 0.1),
+            "not vented: {:?}",
+            sim.core.valves()
+        );
+    };
+    // Idle for 1 s.
+    for _ in 0..500 {
+        sim.tick(None);
+        check(&sim);
+    }
+    assert_eq!(sim.core.state(), State::Idle);
+    // Arm (resynchronise to the measured shape), stay armed 1 s, then go stale.
+    for i in 0..500 {
+        let c = (i % 10 == 0).then(|| cmd(Mode::CurlingReach, -1.0, 0.0, false));
+        sim.tick(c);
+        check(&sim);
+    }
+    assert_eq!(sim.core.state(), State::Armed);
+    for _ in 0..200 {
+        sim.tick(None);
+        check(&sim);
+    }
+    assert_eq!(sim.core.state(), State::Holding);
+    // Sensor noise is 0.2 mm (the PI follows it a little: ~0.3 mm here). Without the
+    // bumpless take-over the controller's model error (5 % stroke gain) moved the arm
+    // ~1 mm before the integrator caught up.
+    assert!(worst < 5e-4, "the held arm moved {worst} m");
+}
+
+/// The paper's Fig. 4 from rest: curling reach with the stick left curls the tip section
+/// left first; the base and middle sections do not change until the tip is at its
+/// maximum curvature, then the middle section follows.
+#[test]
+fn curling_reach_from_start_curls_the_tip_left_first() {
+    let cfg = config();
+    let mut sim = Sim::new(&cfg, emulated(&cfg));
+    sim.run(10, Some(cmd(Mode::CurlingReach, 0.0, 0.0, false)), 10);
+    assert_eq!(sim.core.state(), State::Armed);
+    let start = sim.core.setpoint().to_vec();
+    let g = sim.core.geometry().to_vec();
+    let tip_max = |s: &PlanarShape| {
+        g[2].max_planar_curvature_per_m(s.length_m, Side::Left)
+            .expect("valid length")
+    };
+    let mut tip_saturated_at = None;
+    for k in 0..2500u64 {
+        let c = (k % 10 == 0).then(|| cmd(Mode::CurlingReach, -1.0, 0.0, true));
+        sim.tick(c);
+        let sp = sim.core.setpoint();
+        let tip_left = -sp[2].signed_curvature_per_m;
+        if tip_saturated_at.is_none() {
+            if tip_left >= tip_max(&sp[2]) - 1e-9 {
+                tip_saturated_at = Some(k);
+            } else {
+                assert_eq!(
+                    (sp[0], sp[1]),
+                    (start[0], start[1]),
+                    "tick {k}: base and middle unchanged while the tip is not saturated"
+                );
+            }
+        }
+    }
+    assert_eq!(sim.core.state(), State::Moving);
+    let k_sat = tip_saturated_at.expect("the tip saturated within 5 s at 3 1/(m s)");
+    assert!(
+        k_sat > 100,
+        "the tip curled gradually (saturated at tick {k_sat})"
+    );
+    let end = sim.core.setpoint();
+    assert!(
+        end[2].signed_curvature_per_m < -1.0,
+        "tip curls left: {end:?}"
+    );
+    assert!(
+        end[1].signed_curvature_per_m < start[1].signed_curvature_per_m - 0.1,
+        "then the middle section curls left: {end:?}"
+    );
+    // The emulated arm follows: the measured tip is curved left.
+    assert!(
+        sim.core.measured()[2].signed_curvature_per_m < -1.0,
+        "{:?}",
+        sim.core.measured()
+    );
 }
 
 #[test]

@@ -49,6 +49,8 @@ struct Ocu {
     link: TelemetryReceiver,
     buf: [u8; MAX_DATAGRAM_LEN],
     latest: Option<Telemetry>,
+    /// Origin of the send timestamps (`sent_at_us`, a monotonic clock, as the real OCU).
+    t0: Instant,
 }
 
 impl Ocu {
@@ -62,6 +64,7 @@ impl Ocu {
             link: TelemetryReceiver::new(key),
             buf: [0; MAX_DATAGRAM_LEN],
             latest: None,
+            t0: Instant::now(),
         };
         let deadline = Instant::now() + Duration::from_secs(5);
         while o.link.session().is_none() {
@@ -85,11 +88,19 @@ impl Ocu {
         self.sock.set_nonblocking(false).expect("blocking");
     }
 
-    /// Signs and sends; returns the datagram.
-    fn send(&mut self, mut c: Command) -> Vec<u8> {
+    /// Stamps (`sent_at_us` = now) and signs; returns the datagram and its sequence
+    /// without sending it.
+    fn sign(&mut self, mut c: Command) -> (Vec<u8>, u64) {
+        c.sent_at_us = u64::try_from(self.t0.elapsed().as_micros()).expect("fits") + 1;
         let n = self.link.emit_command(&mut c, &mut self.buf).expect("emit");
-        self.sock.send_to(&self.buf[..n], self.rcs).expect("send");
-        self.buf[..n].to_vec()
+        (self.buf[..n].to_vec(), c.sequence)
+    }
+
+    /// Stamps, signs and sends; returns the datagram.
+    fn send(&mut self, c: Command) -> Vec<u8> {
+        let (d, _) = self.sign(c);
+        self.send_raw(&d);
+        d
     }
 
     fn send_raw(&self, bytes: &[u8]) {
@@ -160,12 +171,17 @@ fn commands_move_the_arm_and_the_log_has_every_channel() {
         t.state == RcsState::Armed
     });
     assert_eq!(t.section_count, 3);
-    // Extend the tip section, then curve it right; the emulated arm follows.
+    // The emulated arm starts straight at mid-stroke (tip section 0.24 m): extend the tip
+    // section, then curve it right; the emulated arm follows.
+    assert!(
+        t.sections[2].signed_curvature_per_m.abs() < 0.1,
+        "starts straight"
+    );
     ocu.drive_until(Some(cmd(0.0, 1.0, true)), WAIT, |t| {
         t.state == RcsState::Moving
     });
     ocu.drive_until(Some(cmd(0.0, 1.0, true)), WAIT, |t| {
-        t.sections[2].length_m > 0.235
+        t.sections[2].length_m > 0.25
     });
     let t = ocu.drive_until(Some(cmd(1.0, 0.0, true)), WAIT, |t| {
         t.sections[2].signed_curvature_per_m > 0.5
@@ -175,7 +191,7 @@ fn commands_move_the_arm_and_the_log_has_every_channel() {
         "tip moves toward +x (right): {:?}",
         t.tip_m
     );
-    assert!(t.last_applied_command > 0 && t.echo_sent_at_us == 0);
+    assert!(t.last_applied_command > 0 && t.echo_sent_at_us > 0);
     // Only the direct section moved.
     assert!(
         t.sections[0].signed_curvature_per_m.abs() < 0.2,
@@ -314,4 +330,80 @@ fn link_loss_faults_then_rearm_works() {
     });
     let s = rcs.handle.stop_and_join().expect("stop");
     assert!(s.stats.ticks > 100);
+}
+
+/// An attacker holds an authentic command back and releases it later (the link crate
+/// accepts it: it is signed, of the current session and the newest). The RCS measures its
+/// lateness against the session's best delay and drops it as stale ("delayed"): it is
+/// never applied, and the watchdog holds and then faults as if nothing had arrived.
+#[test]
+fn a_command_held_back_and_released_late_is_not_applied() {
+    let rcs = start(true);
+    let mut ocu = Ocu::connect(rcs.handle.local_addr, &rcs.key);
+    ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
+        t.state == RcsState::Armed
+    });
+    // Moving with the stick centred: nothing changes shape.
+    let t = ocu.drive_until(Some(cmd(0.0, 0.0, true)), WAIT, |t| {
+        t.state == RcsState::Moving
+    });
+    let k_before = t.sections[2].signed_curvature_per_m;
+    // The OCU sends "stick right" (direct mode, tip), but the attacker holds it back...
+    let (held, held_seq) = ocu.sign(cmd(1.0, 0.0, true));
+    // ...until the RCS holds (stale, 100 ms), then releases it 300 ms after it was sent.
+    ocu.drive_until(None, WAIT, |t| {
+        t.state == RcsState::Holding || t.state == RcsState::Fault
+    });
+    let sent_at = Instant::now();
+    while sent_at.elapsed() < Duration::from_millis(300) {
+        ocu.pump();
+    }
+    ocu.send_raw(&held);
+    // Watch the telemetry for a while: the command is never applied.
+    let watch = Instant::now();
+    let mut last = None;
+    while watch.elapsed() < Duration::from_millis(400) {
+        ocu.pump();
+        if let Some(t) = ocu.latest {
+            assert_ne!(
+                t.state,
+                RcsState::Moving,
+                "a delayed command resumed motion"
+            );
+            assert!(
+                t.last_applied_command < held_seq,
+                "the delayed command was applied"
+            );
+            last = Some(t);
+        }
+    }
+    let t = last.expect("telemetry keeps coming");
+    assert!(
+        (t.sections[2].signed_curvature_per_m - k_before).abs() < 0.1,
+        "the tip did not move: {k_before} -> {}",
+        t.sections[2].signed_curvature_per_m
+    );
+    assert!(t.rejected >= 1, "counted in the telemetry's reject total");
+    // The watchdog carries on as if nothing had arrived: link lost.
+    let t = ocu.drive_until(None, WAIT, |t| t.state == RcsState::Fault);
+    assert_eq!(t.fault, FaultReason::LinkLost);
+    let path = rcs.handle.log_path.clone().expect("log");
+    let s = rcs.handle.stop_and_join().expect("stop");
+    let delayed = s
+        .rejects
+        .iter()
+        .find(|(r, _)| *r == "delayed")
+        .map_or(0, |(_, n)| *n);
+    assert_eq!(delayed, 1, "{:?}", s.rejects);
+    let rejects = runlog::read_topic(&path, "/rcs/reject").expect("rejects");
+    let rec: Vec<serde_json::Value> = rejects
+        .iter()
+        .map(|m| serde_json::from_slice::<serde_json::Value>(&m.data).expect("json"))
+        .filter(|v| v["reason"] == "delayed")
+        .collect();
+    assert_eq!(rec.len(), 1, "{rec:?}");
+    let late_us = rec[0]["excess_delay_us"]
+        .as_u64()
+        .expect("excess delay logged");
+    assert!(late_us > 250_000, "late by {late_us} us");
 }

@@ -139,6 +139,30 @@ pub struct WatchdogConfig {
     pub stale_ms: f64,
     /// No command for this long → fault (ms).
     pub lost_ms: f64,
+    /// An authentic command that arrived more than this much later than the session's
+    /// best one-way delay (link's `DelayMonitor`) is dropped as stale (ms). Default:
+    /// `stale_ms`.
+    pub max_command_delay_ms: f64,
+    /// Clock drift between OCU and RCS tolerated by the delay check (ppm): the best-delay
+    /// floor rises by this much of elapsed time.
+    pub clock_drift_ppm: u32,
+}
+
+impl WatchdogConfig {
+    /// The watchdog of the shipped config: stale 100 ms, lost 500 ms, delay bound 100 ms,
+    /// drift 200 ppm.
+    pub const DEFAULT: Self = Self {
+        stale_ms: 100.0,
+        lost_ms: 500.0,
+        max_command_delay_ms: 100.0,
+        clock_drift_ppm: link::DelayMonitor::DEFAULT_DRIFT_ALLOWANCE_PPM,
+    };
+
+    /// The delay bound in µs.
+    #[must_use]
+    pub fn max_command_delay_us(&self) -> u64 {
+        (self.max_command_delay_ms * 1e3).round() as u64
+    }
 }
 
 /// What the arm does on e-stop.
@@ -177,6 +201,12 @@ pub struct EmulatedConfig {
     pub pressure_noise_kpa: f64,
     /// Standard deviation of length sensor noise (m).
     pub length_noise_m: f64,
+    /// Where every actuator starts, as a fraction of its stroke: 0 = fully contracted
+    /// (`length_min_m`, vented, no curvature feasible), 0.5 = mid-stroke (the default: a
+    /// straight, pre-pressurised arm that can bend either way, like the paper's), 1 = full
+    /// stroke. The emulator starts with the pressures (and valve commands) that hold it
+    /// there.
+    pub initial_stroke_fraction: f64,
 }
 
 /// Plant selection.
@@ -585,7 +615,28 @@ fn validate(
             format!("must be greater than stale_ms ({stale_ms})"),
         ));
     }
-    let watchdog = WatchdogConfig { stale_ms, lost_ms };
+    let max_command_delay_ms = opt_in(
+        ctx,
+        "watchdog.max_command_delay_ms",
+        w.max_command_delay_ms.as_ref(),
+        stale_ms,
+        1.0,
+        60_000.0,
+    )?;
+    let clock_drift_ppm = opt_int(
+        ctx,
+        "watchdog.clock_drift_ppm",
+        w.clock_drift_ppm.as_ref(),
+        i64::from(link::DelayMonitor::DEFAULT_DRIFT_ALLOWANCE_PPM),
+        0,
+        10_000,
+    )? as u32;
+    let watchdog = WatchdogConfig {
+        stale_ms,
+        lost_ms,
+        max_command_delay_ms,
+        clock_drift_ppm,
+    };
 
     let s = &raw.safety;
     let estop_action = match &s.estop_action {
@@ -666,6 +717,14 @@ fn validate(
             0.0002,
             0.0,
             0.01,
+        )?,
+        initial_stroke_fraction: opt_in(
+            ctx,
+            "plant.emulated.initial_stroke_fraction",
+            e.initial_stroke_fraction.as_ref(),
+            0.5,
+            0.0,
+            1.0,
         )?,
     };
     let plant = match &p.kind {
@@ -866,6 +925,11 @@ mod tests {
         assert_eq!(c.link.bind.to_string(), "127.0.0.1:47800");
         assert_eq!(c.watchdog.stale_ms, 100.0);
         assert_eq!(c.watchdog.lost_ms, 500.0);
+        assert_eq!(c.watchdog, WatchdogConfig::DEFAULT);
+        let PlantConfig::Emulated(e) = c.plant else {
+            panic!("emulated")
+        };
+        assert_eq!(e.initial_stroke_fraction, 0.5);
         assert!(matches!(c.plant, PlantConfig::Emulated(_)));
     }
 
@@ -876,6 +940,30 @@ mod tests {
             RcsConfig::from_strs("arm = \"octarm-v.toml\"\n", BUILTIN_ARM_TOML).expect("valid");
         let shipped = RcsConfig::builtin().expect("valid");
         assert_eq!(minimal, shipped);
+    }
+
+    #[test]
+    fn delay_bound_defaults_to_the_stale_timeout() {
+        let c = RcsConfig::from_strs(
+            "arm = \"x.toml\"\n[watchdog]\nstale_ms = 60\n",
+            BUILTIN_ARM_TOML,
+        )
+        .expect("valid");
+        assert_eq!(c.watchdog.max_command_delay_ms, 60.0);
+        assert_eq!(c.watchdog.max_command_delay_us(), 60_000);
+        let c = RcsConfig::from_strs(
+            "arm = \"x.toml\"\n[watchdog]\nmax_command_delay_ms = 40\nclock_drift_ppm = 50\n",
+            BUILTIN_ARM_TOML,
+        )
+        .expect("valid");
+        assert_eq!(
+            (
+                c.watchdog.stale_ms,
+                c.watchdog.max_command_delay_ms,
+                c.watchdog.clock_drift_ppm
+            ),
+            (100.0, 40.0, 50)
+        );
     }
 
     #[test]
@@ -947,6 +1035,21 @@ mod tests {
         assert_eq!(
             e.key(),
             Some("synergy.speed_caps.wrap_and_pull.length_rate_m_s")
+        );
+        let e = rcs_err("[watchdog]\nmax_command_delay_ms = 0\n");
+        assert_eq!(
+            (e.key(), e.line()),
+            (Some("watchdog.max_command_delay_ms"), Some(3))
+        );
+        let e = rcs_err("[watchdog]\nclock_drift_ppm = -1\n");
+        assert_eq!(
+            (e.key(), e.line()),
+            (Some("watchdog.clock_drift_ppm"), Some(3))
+        );
+        let e = rcs_err("[plant.emulated]\ninitial_stroke_fraction = 1.5\n");
+        assert_eq!(
+            (e.key(), e.line()),
+            (Some("plant.emulated.initial_stroke_fraction"), Some(3))
         );
         let e = rcs_err("[realtime]\nsched_fifo_priority = 120\n");
         assert_eq!(

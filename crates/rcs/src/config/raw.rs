@@ -56,6 +56,8 @@ pub struct RawLink {
 pub struct RawWatchdog {
     pub stale_ms: Option<Spanned<f64>>,
     pub lost_ms: Option<Spanned<f64>>,
+    pub max_command_delay_ms: Option<Spanned<f64>>,
+    pub clock_drift_ppm: Option<Spanned<i64>>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -83,6 +85,7 @@ pub struct RawEmulated {
     pub stroke_gain_error: Option<Spanned<f64>>,
     pub pressure_noise_kpa: Option<Spanned<f64>>,
     pub length_noise_m: Option<Spanned<f64>>,
+    pub initial_stroke_fraction: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Default, Deserialize)]

@@ -9,6 +9,11 @@
 //!   scaled by `1 + stroke_gain_error` so the controller's model is not exact; the length
 //!   follows with a first-order lag (`actuator_time_constant_s`) and is held by hard
 //!   stops at the configured length limits.
+//! - **Initial state** (`initial_stroke_fraction`, default 0.5): every actuator starts at
+//!   that fraction of its stroke, with the pressure that holds it there in the plant's own
+//!   (gain-error) map and the valve command that holds that pressure, i.e. a straight,
+//!   pre-pressurised arm as in the paper (which curls from straight at once). 0 = fully
+//!   contracted and vented, where no curvature is feasible.
 //! - **Sensors**: true pressure and length plus Gaussian-like noise from a seeded
 //!   [`SplitMix64`], so a run is deterministic for a seed and a sequence of dt.
 //!
@@ -45,22 +50,34 @@ pub struct EmulatedPlant {
 }
 
 impl EmulatedPlant {
-    /// A plant for `arm`, at rest: zero pressure, every actuator at its minimum length.
+    /// A plant for `arm` in its initial state: every actuator at
+    /// `params.initial_stroke_fraction` of its stroke, in equilibrium (the pressure that
+    /// holds it there, and the valve command that holds that pressure). If the supply
+    /// cannot reach that pressure, the actuator starts where full supply holds it.
     #[must_use]
     pub fn new(arm: &ArmConfig, params: EmulatedConfig) -> Self {
         let mut actuators = Vec::with_capacity(arm.actuator_count());
+        let supply = arm.supply_pressure_kpa;
+        let frac = if params.initial_stroke_fraction.is_finite() {
+            params.initial_stroke_fraction.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         for s in &arm.sections {
             let r = s.geometry.length_limits();
             let stroke =
                 (r.max_m - r.min_m) / s.full_stroke_pressure_kpa * (1.0 + params.stroke_gain_error);
+            let wanted_m = r.min_m + frac * (r.max_m - r.min_m);
+            let pressure_kpa = ((wanted_m - r.min_m) / stroke).clamp(0.0, supply);
+            let length_m = (r.min_m + stroke * pressure_kpa).clamp(r.min_m, r.max_m);
             for _ in 0..3 {
                 actuators.push(Actuator {
                     length_min_m: r.min_m,
                     length_max_m: r.max_m,
                     stroke_m_per_kpa: stroke,
-                    command: 0.0,
-                    pressure_kpa: 0.0,
-                    length_m: r.min_m,
+                    command: pressure_kpa / supply,
+                    pressure_kpa,
+                    length_m,
                 });
             }
         }
@@ -166,14 +183,69 @@ mod tests {
     use super::*;
     use crate::config::{PlantConfig, RcsConfig};
 
-    fn plant(seed: u64) -> (RcsConfig, EmulatedPlant) {
+    fn plant_at(seed: u64, initial_stroke_fraction: f64) -> (RcsConfig, EmulatedPlant) {
         let c = RcsConfig::builtin().expect("valid");
         let PlantConfig::Emulated(mut e) = c.plant else {
             panic!("emulated")
         };
         e.seed = seed;
+        e.initial_stroke_fraction = initial_stroke_fraction;
         let p = EmulatedPlant::new(&c.arm, e);
         (c, p)
+    }
+
+    fn plant(seed: u64) -> (RcsConfig, EmulatedPlant) {
+        plant_at(seed, 0.0)
+    }
+
+    #[test]
+    fn default_start_is_mid_stroke_in_equilibrium() {
+        let (c, mut p) = plant_at(1, 0.5);
+        let PlantConfig::Emulated(e) = c.plant else {
+            panic!("emulated")
+        };
+        assert_eq!(e.initial_stroke_fraction, 0.5, "the shipped default");
+        let start: Vec<f64> = p.true_lengths_m().collect();
+        for (i, l) in start.iter().enumerate() {
+            let r = c.arm.sections[i / 3].geometry.length_limits();
+            assert!(
+                (l - (r.min_m + r.max_m) / 2.0).abs() < 1e-12,
+                "actuator {i} at {l}"
+            );
+        }
+        // Pressurised (not vented), and left alone it stays there: the valves hold the
+        // pressure that holds the length (the plant's own map, gain error included).
+        assert!(p.true_pressures_kpa().all(|x| x > 100.0));
+        for _ in 0..1000 {
+            p.advance(0.002);
+        }
+        for (l, l0) in p.true_lengths_m().zip(&start) {
+            assert!((l - l0).abs() < 1e-9, "drifted from {l0} to {l}");
+        }
+        // The sensors see it (three equal lengths per section: straight).
+        let mut r = vec![Reading::MISSING; 9];
+        p.read(&mut r).expect("read");
+        for (x, l0) in r.iter().zip(&start) {
+            assert!((x.length_m - l0).abs() < 0.002);
+        }
+    }
+
+    #[test]
+    fn initial_fraction_beyond_the_supply_starts_at_full_supply() {
+        let c = RcsConfig::builtin().expect("valid");
+        let PlantConfig::Emulated(mut e) = c.plant else {
+            panic!("emulated")
+        };
+        e.initial_stroke_fraction = 1.0;
+        e.stroke_gain_error = -0.3; // full stroke would need 400/0.7 > 450 kPa
+        let p = EmulatedPlant::new(&c.arm, e);
+        for (i, (l, pr)) in p.true_lengths_m().zip(p.true_pressures_kpa()).enumerate() {
+            let r = c.arm.sections[i / 3].geometry.length_limits();
+            assert!(
+                pr <= 450.0 + 1e-9 && l < r.max_m && l > r.min_m,
+                "{i}: {l} m {pr} kPa"
+            );
+        }
     }
 
     #[test]

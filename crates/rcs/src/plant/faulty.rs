@@ -135,10 +135,12 @@ mod tests {
             ..FaultPlan::default()
         };
         let mut p = FaultyPlant::new(base(), plan, 1);
+        // Stuck before any command went through the wrapper: stuck closed (0), so the
+        // pre-pressurised emulated actuator vents while its neighbours fill.
         p.write_valves(&[1.0; 9]).expect("write");
         p.advance(2.0);
         let p4: Vec<f64> = p.inner().true_pressures_kpa().collect();
-        assert_eq!(p4[4], 0.0);
+        assert!(p4[4] < 1e-6, "{}", p4[4]);
         assert!(p4[3] > 400.0);
     }
 

@@ -131,3 +131,180 @@ fn path_resolution_follows_env_precedence() {
         Err(KeyFileError::NoPath)
     ));
 }
+
+fn euid_is_root() -> bool {
+    // The owner of a file we just created is our effective uid.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = dir.path().join("probe");
+    fs::write(&p, b"x").expect("write");
+    std::os::unix::fs::MetadataExt::uid(&fs::metadata(&p).expect("meta")) == 0
+}
+
+#[test]
+fn a_symlink_is_refused_even_to_a_good_key() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let real = dir.path().join("real.key");
+    keyfile::create_new(&real, key_bytes()).expect("create");
+    let link = dir.path().join("link.key");
+    std::os::unix::fs::symlink(&real, &link).expect("symlink");
+    let err = keyfile::load(&link).expect_err("symlink accepted");
+    assert!(matches!(err, KeyFileError::Symlink { .. }), "{err:?}");
+    let msg = err.to_string();
+    assert!(
+        msg.contains("link.key") && msg.contains("OCTARM_KEY_FILE"),
+        "{msg}"
+    );
+    // load_or_create must not "create" over it either.
+    assert!(matches!(
+        keyfile::load_or_create(&link, [1; 32]),
+        Err(KeyFileError::Symlink { .. })
+    ));
+    // A dangling symlink is refused too (not created through).
+    let dangling = dir.path().join("dangling.key");
+    std::os::unix::fs::symlink(dir.path().join("nowhere"), &dangling).expect("symlink");
+    assert!(matches!(
+        keyfile::load_or_create(&dangling, [1; 32]),
+        Err(KeyFileError::Symlink { .. })
+    ));
+    assert!(!dir.path().join("nowhere").exists());
+    // The real file itself is fine.
+    assert!(keyfile::load(&real).is_ok());
+}
+
+#[test]
+fn a_fifo_is_refused_without_blocking() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let fifo = dir.path().join("link.key");
+    let status = std::process::Command::new("mkfifo")
+        .arg("-m")
+        .arg("600")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo runs");
+    assert!(status.success());
+    // Without O_NONBLOCK this open would wait forever for a writer.
+    let err = keyfile::load(&fifo).expect_err("fifo accepted");
+    assert!(matches!(err, KeyFileError::NotAFile { .. }), "{err:?}");
+}
+
+#[test]
+fn a_key_owned_by_another_user_is_refused() {
+    if euid_is_root() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("link.key");
+        keyfile::create_new(&path, key_bytes()).expect("create");
+        std::os::unix::fs::chown(&path, Some(65534), None).expect("chown as root");
+        let err = keyfile::load(&path).expect_err("foreign key accepted");
+        assert!(
+            matches!(
+                err,
+                KeyFileError::WrongOwner {
+                    owner: 65534,
+                    euid: 0,
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+        assert!(err.to_string().contains("chown 0"), "{err}");
+    } else {
+        // Not root: any root-owned readable file is someone else's.
+        let err = keyfile::load(std::path::Path::new("/etc/hostname")).expect_err("accepted");
+        assert!(
+            matches!(err, KeyFileError::WrongOwner { owner: 0, .. }),
+            "{err:?}"
+        );
+    }
+}
+
+#[test]
+fn a_directory_others_can_write_is_refused_unless_sticky() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sub = dir.path().join("wide");
+    fs::create_dir(&sub).expect("mkdir");
+    let path = sub.join("link.key");
+    keyfile::create_new(&path, key_bytes()).expect("create");
+    for mode in [0o777, 0o775, 0o757] {
+        fs::set_permissions(&sub, fs::Permissions::from_mode(mode)).expect("chmod");
+        let err = keyfile::load(&path).expect_err("wide dir accepted");
+        assert!(
+            matches!(err, KeyFileError::UnsafeDirectory { .. }),
+            "{err:?}"
+        );
+        assert!(err.to_string().contains("chmod go-w"), "{err}");
+        // Nor is a key created there.
+        assert!(matches!(
+            keyfile::create_new(&sub.join("new.key"), key_bytes()),
+            Err(KeyFileError::UnsafeDirectory { .. })
+        ));
+    }
+    // Sticky (like /tmp): others cannot rename or delete our file there.
+    fs::set_permissions(&sub, fs::Permissions::from_mode(0o1777)).expect("chmod");
+    assert!(keyfile::load(&path).is_ok());
+    // Readable-but-not-writable directories are fine.
+    fs::set_permissions(&sub, fs::Permissions::from_mode(0o755)).expect("chmod");
+    assert!(keyfile::load(&path).is_ok());
+    if euid_is_root() {
+        std::os::unix::fs::chown(&sub, Some(65534), None).expect("chown as root");
+        assert!(matches!(
+            keyfile::load(&path),
+            Err(KeyFileError::UnsafeDirectory { owner: 65534, .. })
+        ));
+    }
+}
+
+#[test]
+fn bad_contents_name_the_file_the_size_and_the_fix() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (name, contents) in [
+        ("short.key", &b"abcd\n"[..]),
+        ("hex16.key", &[b'a'; 32][..]),
+        ("nothex.key", &[b'z'; 64][..]),
+        ("empty.key", &b""[..]),
+        ("huge.key", &[b'0'; 5000][..]),
+    ] {
+        let path = dir.path().join(name);
+        fs::write(&path, contents).expect("write");
+        fs::set_permissions(&path, fs::Permissions::from_mode(0o600)).expect("chmod");
+        let err = keyfile::load(&path).expect_err("bad key accepted");
+        assert!(matches!(err, KeyFileError::Format { .. }), "{err:?}");
+        let msg = err.to_string();
+        assert!(msg.contains(name), "{msg}");
+        assert!(msg.contains("openssl rand -hex 32"), "{msg}");
+        assert!(
+            msg.contains(&format!("({} bytes)", contents.len().min(4097))),
+            "{msg}"
+        );
+    }
+}
+
+#[test]
+fn creation_leaves_no_temporary_files_and_races_agree_on_one_key() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("link.key");
+    let keys: Vec<(link::Key, bool)> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..8u8)
+            .map(|i| {
+                let path = &path;
+                s.spawn(move || keyfile::load_or_create(path, [i; 32]).expect("load_or_create"))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("join"))
+            .collect()
+    });
+    assert_eq!(keys.iter().filter(|(_, created)| *created).count(), 1);
+    assert!(keys.iter().all(|(k, _)| *k == keys[0].0));
+    let names: Vec<_> = fs::read_dir(dir.path())
+        .expect("read_dir")
+        .map(|e| e.expect("entry").file_name())
+        .collect();
+    assert_eq!(
+        names,
+        vec![OsString::from("link.key")],
+        "leftovers: {names:?}"
+    );
+    let mode = fs::metadata(&path).expect("meta").permissions().mode() & 0o7777;
+    assert_eq!(mode, 0o600);
+}

@@ -42,8 +42,8 @@ pub enum RejectReason {
     /// A value outside its documented range (stick outside [-1, 1], negative alpha or
     /// rate, a mask bit or section index ≥ 16, a section count outside 1..=16).
     OutOfRange,
-    /// An authentic command arrived but no session has been offered yet (the RCS has not
-    /// answered any `Hello` since it started).
+    /// An authentic command arrived while the RCS has neither a current nor a pending
+    /// session (it has answered no `Hello` since it started, or its sessions were ended).
     NoSession,
     /// An authentic message for a session that is neither the current nor the pending one.
     WrongSession,
@@ -157,6 +157,11 @@ pub enum EmitError {
     /// A field holds a value the receiver would reject (the same reason it would report).
     /// Emitting refuses rather than sending something that cannot be accepted.
     InvalidField(RejectReason),
+    /// The sequence counter reached `u64::MAX`: sending more would repeat a sequence number
+    /// the receiver must reject. The OCU must start a new session (a new `Hello`); the RCS
+    /// must restart. (At 50 Hz this takes 10¹⁰ years; it exists so that no code path
+    /// silently repeats a number.)
+    SequenceExhausted,
 }
 
 impl fmt::Display for EmitError {
@@ -166,6 +171,9 @@ impl fmt::Display for EmitError {
                 write!(f, "output buffer too small: datagram needs {needed} bytes")
             }
             EmitError::InvalidField(reason) => write!(f, "refusing to emit: {reason}"),
+            EmitError::SequenceExhausted => {
+                f.write_str("sequence numbers exhausted: start a new session")
+            }
         }
     }
 }

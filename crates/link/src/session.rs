@@ -74,7 +74,8 @@ pub struct CommandAcceptor {
     section_count: u8,
     current: Option<Current>,
     pending: Option<SessionId>,
-    next_telemetry_sequence: u64,
+    /// `None` once `u64::MAX` was sent: never repeat or wrap.
+    next_telemetry_sequence: Option<u64>,
 }
 
 impl CommandAcceptor {
@@ -86,7 +87,7 @@ impl CommandAcceptor {
             section_count: check::section_count(section_count)?,
             current: None,
             pending: None,
-            next_telemetry_sequence: 1,
+            next_telemetry_sequence: Some(1),
         })
     }
 
@@ -167,7 +168,8 @@ impl CommandAcceptor {
 
     /// Stamp `telemetry` with the current session and the next telemetry sequence, sign it
     /// and write it into `out`. Fails with `InvalidField(NoSession)` while no session is
-    /// current (there is nobody to send it to).
+    /// current (there is nobody to send it to), and with `SequenceExhausted` after sequence
+    /// `u64::MAX` was sent (never wraps or repeats).
     pub fn emit_telemetry(
         &mut self,
         telemetry: &mut Telemetry,
@@ -176,10 +178,13 @@ impl CommandAcceptor {
         let cur = self
             .current
             .ok_or(EmitError::InvalidField(RejectReason::NoSession))?;
+        let sequence = self
+            .next_telemetry_sequence
+            .ok_or(EmitError::SequenceExhausted)?;
         telemetry.session = cur.id;
-        telemetry.sequence = self.next_telemetry_sequence;
+        telemetry.sequence = sequence;
         let len = telemetry.emit(&self.auth, out)?;
-        self.next_telemetry_sequence = self.next_telemetry_sequence.saturating_add(1);
+        self.next_telemetry_sequence = sequence.checked_add(1);
         Ok(len)
     }
 
@@ -234,7 +239,8 @@ pub struct TelemetryReceiver {
     session: Option<SessionId>,
     section_count: Option<u8>,
     last_telemetry: Option<u64>,
-    next_command_sequence: u64,
+    /// `None` once `u64::MAX` was sent in this session: never repeat or wrap.
+    next_command_sequence: Option<u64>,
 }
 
 impl TelemetryReceiver {
@@ -247,7 +253,7 @@ impl TelemetryReceiver {
             session: None,
             section_count: None,
             last_telemetry: None,
-            next_command_sequence: 1,
+            next_command_sequence: Some(1),
         }
     }
 
@@ -280,7 +286,7 @@ impl TelemetryReceiver {
         self.session = Some(welcome.session);
         self.section_count = Some(welcome.section_count);
         self.last_telemetry = None;
-        self.next_command_sequence = 1;
+        self.next_command_sequence = Some(1);
         Ok(welcome)
     }
 
@@ -310,7 +316,9 @@ impl TelemetryReceiver {
 
     /// Stamp `command` with the session and the next sequence number, validate, sign and
     /// write it into `out`. The sequence advances only when a datagram was produced.
-    /// Fails with `InvalidField(NotConnected)` before any `Welcome`.
+    /// Fails with `InvalidField(NotConnected)` before any `Welcome`, and with
+    /// `SequenceExhausted` after sequence `u64::MAX` was sent in this session (never wraps
+    /// or repeats; a new `Welcome` restarts at 1).
     pub fn emit_command(
         &mut self,
         command: &mut Command,
@@ -319,10 +327,13 @@ impl TelemetryReceiver {
         let session = self
             .session
             .ok_or(EmitError::InvalidField(RejectReason::NotConnected))?;
+        let sequence = self
+            .next_command_sequence
+            .ok_or(EmitError::SequenceExhausted)?;
         command.session = session;
-        command.sequence = self.next_command_sequence;
+        command.sequence = sequence;
         let len = command.emit(&self.auth, out)?;
-        self.next_command_sequence = self.next_command_sequence.saturating_add(1);
+        self.next_command_sequence = sequence.checked_add(1);
         Ok(len)
     }
 
@@ -419,6 +430,67 @@ impl Default for DelayMonitor {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn connected_pair() -> (CommandAcceptor, TelemetryReceiver) {
+        let key = Key::from_bytes([7; 32]);
+        let mut rcs = CommandAcceptor::new(&key, 3).expect("rcs");
+        let mut ocu = TelemetryReceiver::new(&key);
+        let mut buf = [0u8; WELCOME_LEN];
+        let n = ocu.hello([1; 16], 0, &mut buf).expect("hello");
+        let w = rcs.on_hello(&buf[..n], [2; 16]).expect("welcome");
+        ocu.on_welcome(w.as_bytes()).expect("accepted");
+        (rcs, ocu)
+    }
+
+    #[test]
+    fn command_sequence_never_wraps_or_repeats() {
+        let (mut rcs, mut ocu) = connected_pair();
+        let mut buf = [0u8; crate::wire::MAX_DATAGRAM_LEN];
+        let mut cmd = Command::default();
+        ocu.next_command_sequence = Some(u64::MAX - 1);
+        for want in [u64::MAX - 1, u64::MAX] {
+            let n = ocu.emit_command(&mut cmd, &mut buf).expect("emit");
+            assert_eq!(rcs.accept_command(&buf[..n]).map(|c| c.sequence), Ok(want));
+        }
+        assert_eq!(
+            ocu.emit_command(&mut cmd, &mut buf),
+            Err(EmitError::SequenceExhausted)
+        );
+        assert_eq!(
+            cmd.sequence,
+            u64::MAX,
+            "the refused command was not restamped"
+        );
+        // A new session starts again at 1.
+        let n = ocu.hello([3; 16], 0, &mut buf).expect("hello");
+        let w = rcs.on_hello(&buf[..n], [4; 16]).expect("welcome");
+        ocu.on_welcome(w.as_bytes()).expect("accepted");
+        let n = ocu.emit_command(&mut cmd, &mut buf).expect("emit");
+        assert_eq!(rcs.accept_command(&buf[..n]).map(|c| c.sequence), Ok(1));
+    }
+
+    #[test]
+    fn telemetry_sequence_never_wraps_or_repeats() {
+        let (mut rcs, mut ocu) = connected_pair();
+        let mut buf = [0u8; crate::wire::MAX_DATAGRAM_LEN];
+        let mut cmd = Command::default();
+        let n = ocu.emit_command(&mut cmd, &mut buf).expect("emit");
+        rcs.accept_command(&buf[..n]).expect("command");
+        let mut t = Telemetry {
+            section_count: 1,
+            ..Telemetry::default()
+        };
+        rcs.next_telemetry_sequence = Some(u64::MAX);
+        let n = rcs.emit_telemetry(&mut t, &mut buf).expect("last one");
+        assert_eq!(
+            ocu.accept_telemetry(&buf[..n]).map(|t| t.sequence),
+            Ok(u64::MAX)
+        );
+        assert_eq!(
+            rcs.emit_telemetry(&mut t, &mut buf),
+            Err(EmitError::SequenceExhausted)
+        );
+    }
 
     #[test]
     fn delay_monitor_flags_late_arrivals_whatever_the_clock_offset() {

@@ -329,3 +329,79 @@ fn wrong_direction_types_are_unexpected_not_misread() {
         Err(RejectReason::UnexpectedMessageType)
     );
 }
+
+/// The exact length of a datagram of type code `ty` (telemetry: with `n` sections).
+fn exact_len(ty: u8, n: u8) -> usize {
+    match ty {
+        1 => HELLO_LEN,
+        2 => WELCOME_LEN,
+        3 => COMMAND_LEN,
+        _ => wire::telemetry_len(usize::from(n)),
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(1000))]
+
+    /// What a buggy but authentic sender can reach: arbitrary bytes of exactly the right
+    /// length behind a valid header, correctly signed. Every parser either rejects with a
+    /// field/type reason (never a length or tag reason, never a panic) or accepts, and what
+    /// it accepts re-emits to exactly the same bytes.
+    #[test]
+    fn signed_arbitrary_bodies_never_panic_and_round_trip_when_accepted(
+        ty in 1u8..=4,
+        n in 1u8..=16,
+        body in prop::collection::vec(any::<u8>(), MAX_DATAGRAM_LEN),
+        // Bias the enum/flag bytes towards valid codes so the accept path is reached too.
+        small in prop::collection::vec(0u8..8, 4),
+    ) {
+        let a = auth();
+        let len = exact_len(ty, n);
+        let mut d = b"OCTL\x01".to_vec();
+        d.push(ty);
+        d.extend_from_slice(&body[..len - 6]);
+        match ty {
+            2 => d[38] = n,
+            3 => {
+                d[38] = small[0] % 5;
+                d[39] = small[1];
+                d[40] = small[2] * 2;
+                if small[3] < 6 {
+                    for hi in [51, 55, 59] {
+                        d[hi] = 0;
+                        d[hi + 1] = 0;
+                    }
+                }
+            }
+            4 => {
+                d[54] = small[0];
+                d[55] = small[1];
+                d[56] = small[2] % 5;
+                d[118] = n;
+            }
+            _ => {}
+        }
+        let d = resign(d);
+        let results = parse_all(&d, &a);
+        for (i, r) in results.iter().enumerate() {
+            if i + 1 == usize::from(ty) {
+                if let Err(e) = r {
+                    prop_assert!(e.is_authentic(), "own parser said {:?}", e);
+                }
+            } else {
+                prop_assert_eq!(*r, Err(RejectReason::UnexpectedMessageType));
+            }
+        }
+        let mut again = [0u8; MAX_DATAGRAM_LEN];
+        let reemitted = match ty {
+            1 => Hello::parse(&d, &a).ok().map(|m| m.emit(&a, &mut again)),
+            2 => Welcome::parse(&d, &a).ok().map(|m| m.emit(&a, &mut again)),
+            3 => Command::parse(&d, &a).ok().map(|m| m.emit(&a, &mut again)),
+            _ => Telemetry::parse(&d, &a).ok().map(|m| m.emit(&a, &mut again)),
+        };
+        if let Some(r) = reemitted {
+            let m = r.expect("an accepted message re-emits");
+            prop_assert_eq!(&again[..m], &d[..]);
+        }
+    }
+}

@@ -335,3 +335,100 @@ proptest! {
         prop_assert_eq!((sess, tseq), (p.ocu.session(), p.ocu.last_telemetry_sequence()));
     }
 }
+
+proptest! {
+    /// Authentic commands with arbitrary session ids and sequences (a buggy peer, or
+    /// datagrams recorded from other sessions): the RCS's state moves only on acceptance,
+    /// acceptance needs the current or pending session, and the accepted sequence strictly
+    /// increases within the current session.
+    #[test]
+    fn authentic_commands_move_state_only_when_accepted(
+        picks in prop::collection::vec((0u8..4, prop_oneof![0u64..8, any::<u64>()]), 1..80),
+    ) {
+        let mut p = Pair::new();
+        p.connect();
+        let live = p.ocu.session().expect("connected");
+        // A pending session too, from a (replayed) Hello nobody answers.
+        let h = p.hello();
+        let pending = p.rcs.on_hello(&h, [0x77; 16]).expect("hello").session();
+        let stranger = link::SessionId([0x99; 16]);
+        let auth = link::Authenticator::new(&vector_key());
+        for (which, seq) in picks {
+            let session = match which {
+                0 | 1 => live,
+                2 => pending,
+                _ => stranger,
+            };
+            let cmd = Command { session, sequence: seq, ..idle_command() };
+            let mut buf = [0u8; COMMAND_LEN];
+            cmd.emit(&auth, &mut buf).expect("emit");
+            let before = (p.rcs.current_session(), p.rcs.pending_session(), p.rcs.last_sequence());
+            match p.rcs.accept_command(&buf) {
+                Ok(c) => {
+                    prop_assert_eq!(c.sequence, seq);
+                    if before.0 == Some(session) {
+                        prop_assert!(seq > before.2.expect("current has a sequence"));
+                    } else {
+                        prop_assert_eq!(before.1, Some(session), "accepted a non-pending session");
+                        prop_assert_eq!(p.rcs.pending_session(), None);
+                    }
+                    prop_assert_eq!(p.rcs.current_session(), Some(session));
+                    prop_assert_eq!(p.rcs.last_sequence(), Some(seq));
+                }
+                Err(e) => {
+                    prop_assert!(matches!(e, RejectReason::Replayed | RejectReason::WrongSession), "{:?}", e);
+                    prop_assert_eq!(before, (p.rcs.current_session(), p.rcs.pending_session(), p.rcs.last_sequence()));
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn an_rcs_restart_makes_every_earlier_datagram_useless() {
+    let mut p = Pair::new();
+    let hello = p.hello();
+    let welcome = p.rcs.on_hello(&hello, [0xA1; 16]).expect("hello");
+    p.ocu.on_welcome(welcome.as_bytes()).expect("welcome");
+    let recorded: Vec<Vec<u8>> = (0..4).map(|_| p.command()).collect();
+    p.rcs.accept_command(&recorded[0]).expect("live");
+    // The RCS restarts: a new acceptor, no sessions.
+    let mut restarted = CommandAcceptor::new(&vector_key(), 3).expect("acceptor");
+    for c in &recorded {
+        assert_eq!(restarted.accept_command(c), Err(RejectReason::NoSession));
+    }
+    // A replayed Hello gets a fresh session from the new RNG draw; the recorded commands
+    // still carry the old id.
+    let offer = restarted
+        .on_hello(&hello, [0xB2; 16])
+        .expect("replayed hello");
+    assert_ne!(offer.session(), welcome.session());
+    for c in &recorded {
+        assert_eq!(restarted.accept_command(c), Err(RejectReason::WrongSession));
+    }
+    assert_eq!(restarted.current_session(), None);
+    // And the OCU refuses the Welcome the replay produced (old nonce, already used).
+    assert_eq!(
+        p.ocu.on_welcome(offer.as_bytes()),
+        Err(RejectReason::NonceMismatch)
+    );
+}
+
+#[test]
+fn a_replayed_welcome_for_the_outstanding_hello_is_accepted_once_only() {
+    // The attacker records Welcome W1 for Hello H1 and replays it while the OCU waits for
+    // the answer to a *newer* Hello H2: refused, so an old Welcome cannot steer the OCU to a
+    // session the RCS no longer offers.
+    let mut p = Pair::new();
+    let h1 = p.hello();
+    let w1 = p.rcs.on_hello(&h1, [1; 16]).expect("w1");
+    p.ocu.on_welcome(w1.as_bytes()).expect("w1 accepted");
+    let h2 = p.hello();
+    assert_eq!(
+        p.ocu.on_welcome(w1.as_bytes()),
+        Err(RejectReason::NonceMismatch)
+    );
+    let w2 = p.rcs.on_hello(&h2, [2; 16]).expect("w2");
+    p.ocu.on_welcome(w2.as_bytes()).expect("w2 accepted");
+    assert_eq!(p.ocu.session(), Some(w2.session()));
+}

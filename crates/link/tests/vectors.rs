@@ -135,3 +135,22 @@ fn protocol_md_contains_every_vector() {
         );
     }
 }
+
+/// The independent Python check (doc tables → bytes, doc hex blocks = vector files), run
+/// when a `python3` is on the PATH; it is stdlib-only.
+#[test]
+fn python_rebuilds_the_vectors_from_the_spec() {
+    let script = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/vectors/check_vectors.py"
+    );
+    match std::process::Command::new("python3").arg(script).output() {
+        Ok(out) => assert!(
+            out.status.success(),
+            "check_vectors.py failed:\n{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        ),
+        Err(e) => eprintln!("python3 not available ({e}); check_vectors.py not run"),
+    }
+}

@@ -1,12 +1,19 @@
 #!/usr/bin/env python3
-"""Independent check of the link protocol test vectors, written from docs/protocol.md only.
+"""Independent check of the link protocol test vectors, with no Rust involved.
 
-Builds every vector datagram with Python's struct + hmac (no Rust involved) and compares it
-with the .hex files next to this script. Run: python3 check_vectors.py  (exit 0 = all match).
+1. Builds every vector datagram with Python's struct + hmac from a hand-written layout and
+   compares it with the .hex files next to this script (which tests/vectors.rs checks the
+   crate against byte for byte).
+2. Reads docs/protocol.md: its section 12 hex blocks must be those files, and its section 4
+   layout tables (offset, size, field, type), read row by row the way a client author would,
+   must rebuild every vector (contiguous offsets, sizes matching types, same bytes).
+
+Run: python3 check_vectors.py  (exit 0 = all match).
 """
 import hashlib
 import hmac
 import pathlib
+import re
 import struct
 import sys
 
@@ -81,6 +88,124 @@ vectors = {
 }
 
 ok = True
+
+
+def check(what, good, detail=""):
+    global ok
+    print(f"{what}: {'ok' if good else 'MISMATCH'}")
+    if not good:
+        ok = False
+        if detail:
+            print(f"  {detail}")
+
+
+# --- The spec itself: docs/protocol.md --------------------------------------------------
+# 1. The hex blocks of section 12 are the .hex files (so doc, files, Python and Rust agree).
+DOC = (HERE / "../../../../docs/protocol.md").resolve().read_text()
+blocks = ["".join(b.split()) for b in re.findall(r"```\n([0-9a-f\n]+)```", DOC)]
+for name in vectors:
+    want = (HERE / f"{name}.hex").read_text().strip()
+    check(f"docs/protocol.md lists {name}", want in blocks)
+
+# 2. The layout tables of section 4, read as a client author would, rebuild every vector:
+#    offsets must be contiguous, sizes must match the types, and packing the vector's
+#    field values in table order must give the same bytes.
+SIZES = {"u8": 1, "u32": 4, "u64": 8, "f32": 4}
+FMT = {"u8": "<B", "u32": "<I", "u64": "<Q", "f32": "<f"}
+
+
+def doc_table(heading):
+    """Rows (offset, size, field, type) of the first table after `heading`."""
+    start = DOC.index(heading)
+    rows = []
+    for line in DOC[start:].splitlines()[1:]:
+        if rows and not line.startswith("|"):
+            break
+        cells = [c.strip().strip("`") for c in line.strip().strip("|").split("|")]
+        if len(cells) >= 3 and re.fullmatch(r"[0-9]+", cells[0]):
+            size = int(cells[1]) if cells[1].isdigit() else cells[1]  # "44·n"
+            rows.append((int(cells[0]), size, cells[2], cells[3] if len(cells) > 3 else ""))
+        elif len(cells) >= 3 and re.match(r"[0-9]+\+", cells[0]):  # "119+44n | 16 | tag"
+            rows.append((cells[0], cells[1], cells[2], cells[3]))
+    return rows
+
+
+def pack(ty, size, value):
+    kind = ty.split(",")[0].strip().split(" ")[0]
+    if "×" in ty:  # "3 × f32, m"
+        return struct.pack("<3f", *value)
+    if kind in FMT:
+        assert SIZES[kind] == size, (ty, size)
+        return struct.pack(FMT[kind], value)
+    assert len(value) == size, (ty, size)
+    return bytes(value)
+
+
+def build_from_doc(msg_type, heading, values, sections=()):
+    out = b"OCTL" + bytes([1, msg_type])
+    for off, size, field, ty in doc_table(heading):
+        if field == "tag":
+            break
+        if field == "sections":
+            rec_rows = doc_table("Section record")
+            for s in sections:
+                rec = b""
+                for roff, rsize, rfield, unit in rec_rows:
+                    assert roff == len(rec), (rfield, roff)
+                    vals = s[rfield.split("[")[0]]
+                    rec += struct.pack(f"<{rsize // 4}f", *(vals if isinstance(vals, list) else [vals]))
+                out += rec
+            continue
+        assert off == len(out), f"{heading}: {field} at {off}, expected {len(out)}"
+        out += pack(ty, size, values[field])
+    return out + hmac.new(KEY, out, hashlib.sha256).digest()[:16]
+
+
+def sec(v):
+    return {"length_m": v[0], "signed_curvature_per_m": v[1], "actuator_lengths_m": v[2:5],
+            "pressures_kpa": v[5:8], "valve_commands": v[8:11]}
+
+
+def cmd_values(seq, sent, mode, flags, direct, sx, sy, act, tun, wrap, alpha, kdot, ldot):
+    return {"session": SESSION, "sequence": seq, "sent_at_us": sent, "mode": mode,
+            "flags": flags, "direct_section": direct, "stick_x": sx, "stick_y": sy,
+            "active_sections": act, "tuned_sections": tun, "wrapping_sections": wrap,
+            "alpha": alpha, "max_curvature_rate_per_m_s": kdot, "max_length_rate_m_s": ldot}
+
+
+def tel_values(seq, t, last, echo, state, fault, mode, direct, masks, alpha, kdot, ldot,
+               stats, rejected, tip, n):
+    return {"session": SESSION, "sequence": seq, "rcs_time_us": t,
+            "last_applied_command": last, "echo_sent_at_us": echo, "state": state,
+            "fault": fault, "mode": mode, "direct_section": direct,
+            "active_sections": masks[0], "tuned_sections": masks[1],
+            "wrapping_sections": masks[2], "alpha": alpha,
+            "max_curvature_rate_per_m_s": kdot, "max_length_rate_m_s": ldot,
+            "period_p50_us": stats[0], "period_p99_us": stats[1], "period_max_us": stats[2],
+            "overruns": stats[3], "wake_latency_p99_us": stats[4], "rejected": rejected,
+            "tip_m": tip, "section_count": n}
+
+
+from_doc = {
+    "v1_hello": build_from_doc(1, "### 4.1 Hello", {"client_nonce": NONCE, "client_time_us": 1_000_000}),
+    "v2_welcome": build_from_doc(2, "### 4.2 Welcome", {"client_nonce": NONCE, "session": SESSION, "section_count": 3}),
+    "v3_command": build_from_doc(3, "### 4.3 Command", cmd_values(1, 1_020_000, 1, 1, 2, 0.5, -0.25, 7, 4, 6, 1.5, 2.0, 0.0625)),
+    "v4_command": build_from_doc(3, "### 4.3 Command", cmd_values(2, 1_040_000, 0, 6, 15, -1.0, 1.0, 0x8001, 0, 0, 0.0, 0.5, 0.0)),
+    "v5_telemetry": build_from_doc(4, "### 4.4 Telemetry", tel_values(
+        7, 5_000_000, 1, 1_020_000, 2, 0, 1, 2, (7, 4, 6), 1.5, 2.0, 0.0625,
+        (2000, 2150, 4800, 3, 90), 12, (0.125, -0.5, 0.75), 3), [sec(s) for s in v5_sections]),
+    "v6_telemetry": build_from_doc(4, "### 4.4 Telemetry", tel_values(
+        8, 5_600_000, 2, 1_040_000, 4, 3, 0, 0, (1, 0, 0), 0.0, 0.5, 0.0, (0, 0, 0, 0, 0), 0,
+        (0.0, 0.0, 0.2), 1), [sec([0.2, nan, 0.2, 0.2, 0.2, nan, nan, nan, 0.0, 0.0, 0.0])]),
+}
+lengths = {"v1_hello": 46, "v2_welcome": 55, "v3_command": 89, "v4_command": 89,
+           "v5_telemetry": 135 + 44 * 3, "v6_telemetry": 135 + 44}
+for name, d in from_doc.items():
+    check(f"{name} rebuilt from the section 4 tables", d == vectors[name],
+          f"doc tables give {d.hex()}")
+    check(f"{name} has the section 3 length", len(d) == lengths[name])
+
+# --- The vector files, built from the layout above ---------------------------------------
 for name, datagram in vectors.items():
     expected = (HERE / f"{name}.hex").read_text().strip()
     got = datagram.hex()

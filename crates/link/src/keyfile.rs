@@ -3,7 +3,7 @@
 //! **Location**: [`default_path`] — `$OCTARM_KEY_FILE` if set, else
 //! `${XDG_CONFIG_HOME:-$HOME/.config}/octarm/link.key`.
 //!
-//! **Format**: either exactly 32 raw bytes (`head -c 32 /dev/urandom > link.key`) or 64
+//! **Format**: either exactly 32 raw bytes (`(umask 077; head -c 32 /dev/urandom > link.key)`) or 64
 //! hexadecimal digits, optionally surrounded by ASCII whitespace such as a trailing newline
 //! (`openssl rand -hex 32 > link.key`). [`create_new`] writes the hex form.
 //!

@@ -55,7 +55,7 @@ pub enum NetError {
     #[error(transparent)]
     Key(#[from] keyfile::KeyFileError),
     /// No key file and creating one is disabled.
-    #[error("no key file at {}: create one (e.g. `head -c 32 /dev/urandom > {}; chmod 600 {}`) or set link.create_key_if_missing = true", path.display(), path.display(), path.display())]
+    #[error("no key file at {}: create one (e.g. `(umask 077; head -c 32 /dev/urandom > {})`) or set link.create_key_if_missing = true", path.display(), path.display())]
     NoKey {
         /// Where the key was looked for.
         path: PathBuf,

@@ -3,6 +3,7 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod chord;
 pub mod error;
 pub mod forward;
 pub mod geometry;

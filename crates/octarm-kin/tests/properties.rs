@@ -294,4 +294,20 @@ proptest! {
             prop_assert!((a.min_m - b.min_m).abs() < 1e-12 && (a.max_m - b.max_m).abs() < 1e-12);
         }
     }
+
+    #[test]
+    fn chord_form_round_trips_and_tends_to_continuous(g in geometry_strategy(), f in prop::array::uniform3(0.0..1.0f64), n in 1u32..12) {
+        let lim = g.length_limits();
+        let l = f.map(|t| lim.min_m + t * (lim.max_m - lim.min_m));
+        let Ok(shape) = g.lengths_to_shape_chord(l, n) else { return Ok(()) };
+        let back = g.shape_to_lengths_chord(&shape, n).unwrap();
+        for i in 0..3 {
+            prop_assert!((back[i] - l[i]).abs() < 1e-12, "{l:?} -> {shape:?} -> {back:?}");
+        }
+        // Chords are shorter than arcs: the chord model's backbone is at least as long.
+        let arc = g.lengths_to_shape(l).unwrap();
+        prop_assert!(shape.length_m >= arc.length_m - 1e-15);
+        let fine = g.lengths_to_shape_chord(l, 100_000).unwrap();
+        prop_assert!((fine.length_m - arc.length_m).abs() < 1e-9);
+    }
 }

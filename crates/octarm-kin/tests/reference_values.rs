@@ -157,3 +157,38 @@ fn max_curvature_default_geometry_closed_form() {
     let capped = g.with_curvature_cap(3.0).unwrap();
     assert_relative_eq!(capped.max_curvature_per_m(0.3, 0.0).unwrap(), 3.0);
 }
+
+#[test]
+fn chord_form_matches_jones_walker_closed_form() {
+    // s = (n d S / sqrt(g)) asin(sqrt(g) / (3 n d)) with S = l1+l2+l3, same kappa.
+    let g = geometry();
+    let l = [0.27, 0.31, 0.32];
+    let n = 4;
+    let big_s: f64 = l.iter().sum();
+    let gg = 0.5 * ((l[0] - l[1]).powi(2) + (l[1] - l[2]).powi(2) + (l[2] - l[0]).powi(2));
+    let d = 0.02;
+    let s_expected = (n as f64 * d * big_s / gg.sqrt()) * (gg.sqrt() / (3.0 * n as f64 * d)).asin();
+    let shape = g.lengths_to_shape_chord(l, n).unwrap();
+    assert_relative_eq!(shape.length_m, s_expected, epsilon = 1e-12);
+    assert_relative_eq!(shape.curvature_per_m, 5.091750772173, epsilon = 1e-11);
+    // Inverse: l_i = 2n sin(kappa s / 2n) (1/kappa - d cos(sigma_i - phi)).
+    let back = g.shape_to_lengths_chord(&shape, n).unwrap();
+    for i in 0..3 {
+        assert_relative_eq!(back[i], l[i], epsilon = 1e-12);
+    }
+    let k = shape.curvature_per_m;
+    let l1 = 2.0
+        * n as f64
+        * (k * shape.length_m / (2.0 * n as f64)).sin()
+        * (1.0 / k - d * (0.0 - shape.bend_plane_rad).cos());
+    assert_relative_eq!(l1, 0.27, epsilon = 1e-12);
+    // Many spacers: the continuous form; zero spacers: refused.
+    let many = g.lengths_to_shape_chord(l, 1_000_000).unwrap();
+    assert_relative_eq!(many.length_m, 0.3, epsilon = 1e-9);
+    assert_eq!(g.lengths_to_shape_chord(l, 0), Err(KinError::OutOfLimits));
+    // Straight: chord and arc coincide.
+    assert_eq!(
+        g.lengths_to_shape_chord([0.3; 3], 3).unwrap().length_m,
+        g.lengths_to_shape([0.3; 3]).unwrap().length_m
+    );
+}

@@ -19,6 +19,10 @@ struct Args {
     /// of it (with config/octarm-v.toml).
     #[arg(short, long, value_name = "FILE")]
     config: Option<PathBuf>,
+    /// Override the config's `arm` file (e.g. config/six-section.toml, the paper's Fig. 6
+    /// arm).
+    #[arg(long, value_name = "FILE")]
+    arm: Option<PathBuf>,
     /// Override link.bind (UDP address:port to listen on).
     #[arg(long, value_name = "ADDR")]
     bind: Option<std::net::SocketAddr>,
@@ -50,6 +54,10 @@ fn load(args: &Args) -> Result<RcsConfig, RunError> {
             RcsConfig::builtin()?
         }
     };
+    if let Some(a) = &args.arm {
+        cfg.arm = rcs::config::ArmConfig::load(a)?;
+        cfg.arm_source.clone_from(a);
+    }
     if let Some(b) = args.bind {
         cfg.link.bind = b;
     }

@@ -219,3 +219,18 @@ fn sigint_finishes_the_log_cleanly() {
     assert!(kinds.iter().any(|k| k == "baseline"), "{kinds:?}");
     assert!(kinds.iter().any(|k| k == "run"), "{kinds:?}");
 }
+
+#[test]
+fn arm_override_selects_another_arm_file() {
+    let setup = Setup::new(&[], &[]);
+    let six = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/six-section.toml");
+    let out = setup.output(&["--arm", six.to_str().expect("utf-8 path"), "--check"]);
+    let text =
+        String::from_utf8_lossy(&out.stderr).to_string() + &String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    assert!(text.contains("6 sections, 18 valves"), "{text}");
+
+    let missing = setup.output(&["--arm", "/nonexistent/arm.toml", "--check"]);
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("/nonexistent/arm.toml"));
+}

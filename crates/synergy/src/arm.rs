@@ -444,3 +444,80 @@ impl<'a> Arm<'a> {
             .find(|&i| !self.is_straight(i))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use octarm_kin::LengthRange;
+
+    use super::*;
+
+    fn geometry() -> SectionGeometry {
+        SectionGeometry::new(0.02, LengthRange::new(0.2, 0.4).expect("range")).expect("geometry")
+    }
+
+    /// The maximum curvature depends on the length: after a length change the cached
+    /// maximum is recomputed, so curvature is never driven to the old length's limit.
+    #[test]
+    fn length_change_refreshes_the_curvature_limit() {
+        let g = [geometry()];
+        let mut shapes = [PlanarShape::straight(0.3)];
+        let mut arm = Arm::new(&g, &mut shapes).expect("valid arm");
+        let at = |s: f64| {
+            g[0].max_planar_curvature_per_m(s, Side::Right)
+                .expect("feasible")
+        };
+        assert_eq!(arm.curvature_bound_toward(0, Side::Right), at(0.3));
+        let m = arm.drive_length(0, 0.05, 1.0);
+        assert_eq!(
+            (m.stop, arm.shape(0).map(|s| s.length_m)),
+            (Stop::Free, Some(0.35))
+        );
+        assert!(at(0.35) < at(0.3));
+        assert_eq!(arm.curvature_bound_toward(0, Side::Right), at(0.35));
+        let m = arm.drive_curvature(0, 100.0, 1.0);
+        assert_eq!(m.stop, Stop::Limit);
+        assert_eq!(
+            arm.shape(0).map(|s| s.signed_curvature_per_m),
+            Some(at(0.35))
+        );
+        assert!(g[0].is_planar_feasible(&shapes[0]));
+    }
+
+    /// Motions report the time they used and why they stopped, and land exactly on the
+    /// bound; zero is reached exactly when straightening.
+    #[test]
+    fn motions_report_time_and_stop() {
+        let g = [geometry(); 2];
+        let mut shapes = [PlanarShape::straight(0.3); 2];
+        let max = g[0]
+            .max_planar_curvature_per_m(0.3, Side::Left)
+            .expect("feasible");
+        let mut arm = Arm::new(&g, &mut shapes).expect("valid arm");
+        let m = arm.drive_curvature(1, -2.0, 1.0);
+        assert_eq!(
+            m,
+            Motion {
+                used_s: 1.0,
+                remaining_s: 0.0,
+                stop: Stop::Free
+            }
+        );
+        let t = arm.curvature_time_to_limit(1, -2.0);
+        assert!((t - (max - 2.0) / 2.0).abs() < 1e-12);
+        let m = arm.drive_curvature(1, -2.0, 100.0);
+        assert_eq!(
+            (m.used_s, m.remaining_s, m.stop),
+            (t, 100.0 - t, Stop::Limit)
+        );
+        assert_eq!(arm.curvature_toward(1, Side::Left), max);
+        assert!(arm.is_at_max(1, Side::Left) && !arm.is_at_max(1, Side::Right));
+        let m = arm.straighten(1, 3.0, 100.0);
+        assert_eq!(m.stop, Stop::Zero);
+        assert!((m.used_s - max / 3.0).abs() < 1e-12);
+        assert!(arm.is_straight(1));
+        assert_eq!(arm.moved().bits(), 0b10);
+        assert_eq!(arm.at_limit().bits(), 0b10);
+        assert_eq!(arm.straighten(0, 3.0, 1.0).stop, Stop::Zero);
+        assert_eq!(arm.drive_curvature(7, 1.0, 1.0), Motion::idle(1.0));
+    }
+}

@@ -447,3 +447,78 @@ fn curl_corral_switch_keeps_inactive_section() {
         "uncurl took from the base"
     );
 }
+
+/// Re-entering a mode forgets its latched side: curl right, bend the tip left in direct
+/// mode, and curl again — the side now comes from the shape (left), so pushing left curls
+/// further left instead of "uncurling" a right curl that is no longer there.
+#[test]
+fn reentering_curl_reads_the_side_from_the_shape() {
+    let mut rig = Rig::new(3, ModeId::CurlingReach);
+    rig.hold(1.0, 0.0, 1.0);
+    assert!(near(rig.k(2), 2.0) && rig.engine.last_mode() == Some(ModeId::CurlingReach));
+    rig.mode(ModeId::Direct);
+    rig.input.direct_section = 2;
+    rig.hold(-1.0, 0.0, 1.5);
+    assert!(
+        near(rig.k(2), -1.0),
+        "direct mode bent the tip left: {}",
+        rig.k(2)
+    );
+    rig.mode(ModeId::CurlingReach);
+    rig.hold_with(-1.0, 0.0, 0.5, |_, act| {
+        assert_eq!(act, Activity::Curl(Side::Left))
+    });
+    assert!(
+        near(rig.k(2), -2.0),
+        "the tip curls on to the left: {}",
+        rig.k(2)
+    );
+
+    // The same holds for the corral latch: corral left, bend the tip right in direct
+    // mode; back in corral the most distal curved section says right.
+    let mut rig = Rig::new(3, ModeId::CorrallingSweep);
+    rig.hold(-1.0, 0.0, 1.0);
+    rig.mode(ModeId::Direct);
+    rig.input.direct_section = 2;
+    rig.hold(1.0, 0.0, 3.0);
+    assert!(
+        near(rig.k(0), -2.0) && near(rig.k(2), 4.0),
+        "{:?}",
+        rig.shapes
+    );
+    rig.mode(ModeId::CorrallingSweep);
+    rig.hold_with(1.0, 0.0, 0.5, |_, act| {
+        assert_eq!(act, Activity::Corral(Side::Right))
+    });
+    assert!(
+        near(rig.k(0), -1.0) && near(rig.k(2), 5.0),
+        "{:?}",
+        rig.shapes
+    );
+}
+
+/// Changing the active set forgets the latched side: the new set's side comes from its
+/// own shape.
+#[test]
+fn changing_the_active_set_rereads_the_side() {
+    let mut rig = Rig::new(3, ModeId::Direct);
+    rig.input.direct_section = 0;
+    rig.hold(-1.0, 0.0, 1.0);
+    assert!(near(rig.k(0), -2.0), "base bent left");
+    rig.mode(ModeId::CurlingReach);
+    rig.input.active = SectionSet::single(2);
+    rig.hold_with(1.0, 0.0, 0.5, |_, act| {
+        assert_eq!(act, Activity::Curl(Side::Right))
+    });
+    assert!(near(rig.k(2), 1.0) && near(rig.k(0), -2.0));
+    // Only the base is active now; it curls left, so pushing left curls it further.
+    rig.input.active = SectionSet::single(0);
+    rig.hold_with(-1.0, 0.0, 0.5, |_, act| {
+        assert_eq!(act, Activity::Curl(Side::Left))
+    });
+    assert!(
+        near(rig.k(0), -3.0) && near(rig.k(2), 1.0),
+        "{:?}",
+        rig.shapes
+    );
+}

@@ -9,6 +9,11 @@
 //! - Curvature is signed and passes through zero (right increases it); it saturates at
 //!   the limits for the section's length. Then the length moves, saturating at the
 //!   lengths feasible at the new curvature.
+//! - With both axes pushed, each tick is the curvature move followed by the length move.
+//!   Away from the limits the two are independent and the result does not depend on the
+//!   tick rate; where the section slides along a limit that couples them (e.g. curving
+//!   to the maximum while lengthening shrinks that maximum) the path depends on the tick
+//!   length by up to one tick of motion, always staying within the limits.
 
 use super::Synergy;
 use crate::arm::Arm;

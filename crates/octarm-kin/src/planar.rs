@@ -112,12 +112,11 @@ impl SectionGeometry {
         &self,
         signed_curvature_per_m: f64,
     ) -> Result<LengthRange, KinError> {
-        let shape = PlanarShape {
-            length_m: 1.0,
-            signed_curvature_per_m,
-        }
-        .to_spatial();
-        self.length_range_m(shape.curvature_per_m, shape.bend_plane_rad)
+        let side = Side::of(signed_curvature_per_m).unwrap_or(Side::Right);
+        self.length_range_with_levers(
+            signed_curvature_per_m.abs(),
+            self.planar_lever_arms_m(side.sign()),
+        )
     }
 
     /// Planar shape → actuator lengths, `l_i = s (1 - k d cos sigma_i)` (no trigonometry).

@@ -55,5 +55,21 @@ fn jacobians(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, conversions, forward_kinematics, jacobians);
+/// The floor under the figures above: the float functions they cannot avoid, measured in
+/// the same run (lengths → shape needs one `atan2` and one `sqrt`; each section of a tip
+/// pose needs two `sin_cos`).
+fn float_floor(c: &mut Criterion) {
+    c.bench_function("floor/atan2", |b| {
+        b.iter(|| black_box(0.31f64).atan2(black_box(-0.12)))
+    });
+    c.bench_function("floor/sin_cos", |b| b.iter(|| black_box(0.7f64).sin_cos()));
+}
+
+criterion_group!(
+    benches,
+    conversions,
+    forward_kinematics,
+    jacobians,
+    float_floor
+);
 criterion_main!(benches);

@@ -47,6 +47,7 @@ impl Section for PlanarShape {
 /// ```
 /// (`versinc(x) = (1 - cos x)/x²`). Fails on a shape that [`SectionShape::check`]
 /// rejects.
+#[inline]
 pub fn section_transform(shape: &SectionShape) -> Result<Pose, KinError> {
     shape.check()?;
     Ok(transform_unchecked(

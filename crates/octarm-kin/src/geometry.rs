@@ -179,6 +179,7 @@ impl SectionGeometry {
     /// Actuator lengths → section shape (continuous-backbone form). Lengths must be
     /// finite and positive; they need not lie within the limits (see
     /// [`SectionGeometry::check_lengths`]). At zero curvature phi is 0.
+    #[inline]
     pub fn lengths_to_shape(&self, lengths_m: [f64; 3]) -> Result<SectionShape, KinError> {
         for l in lengths_m {
             if finite(l)? <= 0.0 {

@@ -29,7 +29,7 @@
 
 use octarm_kin::Side;
 
-use super::{SideLatch, Synergy, side_of_rate};
+use super::{SideLatch, Synergy, step_latched};
 use crate::arm::Arm;
 use crate::input::Command;
 use crate::report::{Activity, StepReport};
@@ -136,24 +136,13 @@ impl CorrallingSweep {
 
 impl Synergy for CorrallingSweep {
     fn step(&mut self, arm: &mut Arm<'_>, cmd: &Command) -> StepReport {
-        let rate = cmd.x_curvature_rate_per_m_s();
-        let (dt, active) = (cmd.dt_s(), cmd.active());
-        if rate == 0.0 || dt == 0.0 || active.is_empty() {
-            return StepReport::IDLE;
-        }
-        let (push, speed) = (side_of_rate(rate), rate.abs());
-        let mut side = self.latch.resolve(arm, active, push);
-        let mut left = dt;
-        if side != push {
-            left = uncorral(arm, active, speed, left);
-            if left <= 0.0 {
-                return arm.report(Activity::Uncorral(side), 0.0);
-            }
-            self.latch.set(push);
-            side = push;
-        }
-        let unused = corral(arm, active, side, speed, left);
-        arm.report(Activity::Corral(side), unused)
+        step_latched(
+            &mut self.latch,
+            arm,
+            cmd,
+            (uncorral, Activity::Uncorral),
+            (corral, Activity::Corral),
+        )
     }
 
     fn reset(&mut self) {

@@ -27,7 +27,7 @@
 
 use octarm_kin::Side;
 
-use super::{SideLatch, Synergy, side_of_rate};
+use super::{SideLatch, Synergy, step_latched};
 use crate::arm::Arm;
 use crate::input::Command;
 use crate::report::{Activity, StepReport};
@@ -92,25 +92,13 @@ impl CurlingReach {
 
 impl Synergy for CurlingReach {
     fn step(&mut self, arm: &mut Arm<'_>, cmd: &Command) -> StepReport {
-        let rate = cmd.x_curvature_rate_per_m_s();
-        let (dt, active) = (cmd.dt_s(), cmd.active());
-        if rate == 0.0 || dt == 0.0 || active.is_empty() {
-            return StepReport::IDLE;
-        }
-        let (push, speed) = (side_of_rate(rate), rate.abs());
-        let mut side = self.latch.resolve(arm, active, push);
-        let mut left = dt;
-        if side != push {
-            left = uncurl(arm, active, speed, left);
-            if left <= 0.0 {
-                return arm.report(Activity::Uncurl(side), 0.0);
-            }
-            // Every active section is straight: the rest of the tick curls toward the push.
-            self.latch.set(push);
-            side = push;
-        }
-        let unused = curl(arm, active, side, speed, left);
-        arm.report(Activity::Curl(side), unused)
+        step_latched(
+            &mut self.latch,
+            arm,
+            cmd,
+            (uncurl, Activity::Uncurl),
+            (curl, Activity::Curl),
+        )
     }
 
     fn reset(&mut self) {

@@ -8,7 +8,7 @@ use octarm_kin::Side;
 
 use crate::arm::Arm;
 use crate::input::Command;
-use crate::report::StepReport;
+use crate::report::{Activity, StepReport};
 use crate::set::SectionSet;
 
 pub mod corralling_sweep;
@@ -91,6 +91,44 @@ impl SideLatch {
         self.side = Some(side);
         side
     }
+}
+
+/// The step shared by the two latched modes (curl/uncurl, corral/uncorral): resolve the
+/// side; a push against it runs `undo` (which returns the time left once every active
+/// section is straight), and then, or at once when the push agrees, `forward` toward the
+/// push with the rest of the tick.
+pub(crate) fn step_latched(
+    latch: &mut SideLatch,
+    arm: &mut Arm<'_>,
+    cmd: &Command,
+    undo: (
+        impl FnOnce(&mut Arm<'_>, SectionSet, f64, f64) -> f64,
+        fn(Side) -> Activity,
+    ),
+    forward: (
+        impl FnOnce(&mut Arm<'_>, SectionSet, Side, f64, f64) -> f64,
+        fn(Side) -> Activity,
+    ),
+) -> StepReport {
+    let rate = cmd.x_curvature_rate_per_m_s();
+    let (dt, active) = (cmd.dt_s(), cmd.active());
+    if rate == 0.0 || dt == 0.0 || active.is_empty() {
+        return StepReport::IDLE;
+    }
+    let (push, speed) = (side_of_rate(rate), rate.abs());
+    let mut side = latch.resolve(arm, active, push);
+    let mut left = dt;
+    if side != push {
+        left = (undo.0)(arm, active, speed, left);
+        if left <= 0.0 {
+            return arm.report((undo.1)(side), 0.0);
+        }
+        // Every active section is straight: the rest of the tick goes toward the push.
+        latch.set(push);
+        side = push;
+    }
+    let unused = (forward.0)(arm, active, side, speed, left);
+    arm.report((forward.1)(side), unused)
 }
 
 /// `Side::Right` for a positive rate, `Side::Left` otherwise.

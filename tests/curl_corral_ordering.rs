@@ -214,7 +214,9 @@ proptest! {
         }
     }
 
-    /// Tuned sweep: tuned rate / untuned rate = alpha wherever neither saturates.
+    /// Tuned sweep: tuned rate / untuned rate = alpha wherever neither saturates, and the
+    /// fastest section moves at the speed setting (with alpha > 1 and a tuned section
+    /// active, the untuned ones at speed / alpha).
     #[test]
     fn tuned_ratio_is_alpha(
         f in fixture(false),
@@ -231,7 +233,9 @@ proptest! {
         inp.speeds = SPEEDS;
         let before = f.shapes.clone();
         engine.step(&f.geometry, &mut f.shapes, &inp).expect("valid arm");
-        let speed = x.abs() * SPEEDS.curvature_rate_per_m_s;
+        let any_tuned = f.active.bits() & tuned_bits != 0;
+        let fastest = if any_tuned { alpha.max(1.0) } else { 1.0 };
+        let speed = x.abs() * SPEEDS.curvature_rate_per_m_s / fastest;
         let mut untuned_rate = None;
         let mut tuned_rate = None;
         for i in f.active.proximal_to_distal() {

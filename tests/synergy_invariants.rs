@@ -175,6 +175,32 @@ proptest! {
         prop_assert!(close(&slow.shapes, &fast.shapes, 1e-9), "{:?}: 100 Hz {:?}\n1 kHz {:?}", r, slow.shapes, fast.shapes);
     }
 
+    /// The speed setting bounds every section: in every mode, for any command (alpha up
+    /// to 8, any tuned set, any speeds), no section's curvature or length moves faster
+    /// than the mode's speeds, from feasible starts.
+    #[test]
+    fn no_section_exceeds_the_speed_setting(
+        f in fixture(false),
+        ticks in prop::collection::vec((tick(), 0.0..12.0f64, 0.0..0.2f64), 1..40),
+    ) {
+        let mut f = f;
+        let mut engine = Engine::new();
+        for (t, kdot, ldot) in &ticks {
+            let mut inp = input_of(&f, t);
+            inp.speeds = Speeds { curvature_rate_per_m_s: *kdot, length_rate_m_s: *ldot };
+            let before = f.shapes.clone();
+            engine.step(&f.geometry, &mut f.shapes, &inp).expect("valid arm");
+            for i in 0..f.n() {
+                let dk = (f.shapes[i].signed_curvature_per_m - before[i].signed_curvature_per_m).abs();
+                let ds = (f.shapes[i].length_m - before[i].length_m).abs();
+                prop_assert!(dk <= kdot * t.dt_s * (1.0 + 1e-9) + 1e-12,
+                    "{:?} section {} curvature moved {} in {} s at a cap of {} 1/(m·s)", t.mode, i, dk, t.dt_s, kdot);
+                prop_assert!(ds <= ldot * t.dt_s * (1.0 + 1e-9) + 1e-12,
+                    "{:?} section {} length moved {} in {} s at a cap of {} m/s", t.mode, i, ds, t.dt_s, ldot);
+            }
+        }
+    }
+
     /// Zero input — centred sticks, zero dt, or zero speeds — never changes anything, in
     /// any mode, from any shape.
     #[test]

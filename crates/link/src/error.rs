@@ -215,6 +215,12 @@ impl RejectCounters {
             .fold(0u32, |acc, c| acc.saturating_add(*c))
     }
 
+    /// Every counter, indexed by [`RejectReason::index`] (telemetry's `reject_counts`).
+    #[must_use]
+    pub const fn counts(&self) -> [u32; RejectReason::COUNT] {
+        self.counts
+    }
+
     /// `(reason, count)` for every reason, in index order.
     pub fn iter(&self) -> impl Iterator<Item = (RejectReason, u32)> + '_ {
         RejectReason::ALL.iter().map(move |r| (*r, self.get(*r)))

@@ -20,5 +20,7 @@ pub use handshake::{Hello, SessionId, Welcome};
 pub use session::{
     CommandAcceptor, DelayMonitor, Inbound, Outbound, TelemetryReceiver, WelcomeDatagram,
 };
-pub use telemetry::{FaultReason, LoopStats, RcsState, SectionTelemetry, Telemetry};
+pub use telemetry::{
+    FaultReason, LinkStatus, LoopStats, PlantIo, RcsState, SectionTelemetry, Telemetry,
+};
 pub use wire::{MAX_DATAGRAM_LEN, MAX_SECTIONS, MessageType};

@@ -23,11 +23,17 @@
 //! | 90 | 4 | period_max_us | u32 |
 //! | 94 | 4 | overruns | u32 |
 //! | 98 | 4 | wake_latency_p99_us | u32 |
-//! | 102 | 4 | rejected | u32, datagrams rejected so far |
-//! | 106 | 12 | tip_m | 3 × f32, m, base frame |
-//! | 118 | 1 | section_count n | u8, 1..=16 |
-//! | 119 | 44·n | sections | n × [`SectionTelemetry`], base first |
-//! | 119+44n | 16 | tag | |
+//! | 102 | 4 | rejected | u32, datagrams rejected so far (sum of `reject_counts`) |
+//! | 106 | 1 | link_flags | bit 0: `commands_late`; other bits reserved (0) |
+//! | 107 | 4 | delayed | u32, authentic commands dropped as late so far |
+//! | 111 | 4 | last_excess_delay_us | u32, µs, lateness of the newest authentic command |
+//! | 115 | 4 | valve_write_failures | u32, valve writes the plant refused so far |
+//! | 119 | 4 | sensor_read_failures | u32, sensor reads the plant refused so far |
+//! | 123 | 68 | reject_counts | 17 × u32, per [`RejectReason`] in index order |
+//! | 191 | 12 | tip_m | 3 × f32, m, base frame |
+//! | 203 | 1 | section_count n | u8, 1..=16 |
+//! | 204 | 44·n | sections | n × [`SectionTelemetry`], base first |
+//! | 204+44n | 16 | tag | |
 //!
 //! A section record (44 bytes, 11 × f32): `length_m`, `signed_curvature_per_m`,
 //! `actuator_lengths_m[0..3]`, `pressures_kpa[0..3]`, `valve_commands[0..3]`.
@@ -88,7 +94,7 @@ impl RcsState {
     }
 }
 
-/// Why the RCS is (or last was) in [`RcsState::Fault`]. Codes 6..=255 are reserved for
+/// Why the RCS is (or last was) in [`RcsState::Fault`]. Codes 7..=255 are reserved for
 /// future versions.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 #[repr(u8)]
@@ -106,17 +112,21 @@ pub enum FaultReason {
     LimitViolation = 4,
     /// The OCU and RCS disagree about the arm (e.g. section count).
     ConfigMismatch = 5,
+    /// Authentic commands keep arriving later than the RCS's delay bound (network delay
+    /// grew, or the OCU's clock jumped): the OCU should start a new session.
+    CommandsLate = 6,
 }
 
 impl FaultReason {
     /// Every reason, in code order.
-    pub const ALL: [FaultReason; 6] = [
+    pub const ALL: [FaultReason; 7] = [
         FaultReason::None,
         FaultReason::LinkLost,
         FaultReason::PlantFault,
         FaultReason::EStop,
         FaultReason::LimitViolation,
         FaultReason::ConfigMismatch,
+        FaultReason::CommandsLate,
     ];
 
     /// Decode a fault code.
@@ -128,6 +138,7 @@ impl FaultReason {
             3 => Ok(FaultReason::EStop),
             4 => Ok(FaultReason::LimitViolation),
             5 => Ok(FaultReason::ConfigMismatch),
+            6 => Ok(FaultReason::CommandsLate),
             _ => Err(RejectReason::UnknownFault),
         }
     }
@@ -215,6 +226,31 @@ pub struct LoopStats {
     pub wake_latency_p99_us: u32,
 }
 
+/// The state of the command stream as the RCS sees it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct LinkStatus {
+    /// The newest authentic command of the current session arrived later than the RCS's
+    /// delay bound and was not used (the OCU should start a new session).
+    pub commands_late: bool,
+    /// Authentic commands dropped as late so far (not in `rejected`).
+    pub delayed: u32,
+    /// How much later than the session's best one-way delay the newest authentic command
+    /// arrived, µs (saturating).
+    pub last_excess_delay_us: u32,
+}
+
+/// Plant input/output failures the RCS counted.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct PlantIo {
+    /// Valve writes the plant refused so far.
+    pub valve_write_failures: u32,
+    /// Sensor reads the plant refused so far.
+    pub sensor_read_failures: u32,
+}
+
+/// Bit of `link_flags`: [`LinkStatus::commands_late`].
+const LINK_FLAG_COMMANDS_LATE: u8 = 0x01;
+
 /// One telemetry message.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Telemetry {
@@ -250,8 +286,14 @@ pub struct Telemetry {
     pub max_length_rate_m_s: f32,
     /// Loop timing.
     pub loop_stats: LoopStats,
-    /// Total datagrams the RCS rejected (all reasons).
+    /// Total datagrams the RCS rejected (all reasons; = sum of `reject_counts`).
     pub rejected: u32,
+    /// The command stream as the RCS sees it.
+    pub link_status: LinkStatus,
+    /// Plant I/O failures.
+    pub plant_io: PlantIo,
+    /// Rejected datagrams per reason, indexed by [`RejectReason::index`].
+    pub reject_counts: [u32; RejectReason::COUNT],
     /// Tip position in the base frame, m.
     pub tip_m: [f32; 3],
     /// Number of valid entries in `sections` (1..=16); only those go on the wire.
@@ -303,6 +345,19 @@ impl Telemetry {
             w.u32(s.overruns);
             w.u32(s.wake_latency_p99_us);
             w.u32(self.rejected);
+            let l = &self.link_status;
+            w.u8(if l.commands_late {
+                LINK_FLAG_COMMANDS_LATE
+            } else {
+                0
+            });
+            w.u32(l.delayed);
+            w.u32(l.last_excess_delay_us);
+            w.u32(self.plant_io.valve_write_failures);
+            w.u32(self.plant_io.sensor_read_failures);
+            for c in self.reject_counts {
+                w.u32(c);
+            }
             for v in self.tip_m {
                 w.f32(v);
             }
@@ -347,6 +402,28 @@ impl Telemetry {
                 wake_latency_p99_us: r.u32()?,
             },
             rejected: r.u32()?,
+            link_status: {
+                let flags = r.u8()?;
+                if flags & !LINK_FLAG_COMMANDS_LATE != 0 {
+                    return Err(RejectReason::ReservedBits);
+                }
+                LinkStatus {
+                    commands_late: flags & LINK_FLAG_COMMANDS_LATE != 0,
+                    delayed: r.u32()?,
+                    last_excess_delay_us: r.u32()?,
+                }
+            },
+            plant_io: PlantIo {
+                valve_write_failures: r.u32()?,
+                sensor_read_failures: r.u32()?,
+            },
+            reject_counts: {
+                let mut c = [0u32; RejectReason::COUNT];
+                for slot in &mut c {
+                    *slot = r.u32()?;
+                }
+                c
+            },
             tip_m: [r.f32()?, r.f32()?, r.f32()?],
             section_count: check::section_count(r.u8()?)?,
             sections: [SectionTelemetry::default(); MAX_SECTIONS],

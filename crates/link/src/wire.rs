@@ -5,7 +5,7 @@
 //! | offset | size | field | value |
 //! |---|---|---|---|
 //! | 0 | 4 | magic | ASCII `OCTL` (`4f 43 54 4c`) |
-//! | 4 | 1 | version | [`VERSION`] (1) |
+//! | 4 | 1 | version | [`VERSION`] (2) |
 //! | 5 | 1 | message type | [`MessageType`] code |
 //! | 6 | … | body | per message type, little-endian |
 //! | len−16 | 16 | tag | first 16 bytes of HMAC-SHA256(key, bytes `0..len−16`) |
@@ -22,7 +22,7 @@ use crate::error::RejectReason;
 /// The four magic bytes every datagram starts with (`OCTL`).
 pub const MAGIC: [u8; 4] = *b"OCTL";
 /// The protocol version this crate speaks.
-pub const VERSION: u8 = 1;
+pub const VERSION: u8 = 2;
 /// Header length: magic, version, message type.
 pub const HEADER_LEN: usize = 6;
 /// Length of the truncated HMAC-SHA256 tag at the end of every datagram.
@@ -39,7 +39,7 @@ pub const WELCOME_LEN: usize = HEADER_LEN + 16 + 16 + 1 + TAG_LEN;
 /// Length of a `Command` datagram.
 pub const COMMAND_LEN: usize = HEADER_LEN + 67 + TAG_LEN;
 /// Offset of the section count byte in a `Telemetry` datagram.
-pub const TELEMETRY_SECTION_COUNT_OFFSET: usize = 118;
+pub const TELEMETRY_SECTION_COUNT_OFFSET: usize = 203;
 /// Length of the fixed part of a `Telemetry` datagram (everything but section records).
 pub const TELEMETRY_FIXED_LEN: usize = TELEMETRY_SECTION_COUNT_OFFSET + 1 + TAG_LEN;
 /// Length of a `Telemetry` datagram carrying `section_count` sections.
@@ -333,9 +333,9 @@ mod tests {
         assert_eq!(HELLO_LEN, 46);
         assert_eq!(WELCOME_LEN, 55);
         assert_eq!(COMMAND_LEN, 89);
-        assert_eq!(TELEMETRY_FIXED_LEN, 135);
-        assert_eq!(telemetry_len(3), 267);
-        assert_eq!(MAX_DATAGRAM_LEN, 839);
+        assert_eq!(TELEMETRY_FIXED_LEN, 220);
+        assert_eq!(telemetry_len(3), 352);
+        assert_eq!(MAX_DATAGRAM_LEN, 924);
     }
 
     #[test]

@@ -118,7 +118,7 @@ proptest! {
     #[test]
     fn arbitrary_bodies_behind_valid_headers_are_rejected(ty in 0u8..=6, body in prop::collection::vec(any::<u8>(), 0..900)) {
         let a = auth();
-        let mut d = b"OCTL\x01".to_vec();
+        let mut d = b"OCTL\x02".to_vec();
         d.push(ty);
         d.extend_from_slice(&body);
         for r in parse_all(&d, &a) {
@@ -225,7 +225,11 @@ fn authentic_but_invalid_fields_get_their_own_reasons() {
         ),
         (signed_command(f32_at(69, -1e-9)), RejectReason::OutOfRange),
         (
-            signed_command(|d| d[4] = 2),
+            signed_command(|d| d[4] = 1),
+            RejectReason::UnsupportedVersion,
+        ),
+        (
+            signed_command(|d| d[4] = 3),
             RejectReason::UnsupportedVersion,
         ),
         (
@@ -260,20 +264,32 @@ fn telemetry_enum_codes_and_section_count_are_checked() {
         Err(RejectReason::UnknownState)
     );
     assert_eq!(
-        Telemetry::parse(&patched(55, 6), &a),
+        Telemetry::parse(&patched(55, 7), &a),
         Err(RejectReason::UnknownFault)
     );
+    assert_eq!(
+        Telemetry::parse(&patched(55, 6), &a).map(|t| t.fault),
+        Ok(link::FaultReason::CommandsLate)
+    );
+    // link_flags: bit 0 is commands_late, the others are reserved.
+    assert!(Telemetry::parse(&patched(106, 1), &a).is_ok_and(|t| t.link_status.commands_late));
+    for bit in 1..8 {
+        assert_eq!(
+            Telemetry::parse(&patched(106, 1 << bit), &a),
+            Err(RejectReason::ReservedBits)
+        );
+    }
     assert_eq!(
         Telemetry::parse(&patched(56, 200), &a),
         Err(RejectReason::UnknownMode)
     );
     // A section count that does not match the length is a length error.
     assert_eq!(
-        Telemetry::parse(&patched(118, 3), &a),
+        Telemetry::parse(&patched(203, 3), &a),
         Err(RejectReason::BadLength)
     );
     assert_eq!(
-        Telemetry::parse(&patched(118, 0), &a),
+        Telemetry::parse(&patched(203, 0), &a),
         Err(RejectReason::BadLength)
     );
     // Emitting an invalid count is refused.
@@ -357,7 +373,7 @@ proptest! {
     ) {
         let a = auth();
         let len = exact_len(ty, n);
-        let mut d = b"OCTL\x01".to_vec();
+        let mut d = b"OCTL\x02".to_vec();
         d.push(ty);
         d.extend_from_slice(&body[..len - 6]);
         match ty {
@@ -377,7 +393,8 @@ proptest! {
                 d[54] = small[0];
                 d[55] = small[1];
                 d[56] = small[2] % 5;
-                d[118] = n;
+                d[106] = small[3] % 2;
+                d[203] = n;
             }
             _ => {}
         }

@@ -23,7 +23,7 @@ use crate::link_client::{LinkClient, LinkError, LinkEvent, LinkState};
 use crate::log::{LinkLogEvent, OcuLog, OcuRecord};
 use crate::operator::{OperatorConfig, OperatorState};
 use crate::script::{Script, ScriptError, ScriptPlayer};
-use crate::time::{Clock, MonoTime};
+use crate::time::{Clock, MonoTime, SuspendWatch};
 
 /// How a run is set up (the validated config plus command-line choices).
 #[derive(Debug, Clone)]
@@ -257,9 +257,23 @@ pub fn run(
         }
     };
     let mut events: Vec<InputEvent> = Vec::new();
+    let mut suspend = SuspendWatch::new();
+    suspend.observe(clock.suspended());
 
     loop {
         let now = clock.now();
+        if let Some(slept) = suspend.observe(clock.suspended()) {
+            // Our command stamps stood still while the RCS's clock ran on: every command
+            // of this session now looks late to it. Start a new session at once.
+            let reason = crate::link_client::NewSessionReason::HostSuspended;
+            if link.monitor.request_new_session(reason) {
+                tracing::warn!(
+                    "this computer was suspended for {:.1} s: starting a new session (re-arm when it is up)",
+                    slept.as_secs_f64()
+                );
+                record(OcuRecord::Link(LinkLogEvent::NewSession { reason }));
+            }
+        }
         let elapsed = now.saturating_since(start);
         if stop.load(Ordering::Relaxed) || opts.duration.is_some_and(|d| elapsed >= d) {
             break;
@@ -347,6 +361,13 @@ pub fn run(
                 LinkEvent::Rejected(r) => {
                     tracing::debug!(reason = r.name(), "datagram rejected");
                     record(OcuRecord::Link(LinkLogEvent::Rejected { reason: r.name() }));
+                }
+                LinkEvent::NewSession(reason) => {
+                    tracing::warn!(
+                        "starting a new session: {} (re-arm when it is up)",
+                        reason.words()
+                    );
+                    record(OcuRecord::Link(LinkLogEvent::NewSession { reason }));
                 }
             }
         }

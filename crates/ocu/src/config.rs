@@ -461,8 +461,14 @@ fn show(v: &NameOrIndex) -> String {
     }
 }
 
+/// Validated seconds to a `Duration`; saturating, never panics (the ranges are checked
+/// before, this only guards against a range check that lets a huge value through).
 fn secs(x: f64) -> Duration {
-    Duration::from_secs_f64(x)
+    Duration::try_from_secs_f64(x).unwrap_or(if x > 0.0 {
+        Duration::MAX
+    } else {
+        Duration::ZERO
+    })
 }
 
 impl OcuConfig {

@@ -2,9 +2,21 @@
 //! the signed command stream, verified telemetry, round-trip time and loss.
 //!
 //! [`LinkMonitor`] is the pure part (handshake schedule, telemetry timeout, RTT from
-//! `echo_sent_at_us`, loss from telemetry sequence gaps; time passed in). [`LinkClient`]
-//! adds the non-blocking socket and the `link` crate's [`TelemetryReceiver`], which does
-//! the cryptographic and replay checks.
+//! `echo_sent_at_us`, loss from telemetry sequence gaps, new sessions when the RCS says
+//! the commands arrive late or the host slept; time passed in). [`LinkClient`] adds the
+//! non-blocking socket and the `link` crate's [`TelemetryReceiver`], which does the
+//! cryptographic and replay checks.
+//!
+//! **New sessions.** The RCS never uses a command that arrives later than its delay bound
+//! (docs/protocol.md §7), and measures lateness per session. When its telemetry says
+//! `commands_late`, or this host was suspended (its monotonic clock, which stamps
+//! `sent_at_us`, stood still while the RCS's ran on), the OCU starts a new Hello cycle:
+//! the new session is the RCS's new baseline. The RCS stays in its latched fault until
+//! the operator re-arms.
+//!
+//! **Floods.** [`LinkClient::poll`] reads at most [`MAX_DATAGRAMS_PER_POLL`] datagrams a
+//! call, as the RCS bounds its own drain, so a flood cannot stall the OCU's loop (the rest
+//! is read on the next iteration; the kernel drops what its buffer cannot hold).
 
 use std::io;
 use std::net::{SocketAddr, UdpSocket};
@@ -18,6 +30,30 @@ use serde::Serialize;
 
 use crate::operator::CommandIntent;
 use crate::time::MonoTime;
+
+/// Largest number of datagrams [`LinkClient::poll`] reads in one call.
+pub const MAX_DATAGRAMS_PER_POLL: usize = 256;
+
+/// Why the OCU started a new session by itself.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NewSessionReason {
+    /// The RCS's telemetry says the commands arrive later than its delay bound.
+    CommandsLate,
+    /// This host was suspended: its command timestamps fell behind the RCS's clock.
+    HostSuspended,
+}
+
+impl NewSessionReason {
+    /// In plain words.
+    #[must_use]
+    pub const fn words(self) -> &'static str {
+        match self {
+            Self::CommandsLate => "the RCS says our commands arrive late",
+            Self::HostSuspended => "this computer was suspended",
+        }
+    }
+}
 
 /// Link state shown to the operator.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -51,6 +87,10 @@ pub struct LinkStats {
     pub rejected_by_reason: [u64; RejectReason::COUNT],
     /// Datagrams from an address other than the RCS's (ignored, not parsed).
     pub from_unknown_sender: u64,
+    /// New sessions the OCU started by itself (late commands, suspend).
+    pub new_sessions: u64,
+    /// Why the last one was started.
+    pub last_new_session: Option<NewSessionReason>,
     /// Last round-trip time (command sent → telemetry echoing it received), µs.
     pub rtt_last_us: Option<u64>,
     /// Smoothed round-trip time (EWMA, 1/8), µs.
@@ -91,6 +131,7 @@ pub struct LinkMonitor {
     last_hello_at: Option<MonoTime>,
     last_rx_at: Option<MonoTime>,
     last_sequence: Option<u64>,
+    new_session_wanted: bool,
     /// Statistics.
     pub stats: LinkStats,
 }
@@ -106,7 +147,10 @@ impl LinkMonitor {
             last_hello_at: None,
             last_rx_at: None,
             last_sequence: None,
+            new_session_wanted: false,
             stats: LinkStats {
+                new_sessions: 0,
+                last_new_session: None,
                 hellos_sent: 0,
                 commands_sent: 0,
                 telemetry_received: 0,
@@ -140,11 +184,12 @@ impl LinkMonitor {
         self.last_rx_at.map(|t| now.saturating_since(t))
     }
 
-    /// True when a Hello should go out at `now`: not welcomed, or stale, and the retry
-    /// period has passed since the last Hello.
+    /// True when a Hello should go out at `now`: not welcomed, stale, or a new session
+    /// wanted ([`Self::request_new_session`]), and the retry period has passed since the
+    /// last Hello.
     #[must_use]
     pub fn hello_due(&self, now: MonoTime) -> bool {
-        if self.state(now) == LinkState::Up {
+        if self.state(now) == LinkState::Up && !self.new_session_wanted {
             return false;
         }
         self.last_hello_at
@@ -157,9 +202,28 @@ impl LinkMonitor {
         self.stats.hellos_sent += 1;
     }
 
+    /// Ask for a new session (a Hello as soon as the retry period allows), for `reason`.
+    /// Returns `true` if this is a new request (not one already pending).
+    pub fn request_new_session(&mut self, reason: NewSessionReason) -> bool {
+        if self.new_session_wanted || !self.welcomed {
+            return false;
+        }
+        self.new_session_wanted = true;
+        self.stats.new_sessions += 1;
+        self.stats.last_new_session = Some(reason);
+        true
+    }
+
+    /// True while a new session is wanted and not yet welcomed.
+    #[must_use]
+    pub fn new_session_pending(&self) -> bool {
+        self.new_session_wanted
+    }
+
     /// A Welcome was accepted at `now` (a new session: telemetry numbering restarts).
     pub fn on_welcome(&mut self, now: MonoTime) {
         self.welcomed = true;
+        self.new_session_wanted = false;
         self.last_rx_at = Some(now);
         self.last_sequence = None;
     }
@@ -230,6 +294,8 @@ pub enum LinkEvent {
     Telemetry(Box<Telemetry>),
     /// A datagram was refused.
     Rejected(RejectReason),
+    /// A new session was asked for (a Hello goes out as soon as the retry period allows).
+    NewSession(NewSessionReason),
 }
 
 /// Link errors worth stopping for.
@@ -260,6 +326,14 @@ pub struct LinkClient {
     /// Pure bookkeeping (state, statistics).
     pub monitor: LinkMonitor,
     buf: [u8; MAX_DATAGRAM_LEN],
+}
+
+/// The socket, for callers that wait on it (poll/epoll) or tune it (buffer sizes).
+#[cfg(unix)]
+impl std::os::fd::AsRawFd for LinkClient {
+    fn as_raw_fd(&self) -> std::os::fd::RawFd {
+        self.socket.as_raw_fd()
+    }
 }
 
 impl LinkClient {
@@ -362,10 +436,12 @@ impl LinkClient {
         }
     }
 
-    /// Receive everything waiting (non-blocking) at `now`.
+    /// Receive what is waiting (non-blocking) at `now`, at most
+    /// [`MAX_DATAGRAMS_PER_POLL`] datagrams. Telemetry of the current session that says
+    /// `commands_late` asks for a new session ([`LinkMonitor::request_new_session`]).
     pub fn poll(&mut self, now: MonoTime) -> Result<Vec<LinkEvent>, LinkError> {
         let mut events = Vec::new();
-        loop {
+        for _ in 0..MAX_DATAGRAMS_PER_POLL {
             let (len, from) = match self.socket.recv_from(&mut self.buf) {
                 Ok(x) => x,
                 Err(e) if e.kind() == io::ErrorKind::WouldBlock => break,
@@ -388,6 +464,13 @@ impl LinkClient {
                 Ok(Outbound::Telemetry(t)) => {
                     self.monitor
                         .on_telemetry(t.sequence, t.echo_sent_at_us, now);
+                    if t.link_status.commands_late
+                        && self
+                            .monitor
+                            .request_new_session(NewSessionReason::CommandsLate)
+                    {
+                        events.push(LinkEvent::NewSession(NewSessionReason::CommandsLate));
+                    }
                     events.push(LinkEvent::Telemetry(Box::new(t)));
                 }
                 Err(r) => {
@@ -423,6 +506,84 @@ mod tests {
         assert_eq!(m.state(t(2499)), LinkState::Up);
         assert_eq!(m.state(t(2500)), LinkState::Stale);
         assert!(m.hello_due(t(2500)));
+    }
+
+    #[test]
+    fn a_requested_new_session_sends_a_hello_while_up_then_stops_at_the_welcome() {
+        let mut m = LinkMonitor::new(Duration::from_millis(500), Duration::from_secs(1));
+        assert!(
+            !m.request_new_session(NewSessionReason::CommandsLate),
+            "nothing to renew before the first Welcome"
+        );
+        m.on_hello_sent(t(0));
+        m.on_welcome(t(10));
+        m.on_telemetry(1, 0, t(600));
+        assert!(!m.hello_due(t(600)));
+        assert!(m.request_new_session(NewSessionReason::CommandsLate));
+        assert!(
+            !m.request_new_session(NewSessionReason::CommandsLate),
+            "one request at a time"
+        );
+        assert_eq!(m.state(t(600)), LinkState::Up);
+        assert!(
+            m.hello_due(t(600)),
+            "due at once: the last Hello is 600 ms old"
+        );
+        m.on_hello_sent(t(600));
+        assert!(!m.hello_due(t(1000)), "rate-limited by the retry period");
+        assert!(m.hello_due(t(1100)), "Welcome lost: retried");
+        m.on_welcome(t(1150));
+        assert!(!m.new_session_pending());
+        assert!(!m.hello_due(t(1700)));
+        assert_eq!(
+            (m.stats.new_sessions, m.stats.last_new_session),
+            (1, Some(NewSessionReason::CommandsLate))
+        );
+    }
+
+    /// A flood cannot stall the OCU's loop: one poll reads at most
+    /// `MAX_DATAGRAMS_PER_POLL` datagrams and leaves the rest for the next.
+    #[test]
+    fn a_datagram_flood_is_read_in_bounded_slices() {
+        let rcs = UdpSocket::bind("127.0.0.1:0").expect("bind");
+        let key = Key::from_bytes([1; 32]);
+        let mut c = LinkClient::new(
+            "127.0.0.1:0".parse().expect("addr"),
+            rcs.local_addr().expect("addr"),
+            &key,
+            Duration::from_millis(500),
+            Duration::from_secs(1),
+        )
+        .expect("client");
+        let to = c.local_addr().expect("addr");
+        // Room for the whole flood in the kernel's queue (the default holds about 256).
+        let size: libc::c_int = 4 << 20;
+        // SAFETY: a valid socket fd and a c_int option value of the stated size.
+        let rc = unsafe {
+            libc::setsockopt(
+                std::os::fd::AsRawFd::as_raw_fd(&c),
+                libc::SOL_SOCKET,
+                libc::SO_RCVBUF,
+                (&raw const size).cast(),
+                std::mem::size_of::<libc::c_int>() as libc::socklen_t,
+            )
+        };
+        assert_eq!(rc, 0);
+        let flood = MAX_DATAGRAMS_PER_POLL + 150;
+        for _ in 0..flood {
+            rcs.send_to(b"junk", to).expect("send");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+        let first = c.poll(t(0)).expect("poll");
+        assert_eq!(first.len(), MAX_DATAGRAMS_PER_POLL, "one bounded slice");
+        assert_eq!(c.monitor.stats.rejected, MAX_DATAGRAMS_PER_POLL as u64);
+        let second = c.poll(t(20)).expect("poll");
+        assert!(!second.is_empty(), "the rest is read on the next call");
+        assert!(
+            second
+                .iter()
+                .all(|e| *e == LinkEvent::Rejected(RejectReason::BadLength))
+        );
     }
 
     #[test]

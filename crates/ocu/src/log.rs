@@ -52,6 +52,11 @@ pub enum LinkLogEvent {
         /// The reason's name.
         reason: &'static str,
     },
+    /// The OCU started a new session by itself.
+    NewSession {
+        /// Why.
+        reason: crate::link_client::NewSessionReason,
+    },
     /// Periodic statistics.
     Stats {
         /// The statistics (boxed: they are large).
@@ -129,6 +134,12 @@ struct TelemetryView<'a> {
     overruns: u32,
     wake_latency_p99_us: u32,
     rejected: u32,
+    commands_late: bool,
+    delayed: u32,
+    last_excess_delay_us: u32,
+    valve_write_failures: u32,
+    sensor_read_failures: u32,
+    reject_counts: Vec<(&'static str, u32)>,
     tip_m: [f32; 3],
     sections: Vec<SectionView>,
 }
@@ -183,6 +194,16 @@ impl Record for OcuRecord {
                     overruns: t.loop_stats.overruns,
                     wake_latency_p99_us: t.loop_stats.wake_latency_p99_us,
                     rejected: t.rejected,
+                    commands_late: t.link_status.commands_late,
+                    delayed: t.link_status.delayed,
+                    last_excess_delay_us: t.link_status.last_excess_delay_us,
+                    valve_write_failures: t.plant_io.valve_write_failures,
+                    sensor_read_failures: t.plant_io.sensor_read_failures,
+                    reject_counts: link::RejectReason::ALL
+                        .iter()
+                        .map(|r| (r.name(), t.reject_counts[r.index()]))
+                        .filter(|(_, n)| *n > 0)
+                        .collect(),
                     tip_m: t.tip_m,
                     sections: t
                         .active_section_slice()

@@ -58,14 +58,59 @@ impl MonoTime {
 
 /// Where the application loop gets the time from.
 pub trait Clock: Send + Sync {
-    /// The current monotonic time.
+    /// The current monotonic time. It stops while the host is suspended (Linux
+    /// `CLOCK_MONOTONIC`, as Rust's `Instant`), as the link's `sent_at_us` stamps do.
     fn now(&self) -> MonoTime;
+
+    /// How long the host has been suspended since the clock's origin, as far as the clock
+    /// can tell (`CLOCK_BOOTTIME − CLOCK_MONOTONIC` on Linux; zero where unknown). A jump
+    /// means the host slept: the RCS's clock ran on, so every command of the current
+    /// session now looks late to it (docs/protocol.md §7) and a new session is needed.
+    fn suspended(&self) -> Duration {
+        Duration::ZERO
+    }
+}
+
+/// Notices a host suspend from [`Clock::suspended`] jumps (pure, time passed in).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SuspendWatch {
+    threshold: Duration,
+    last: Option<Duration>,
+}
+
+impl SuspendWatch {
+    /// Jumps larger than this are a suspend (smaller ones are clock read noise).
+    pub const DEFAULT_THRESHOLD: Duration = Duration::from_millis(50);
+
+    /// A watch with the default threshold.
+    #[must_use]
+    pub const fn new() -> Self {
+        Self {
+            threshold: Self::DEFAULT_THRESHOLD,
+            last: None,
+        }
+    }
+
+    /// Feed the clock's current [`Clock::suspended`]; returns how long the host slept if it
+    /// did since the previous call.
+    pub fn observe(&mut self, suspended: Duration) -> Option<Duration> {
+        let jump = self.last.map(|l| suspended.saturating_sub(l));
+        self.last = Some(suspended);
+        jump.filter(|j| *j > self.threshold)
+    }
+}
+
+impl Default for SuspendWatch {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 /// The real monotonic clock, with its origin at construction.
 #[derive(Debug, Clone)]
 pub struct SystemClock {
     origin: std::time::Instant,
+    suspended_at_origin: Duration,
 }
 
 impl SystemClock {
@@ -74,7 +119,38 @@ impl SystemClock {
     pub fn new() -> Self {
         Self {
             origin: std::time::Instant::now(),
+            suspended_at_origin: boot_minus_monotonic(),
         }
+    }
+}
+
+/// `CLOCK_BOOTTIME − CLOCK_MONOTONIC`: the time this host has spent suspended since boot
+/// (Linux; zero elsewhere or if a clock cannot be read).
+fn boot_minus_monotonic() -> Duration {
+    #[cfg(target_os = "linux")]
+    {
+        let read = |id: libc::clockid_t| {
+            let mut ts = libc::timespec {
+                tv_sec: 0,
+                tv_nsec: 0,
+            };
+            // SAFETY: `ts` is a valid, writable timespec; clock_gettime only writes it.
+            let rc = unsafe { libc::clock_gettime(id, &mut ts) };
+            (rc == 0).then(|| {
+                Duration::new(
+                    u64::try_from(ts.tv_sec).unwrap_or(0),
+                    u32::try_from(ts.tv_nsec).unwrap_or(0),
+                )
+            })
+        };
+        match (read(libc::CLOCK_BOOTTIME), read(libc::CLOCK_MONOTONIC)) {
+            (Some(b), Some(m)) => b.saturating_sub(m),
+            _ => Duration::ZERO,
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        Duration::ZERO
     }
 }
 
@@ -89,12 +165,17 @@ impl Clock for SystemClock {
         let us = self.origin.elapsed().as_micros();
         MonoTime::from_micros(u64::try_from(us).unwrap_or(u64::MAX))
     }
+
+    fn suspended(&self) -> Duration {
+        boot_minus_monotonic().saturating_sub(self.suspended_at_origin)
+    }
 }
 
 /// A clock advanced by hand (tests).
 #[derive(Debug, Clone, Default)]
 pub struct ManualClock {
     micros: Arc<AtomicU64>,
+    suspended_micros: Arc<AtomicU64>,
 }
 
 impl ManualClock {
@@ -114,11 +195,22 @@ impl ManualClock {
     pub fn set(&self, t: MonoTime) {
         self.micros.store(t.as_micros(), Ordering::SeqCst);
     }
+
+    /// Simulate a host suspend of `d`: [`Clock::now`] does not move (as a real monotonic
+    /// clock), [`Clock::suspended`] grows by `d`.
+    pub fn suspend(&self, d: Duration) {
+        let add = u64::try_from(d.as_micros()).unwrap_or(u64::MAX);
+        self.suspended_micros.fetch_add(add, Ordering::SeqCst);
+    }
 }
 
 impl Clock for ManualClock {
     fn now(&self) -> MonoTime {
         MonoTime::from_micros(self.micros.load(Ordering::SeqCst))
+    }
+
+    fn suspended(&self) -> Duration {
+        Duration::from_micros(self.suspended_micros.load(Ordering::SeqCst))
     }
 }
 
@@ -139,6 +231,35 @@ mod tests {
         assert_eq!(MonoTime::from_secs_f64(-1.0), MonoTime::ZERO);
         assert_eq!(MonoTime::from_secs_f64(f64::NAN), MonoTime::ZERO);
         assert_eq!(MonoTime::from_secs_f64(1.5).as_micros(), 1_500_000);
+    }
+
+    #[test]
+    fn suspend_watch_reports_jumps_only() {
+        let c = ManualClock::new();
+        let mut w = SuspendWatch::new();
+        assert_eq!(
+            w.observe(c.suspended()),
+            None,
+            "first reading sets the base"
+        );
+        c.advance(Duration::from_secs(1));
+        assert_eq!(w.observe(c.suspended()), None);
+        c.suspend(Duration::from_millis(20));
+        assert_eq!(w.observe(c.suspended()), None, "below the threshold");
+        c.suspend(Duration::from_secs(10));
+        assert_eq!(w.observe(c.suspended()), Some(Duration::from_secs(10)));
+        assert_eq!(w.observe(c.suspended()), None, "reported once");
+        assert_eq!(
+            c.now().as_micros(),
+            1_000_000,
+            "the monotonic clock stood still"
+        );
+    }
+
+    #[test]
+    fn system_clock_reports_no_suspend_while_awake() {
+        let c = SystemClock::new();
+        assert!(c.suspended() < Duration::from_secs(1));
     }
 
     #[test]

@@ -4,9 +4,13 @@
 //! Per tick ([`Core::tick`]):
 //! 1. the plant is advanced by the real elapsed time (the emulator integrates; hardware
 //!    ignores it) and read; the measured shape follows from the sensed lengths;
-//! 2. sensor dropout longer than `safety.sensor_dropout_ticks` or a plant-reported fault
-//!    counts as a plant fault;
-//! 3. the [`Safety`] state machine decides: move, hold or vent (and resynchronises the
+//! 2. sensor dropout longer than `safety.sensor_dropout_ticks`, a refused read, or a
+//!    plant-reported fault counts as a plant fault; so do `safety.valve_write_failure_ticks`
+//!    valve writes refused in a row (a write is the tick's last step, so its refusal
+//!    counts toward the next tick's decision);
+//! 3. the [`Safety`] state machine decides from what the link heard ([`Arrivals`]: the
+//!    newest fresh command, and whether late or superseded ones carried e-stop): move,
+//!    hold or vent (and resynchronises the
 //!    shape setpoint to the measured shape when arming, taking over the sensed pressures
 //!    bumplessly). Only e-stop with `estop_action = vent` vents; idle, armed, holding
 //!    and other faults hold the current shape, so a pre-pressurised arm stays put;
@@ -25,7 +29,7 @@ use synergy::{AlphaRange, Engine, Input, ModeId, SectionSet, Speeds, StepReport}
 use crate::config::{RcsConfig, SpeedCap};
 use crate::control::{Controller, measured_shapes, shapes_to_setpoints};
 use crate::plant::{Plant, PlantFault, Reading};
-use crate::state::{Decision, Fault, Motion, OperatorFlags, Safety, State};
+use crate::state::{Decision, Fault, Heard, Motion, OperatorFlags, Safety, State};
 use crate::timing::Timestamp;
 
 /// What one tick did.
@@ -37,6 +41,44 @@ pub struct TickOutcome {
     pub report: Option<StepReport>,
     /// The plant refused a write or read this tick.
     pub plant_error: Option<PlantFault>,
+    /// The plant refused this tick's valve write.
+    pub write_refused: Option<PlantFault>,
+}
+
+/// What the link delivered in one tick.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Arrivals<'a> {
+    /// The newest fresh authentic command, if one arrived.
+    pub command: Option<&'a Command>,
+    /// Authentic commands arrived but were dropped as late (never acted on, except e-stop).
+    pub late: bool,
+    /// Some authentic command of this tick carried e-stop: fresh, superseded or late.
+    pub estop: bool,
+}
+
+impl<'a> Arrivals<'a> {
+    /// Only `command` (fresh), or nothing.
+    #[must_use]
+    pub fn fresh(command: Option<&'a Command>) -> Self {
+        Self {
+            command,
+            late: false,
+            estop: command.is_some_and(|c| c.flags.estop),
+        }
+    }
+}
+
+/// Plant I/O failure counters.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PlantCounters {
+    /// Valve writes the plant refused, in total.
+    pub write_failures: u64,
+    /// Valve writes refused in a row up to now (0 after an accepted write).
+    pub write_failures_in_a_row: u32,
+    /// Sensor reads the plant refused, in total.
+    pub read_failures: u64,
+    /// Ticks with at least one missing sensor reading, in total.
+    pub dropout_ticks: u64,
 }
 
 /// The settings in force after clamping the operator's request to the RCS's limits.
@@ -53,6 +95,7 @@ pub struct Core<P> {
     speed_caps: [SpeedCap; 5],
     alpha: AlphaRange,
     dropout_limit: u32,
+    write_failure_limit: u32,
     plant: P,
     safety: Safety,
     engine: Engine,
@@ -65,6 +108,8 @@ pub struct Core<P> {
     command: Option<Command>,
     input: Input,
     dropout_ticks: u32,
+    counters: PlantCounters,
+    last_write_error: Option<PlantFault>,
 }
 
 /// Why a [`Core`] could not be built.
@@ -117,6 +162,7 @@ impl<P: Plant> Core<P> {
             speed_caps: s.speed_caps,
             alpha,
             dropout_limit: config.safety.sensor_dropout_ticks,
+            write_failure_limit: config.safety.valve_write_failure_ticks,
             plant,
             safety: Safety::new(config.watchdog, config.safety.estop_action),
             engine: Engine::new(),
@@ -129,13 +175,16 @@ impl<P: Plant> Core<P> {
             command: None,
             input: Input::new(ModeId::Direct, n),
             dropout_ticks: 0,
+            counters: PlantCounters::default(),
+            last_write_error: None,
             geometry,
         })
     }
 
     /// One tick at `now`. `plant_dt_s`: real time since the previous tick (the emulator
     /// integrates over it); `control_dt_s`: the bounded dt for synergy and integrators;
-    /// `command`: the newest authentic command drained this tick, if any.
+    /// `command`: the newest fresh authentic command drained this tick, if any (see
+    /// [`Self::tick_arrivals`] for late commands).
     pub fn tick(
         &mut self,
         now: Timestamp,
@@ -143,32 +192,62 @@ impl<P: Plant> Core<P> {
         control_dt_s: f64,
         command: Option<&Command>,
     ) -> TickOutcome {
+        self.tick_arrivals(now, plant_dt_s, control_dt_s, Arrivals::fresh(command))
+    }
+
+    /// [`Self::tick`] with everything the link heard this tick, late commands included
+    /// (what the loop calls).
+    pub fn tick_arrivals(
+        &mut self,
+        now: Timestamp,
+        plant_dt_s: f64,
+        control_dt_s: f64,
+        arrivals: Arrivals<'_>,
+    ) -> TickOutcome {
         let mut plant_error = None;
         self.plant.advance(plant_dt_s);
         if let Err(e) = self.plant.read(&mut self.readings) {
             plant_error = Some(e);
+            self.counters.read_failures = self.counters.read_failures.saturating_add(1);
             self.readings.fill(Reading::MISSING);
         }
         if self.readings.iter().all(Reading::is_valid) {
             self.dropout_ticks = 0;
         } else {
             self.dropout_ticks = self.dropout_ticks.saturating_add(1);
+            self.counters.dropout_ticks = self.counters.dropout_ticks.saturating_add(1);
         }
         measured_shapes(&self.geometry, &self.readings, &mut self.measured);
 
-        let plant_fault = self.plant.fault().or(plant_error).or_else(|| {
-            (self.dropout_ticks >= self.dropout_limit).then_some(PlantFault::SensorDropout)
-        });
+        let plant_fault = self
+            .plant
+            .fault()
+            .or(plant_error)
+            .or_else(|| {
+                (self.dropout_ticks >= self.dropout_limit).then_some(PlantFault::SensorDropout)
+            })
+            .map(Fault::Plant)
+            .or_else(|| {
+                (self.counters.write_failures_in_a_row >= self.write_failure_limit)
+                    .then_some(self.last_write_error)
+                    .flatten()
+                    .map(Fault::ValveWrites)
+            });
+        let command = arrivals.command;
         if let Some(c) = command {
             self.command = Some(*c);
             self.input = self.input_from(c);
         }
-        let flags = command.map(|c| OperatorFlags {
-            enable: c.flags.enable,
-            estop: c.flags.estop,
-            rearm: c.flags.rearm,
-        });
-        let decision = self.safety.step(now, flags, plant_fault);
+        let heard = Heard {
+            fresh: command.map(|c| OperatorFlags {
+                enable: c.flags.enable,
+                estop: c.flags.estop,
+                rearm: c.flags.rearm,
+            }),
+            estop: arrivals.estop,
+            late: arrivals.late,
+        };
+        let decision = self.safety.step(now, heard, plant_fault);
         if decision.resync {
             self.setpoint.copy_from_slice(&self.measured);
             self.engine.reset();
@@ -205,13 +284,21 @@ impl<P: Plant> Core<P> {
                 &mut self.valves,
             );
         }
-        if let Err(e) = self.plant.write_valves(&self.valves) {
+        let write_refused = self.plant.write_valves(&self.valves).err();
+        if let Some(e) = write_refused {
             plant_error = plant_error.or(Some(e));
+            self.last_write_error = Some(e);
+            let c = &mut self.counters;
+            c.write_failures = c.write_failures.saturating_add(1);
+            c.write_failures_in_a_row = c.write_failures_in_a_row.saturating_add(1);
+        } else {
+            self.counters.write_failures_in_a_row = 0;
         }
         TickOutcome {
             decision,
             report,
             plant_error,
+            write_refused,
         }
     }
 
@@ -255,6 +342,18 @@ impl<P: Plant> Core<P> {
     #[must_use]
     pub fn fault(&self) -> Fault {
         self.safety.fault()
+    }
+
+    /// The fault an e-stop superseded (None otherwise).
+    #[must_use]
+    pub fn earlier_fault(&self) -> Fault {
+        self.safety.earlier_fault()
+    }
+
+    /// Plant I/O failure counters.
+    #[must_use]
+    pub fn plant_counters(&self) -> PlantCounters {
+        self.counters
     }
 
     /// The shape setpoint (feasible), base first.

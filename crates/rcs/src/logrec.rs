@@ -7,7 +7,7 @@
 //! |---|---|---|
 //! | `/rcs/command` | accepted command (all fields + receive time) | each accepted |
 //! | `/rcs/reject` | rejected datagram: reason, source, length | each rejected |
-//! | `/rcs/state` | state change with fault reason | each change |
+//! | `/rcs/state` | state or fault change: fault reason, the plant's cause in words, the fault an e-stop superseded | each change |
 //! | `/rcs/arm` | per-tick arm state: setpoint and measured shape, length setpoints, sensed lengths and pressures, valve commands, tick timing | every tick |
 //! | `/rcs/timing` | loop statistics window (and the start-up baseline) | each status interval |
 //! | `/tf` | `foxglove.FrameTransforms`: `base` → `section_i` end frames | `log.scene_rate_hz` |
@@ -92,6 +92,10 @@ pub struct StateRec {
     pub to: &'static str,
     /// Fault reason.
     pub fault: &'static str,
+    /// The plant's cause in words, for plant and valve-write faults ("" otherwise).
+    pub cause: &'static str,
+    /// The fault an e-stop superseded ("none" otherwise).
+    pub earlier_fault: &'static str,
     /// Tick number.
     pub tick: u64,
 }
@@ -136,8 +140,14 @@ pub struct TimingRec {
     pub stats: StatsSnapshot,
     /// Log records dropped so far.
     pub log_dropped: u64,
-    /// Rejected datagrams so far.
+    /// Rejected datagrams so far (the link's reject reasons).
     pub rejected: u32,
+    /// Authentic commands dropped as late so far.
+    pub delayed: u32,
+    /// Valve writes the plant refused so far.
+    pub valve_write_failures: u64,
+    /// Sensor reads the plant refused so far.
+    pub sensor_read_failures: u64,
 }
 
 /// The measured shape, for the Foxglove topics.
@@ -302,7 +312,7 @@ const COMMAND_SCHEMA: &str = r#"{"type":"object","description":"An accepted oper
 const REJECT_SCHEMA: &str = r#"{"type":"object","description":"A rejected datagram","properties":{
 "reason":{"type":"string"},"excess_delay_us":{"type":["integer","null"]},"from":{"type":"string"},"len":{"type":"integer"},"total":{"type":"integer"}}}"#;
 const STATE_SCHEMA: &str = r#"{"type":"object","description":"An RCS state change","properties":{
-"from":{"type":"string"},"to":{"type":"string"},"fault":{"type":"string"},"tick":{"type":"integer"}}}"#;
+"from":{"type":"string"},"to":{"type":"string"},"fault":{"type":"string"},"cause":{"type":"string"},"earlier_fault":{"type":"string"},"tick":{"type":"integer"}}}"#;
 const ARM_SCHEMA: &str = r#"{"type":"object","description":"Per-tick arm state; shapes are [length_m, signed_curvature_per_m] per section, actuator arrays 3 per section base first","properties":{
 "tick":{"type":"integer"},"state":{"type":"string"},
 "setpoint":{"type":"array","items":{"type":"array","items":{"type":"number"}}},
@@ -311,4 +321,5 @@ const ARM_SCHEMA: &str = r#"{"type":"object","description":"Per-tick arm state; 
 "pressures_kpa":{"type":"array","items":{"type":"number"}},"valve_commands":{"type":"array","items":{"type":"number"}},
 "wake_latency_us":{"type":"integer"},"period_us":{"type":"integer"},"dt_us":{"type":"integer"},"missed":{"type":"integer"}}}"#;
 const TIMING_SCHEMA: &str = r#"{"type":"object","description":"Loop statistics (us) of a window, the whole run, or the start-up baseline","properties":{
-"kind":{"type":"string"},"stats":{"type":"object"},"log_dropped":{"type":"integer"},"rejected":{"type":"integer"}}}"#;
+"kind":{"type":"string"},"stats":{"type":"object"},"log_dropped":{"type":"integer"},"rejected":{"type":"integer"},
+"delayed":{"type":"integer"},"valve_write_failures":{"type":"integer"},"sensor_read_failures":{"type":"integer"}}}"#;

@@ -35,12 +35,32 @@ struct Args {
     /// Do not write a run log.
     #[arg(long)]
     no_log: bool,
-    /// Stop by itself after this many seconds (default: run until SIGINT/SIGTERM).
-    #[arg(long, value_name = "SECONDS")]
-    duration_s: Option<f64>,
+    /// Stop by itself after this many seconds (default: run until SIGINT/SIGTERM); a
+    /// positive number up to 1e9 (about 31 years).
+    #[arg(long, value_name = "SECONDS", value_parser = parse_duration_s)]
+    duration_s: Option<Duration>,
     /// Check the configuration, print the banner and exit without running.
     #[arg(long)]
     check: bool,
+}
+
+/// Largest `--duration-s` accepted (s).
+const MAX_DURATION_S: f64 = 1e9;
+
+/// `--duration-s`: a positive, finite number of seconds up to [`MAX_DURATION_S`]; clap
+/// reports anything else as a usage error (exit 2) instead of panicking in the
+/// float-to-`Duration` conversion.
+fn parse_duration_s(s: &str) -> Result<Duration, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("not a number of seconds: {s:?}"))?;
+    if !(v > 0.0 && v <= MAX_DURATION_S) {
+        return Err(format!(
+            "must be a positive number of seconds up to {MAX_DURATION_S:e}, got {s}"
+        ));
+    }
+    Duration::try_from_secs_f64(v).map_err(|e| format!("{s}: {e}"))
 }
 
 fn load(args: &Args) -> Result<RcsConfig, RunError> {
@@ -86,11 +106,12 @@ fn run(args: &Args) -> Result<(), RunError> {
         signal_hook::flag::register(sig, Arc::clone(&stop))
             .map_err(|e| RunError::Thread(format!("signal handler: {e}")))?;
     }
-    let duration = args
-        .duration_s
-        .filter(|d| d.is_finite() && *d > 0.0)
-        .map(Duration::from_secs_f64);
-    let handle = prepared.spawn(stop, RunOptions { duration })?;
+    let handle = prepared.spawn(
+        stop,
+        RunOptions {
+            duration: args.duration_s,
+        },
+    )?;
     let summary = handle.join()?;
     tracing::info!("stopped: {summary}");
     for r in &summary.realtime.refused {

@@ -14,9 +14,14 @@
 //! the OCU's send timestamps with the RCS's receive times without assuming the clocks
 //! agree. If the newest command of a tick is late by more than
 //! `watchdog.max_command_delay_ms` (default: the stale timeout), it is dropped and
-//! counted as [`RejectKind::Delayed`] (`"delayed"` in logs and summaries; included in
-//! telemetry's reject total): it is never acted on, so the watchdog holds and faults as if
-//! it had not arrived. Older commands drained in the same tick are superseded anyway and
+//! counted as [`RejectKind::Delayed`] (`"delayed"` in logs and summaries; telemetry's
+//! `delayed` counter, not its `rejected` total, which counts the link's reject reasons):
+//! it is never acted on, except that an e-stop it carries is honoured (acting late on a
+//! stop is safe), and the state machine latches `CommandsLate` when only late commands
+//! arrive for the stale timeout. Telemetry follows such an authentic command's sender and
+//! says `commands_late`, so the OCU learns why and starts a new session (whose first
+//! command is a new baseline); motion resumes only after a re-arm. Older commands drained
+//! in the same tick are superseded anyway and
 //! are not judged, so a stall of the RCS itself (commands waiting in the socket) does not
 //! count as delay. Limits: the first command of a session sets the baseline, so a link
 //! that is slow from the start is not flagged; the delay can grow unnoticed at
@@ -193,6 +198,18 @@ pub struct Rejected {
     pub len: usize,
 }
 
+/// What [`Net::drain`] delivered in one tick.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Drained {
+    /// The newest accepted command, if it is fresh (not late).
+    pub command: Option<Command>,
+    /// The newest accepted command was late and dropped: how late (µs over the session's
+    /// best one-way delay).
+    pub late_by_us: Option<u64>,
+    /// Some accepted command of this tick (fresh, superseded or late) carried e-stop.
+    pub estop: bool,
+}
+
 /// A session offer answered this tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Offered {
@@ -208,6 +225,8 @@ pub struct Net {
     gate: DelayGate,
     rejects: RejectCounters,
     delayed: u32,
+    commands_late: bool,
+    last_excess_delay_us: u64,
     peer: Option<SocketAddr>,
     buf: Box<[u8; MAX_DATAGRAM_LEN + 1]>,
     out: Box<[u8; MAX_DATAGRAM_LEN]>,
@@ -234,6 +253,8 @@ impl Net {
             gate,
             rejects: RejectCounters::new(),
             delayed: 0,
+            commands_late: false,
+            last_excess_delay_us: 0,
             peer: None,
             buf: Box::new([0; MAX_DATAGRAM_LEN + 1]),
             out: Box::new([0; MAX_DATAGRAM_LEN]),
@@ -258,10 +279,24 @@ impl Net {
         self.delayed
     }
 
-    /// Every rejected datagram: link reasons plus delayed (telemetry's `rejected`).
+    /// Every datagram refused by the link's checks (telemetry's `rejected`); delayed
+    /// authentic commands are counted apart ([`Self::delayed`]).
     #[must_use]
     pub fn rejected_total(&self) -> u32 {
-        self.rejects.total().saturating_add(self.delayed)
+        self.rejects.total()
+    }
+
+    /// The newest accepted command of the current session was dropped as late.
+    #[must_use]
+    pub fn commands_late(&self) -> bool {
+        self.commands_late
+    }
+
+    /// How much later than the session's best one-way delay the newest accepted command
+    /// arrived (µs; 0 before any).
+    #[must_use]
+    pub fn last_excess_delay_us(&self) -> u64 {
+        self.last_excess_delay_us
     }
 
     /// Non-zero reject counts by name, the link reasons in index order, then `"delayed"`.
@@ -288,16 +323,18 @@ impl Net {
     /// Reads every waiting datagram (up to [`MAX_DATAGRAMS_PER_TICK`]) at `now_us` (RCS
     /// monotonic clock, µs): answers Hellos, counts and reports rejects, and returns the
     /// newest accepted command unless it is late ([`DelayGate`]; then it is reported as
-    /// [`RejectKind::Delayed`] and `None` is returned). Every command that is used or
-    /// superseded goes through `on_accept` (for the log); a delayed one does not.
+    /// [`RejectKind::Delayed`] and [`Drained::late_by_us`] says so), plus whether any
+    /// accepted command carried e-stop. Every command that is used or superseded goes
+    /// through `on_accept` (for the log); a delayed one does not.
     pub fn drain(
         &mut self,
         now_us: u64,
         mut on_reject: impl FnMut(Rejected),
         mut on_accept: impl FnMut(&Command, SocketAddr),
         mut on_offer: impl FnMut(Offered),
-    ) -> Option<Command> {
+    ) -> Drained {
         let mut newest: Option<(Command, SocketAddr, usize, u64)> = None;
+        let mut estop = false;
         for _ in 0..MAX_DATAGRAMS_PER_TICK {
             let (len, from) = match self.socket.recv_from(&mut self.buf[..]) {
                 Ok(x) => x,
@@ -319,6 +356,7 @@ impl Net {
                     // Every accepted command feeds the monitor (its best-delay floor);
                     // only the newest is judged: older ones are superseded anyway.
                     let late_us = self.gate.observe(&cmd, now_us);
+                    estop |= cmd.flags.estop;
                     if let Some((older, older_from, _, _)) =
                         newest.replace((cmd, from, len, late_us))
                     {
@@ -346,8 +384,15 @@ impl Net {
                 }
             }
         }
-        let (cmd, from, len, late_us) = newest?;
-        if self.gate.is_late(late_us) {
+        let Some((cmd, from, len, late_us)) = newest else {
+            return Drained::default();
+        };
+        // Authentic and the newest: telemetry follows it even when it is late, so the OCU
+        // hears why its commands are not used.
+        self.peer = Some(from);
+        self.last_excess_delay_us = late_us;
+        self.commands_late = self.gate.is_late(late_us);
+        if self.commands_late {
             self.delayed = self.delayed.saturating_add(1);
             on_reject(Rejected {
                 reason: RejectKind::Delayed {
@@ -356,11 +401,18 @@ impl Net {
                 from,
                 len,
             });
-            return None;
+            return Drained {
+                command: None,
+                late_by_us: Some(late_us),
+                estop,
+            };
         }
-        self.peer = Some(from);
         on_accept(&cmd, from);
-        Some(cmd)
+        Drained {
+            command: Some(cmd),
+            late_by_us: None,
+            estop,
+        }
     }
 
     /// Signs and sends `telemetry` to the peer (no-op without a current session).
@@ -425,10 +477,15 @@ mod tests {
 
     /// Drains until a datagram has been handled (loopback delivery is not instant).
     fn drain_settled(net: &mut Net, now_us: u64) -> (Option<Command>, Vec<Rejected>, usize) {
+        let (d, rej, acc) = drain_full(net, now_us);
+        (d.command, rej, acc)
+    }
+
+    fn drain_full(net: &mut Net, now_us: u64) -> (Drained, Vec<Rejected>, usize) {
         std::thread::sleep(std::time::Duration::from_millis(30));
         let (mut rej, mut acc) = (Vec::new(), 0);
-        let newest = net.drain(now_us, |r| rej.push(r), |_, _| acc += 1, |_| {});
-        (newest, rej, acc)
+        let d = net.drain(now_us, |r| rej.push(r), |_, _| acc += 1, |_| {});
+        (d, rej, acc)
     }
 
     #[test]
@@ -446,8 +503,9 @@ mod tests {
         assert_eq!(net.rejects().total(), 1);
         assert_eq!(net.rejected_total(), 1);
         assert_eq!(net.peer(), Some(client.local_addr().expect("addr")));
-        assert!(
-            net.drain(0, |_| {}, |_, _| {}, |_| {}).is_none(),
+        assert_eq!(
+            net.drain(0, |_| {}, |_, _| {}, |_| {}),
+            Drained::default(),
             "socket drained"
         );
     }
@@ -507,7 +565,8 @@ mod tests {
         );
         assert_eq!(rej[0].reason.name(), "delayed");
         assert_eq!((net.delayed(), net.rejects().total()), (1, 0));
-        assert_eq!(net.rejected_total(), 1);
+        assert_eq!(net.rejected_total(), 0, "delayed is counted apart");
+        assert!(net.commands_late());
         assert_eq!(
             net.reject_counts().collect::<Vec<_>>(),
             vec![("delayed", 1)]
@@ -517,6 +576,48 @@ mod tests {
         now += 20_000;
         let (c, rej, _) = drain_settled(&mut net, now);
         assert!(c.is_some() && rej.is_empty(), "{rej:?}");
+        assert!(!net.commands_late());
+    }
+
+    fn send_flags(
+        ocu: &mut TelemetryReceiver,
+        client: &UdpSocket,
+        addr: SocketAddr,
+        sent_at_us: u64,
+        estop: bool,
+    ) {
+        let mut b = [0u8; MAX_DATAGRAM_LEN];
+        let mut c = Command {
+            sent_at_us,
+            ..Command::default()
+        };
+        c.flags.estop = estop;
+        let n = ocu.emit_command(&mut c, &mut b).expect("emit");
+        client.send_to(&b[..n], addr).expect("send");
+    }
+
+    #[test]
+    fn a_late_estop_is_reported_and_telemetry_follows_the_late_sender() {
+        let key = Key::from_bytes([6; 32]);
+        let (mut net, addr, client, mut ocu) = connected(&key);
+        let mut now = 10_000u64;
+        send_flags(&mut ocu, &client, addr, now, false);
+        assert!(drain_full(&mut net, now).0.command.is_some());
+        // 10 s later by the RCS's clock, 20 ms later by the OCU's (its host slept).
+        now += 10_000_000;
+        send_flags(&mut ocu, &client, addr, 30_000, true);
+        let (d, rej, accepted) = drain_full(&mut net, now);
+        assert_eq!(d.command, None, "late: not used");
+        assert!(d.estop, "but its e-stop is");
+        assert!(d.late_by_us.is_some_and(|l| l > 9_000_000), "{d:?}");
+        assert_eq!((accepted, rej.len()), (0, 1));
+        assert!(net.commands_late());
+        assert_eq!(net.peer(), Some(client.local_addr().expect("addr")));
+        // An e-stop in a superseded (older) command of the same tick counts too.
+        send_flags(&mut ocu, &client, addr, 40_000, true);
+        send_flags(&mut ocu, &client, addr, 60_000, false);
+        let (d, _, _) = drain_full(&mut net, now + 40_000);
+        assert!(d.estop && d.command.is_none());
     }
 
     #[test]

@@ -26,7 +26,7 @@ use octarm_kin::forward;
 use runlog::{ChannelId, LogSender, LogStats, RunLog, RunLogBuilder, RunLogError};
 
 use crate::config::{PlantConfig, RcsConfig};
-use crate::core::{Core, CoreError};
+use crate::core::{Arrivals, Core, CoreError, PlantCounters};
 use crate::logrec::{
     self, ArmRec, CommandRec, LogRecord, RejectRec, SceneRec, StateRec, TimingRec,
 };
@@ -282,19 +282,29 @@ pub enum Event {
         to: State,
         /// The fault after.
         fault: Fault,
+        /// The fault an e-stop superseded.
+        earlier_fault: Fault,
     },
     /// The periodic status line.
     Status {
         /// State.
         state: State,
+        /// Fault.
+        fault: Fault,
+        /// The fault an e-stop superseded.
+        earlier_fault: Fault,
         /// The window's figures.
         window: StatsSnapshot,
         /// Baseline wake latency p99 (µs).
         baseline_wake_p99_us: Option<u64>,
-        /// Rejected datagrams so far (all reasons, delayed included).
+        /// Rejected datagrams so far (the link's reasons).
         rejected: u32,
         /// Authentic commands dropped as delayed so far.
         delayed: u32,
+        /// The newest authentic command was late.
+        commands_late: bool,
+        /// Plant I/O failure counters.
+        plant: PlantCounters,
         /// Log records dropped so far.
         log_dropped: u64,
     },
@@ -309,26 +319,35 @@ impl Event {
                 from,
                 to: State::Fault,
                 fault,
+                earlier_fault,
             } => {
-                tracing::warn!(
-                    "state {} -> fault ({})",
-                    state_name(from),
-                    fault_name(fault)
-                );
+                if earlier_fault == Fault::None {
+                    tracing::warn!("state {} -> fault: {fault}", State::name(from));
+                } else {
+                    tracing::warn!(
+                        "state {} -> fault: {fault} (during an earlier fault: {earlier_fault})",
+                        State::name(from)
+                    );
+                }
             }
             Self::StateChanged { from, to, .. } => {
-                tracing::info!("state {} -> {}", state_name(from), state_name(to))
+                tracing::info!("state {} -> {}", State::name(from), State::name(to))
             }
             Self::Status {
                 state,
+                fault,
+                earlier_fault,
                 window: w,
                 baseline_wake_p99_us,
                 rejected,
                 delayed,
+                commands_late,
+                plant,
                 log_dropped,
             } => tracing::info!(
-                "status: {} | {:.1} Hz, period p50/p99/max {}/{}/{} us, wake p99 {} us (bare-loop baseline {}), work p99 {} us, overruns {} | rejects {} (delayed {}) | log dropped {}",
-                state_name(state),
+                "status: {}{} | {:.1} Hz, period p50/p99/max {}/{}/{} us, wake p99 {} us (bare-loop baseline {}), work p99 {} us, overruns {} | rejects {}, delayed {}{} | plant: valve writes refused {}, reads refused {}, dropout ticks {} | log dropped {}",
+                State::name(state),
+                status_fault(fault, earlier_fault),
                 w.rate_hz,
                 w.period_p50_us,
                 w.period_p99_us,
@@ -339,6 +358,14 @@ impl Event {
                 w.overruns,
                 rejected,
                 delayed,
+                if commands_late {
+                    " (commands arrive LATE)"
+                } else {
+                    ""
+                },
+                plant.write_failures,
+                plant.read_failures,
+                plant.dropout_ticks,
                 log_dropped
             ),
         }
@@ -425,27 +452,45 @@ pub fn wire_fault(f: Fault) -> FaultReason {
     match f {
         Fault::None => FaultReason::None,
         Fault::LinkLost => FaultReason::LinkLost,
-        Fault::Plant(_) => FaultReason::PlantFault,
+        Fault::CommandsLate => FaultReason::CommandsLate,
+        Fault::Plant(_) | Fault::ValveWrites(_) => FaultReason::PlantFault,
         Fault::EStop => FaultReason::EStop,
     }
 }
 
-fn state_name(s: State) -> &'static str {
-    match s {
-        State::Idle => "idle",
-        State::Armed => "armed",
-        State::Moving => "moving",
-        State::Holding => "holding",
-        State::Fault => "fault",
+/// ` (fault: …)` for the status line, naming a fault an e-stop superseded.
+fn status_fault(fault: Fault, earlier: Fault) -> String {
+    match (fault, earlier) {
+        (Fault::None, _) => String::new(),
+        (f, Fault::None) => format!(" ({f})"),
+        (f, e) => format!(" ({f}; earlier: {e})"),
     }
 }
 
-fn fault_name(f: Fault) -> &'static str {
+/// The plant's cause in words, for plant and valve-write faults ("" otherwise).
+fn fault_cause(f: Fault) -> &'static str {
     match f {
-        Fault::None => "none",
-        Fault::LinkLost => "link-lost",
-        Fault::Plant(_) => "plant-fault",
-        Fault::EStop => "e-stop",
+        Fault::Plant(p) | Fault::ValveWrites(p) => p.text(),
+        _ => "",
+    }
+}
+
+fn timing_record<P: Plant>(
+    kind: &'static str,
+    stats: StatsSnapshot,
+    log: &Log,
+    net: &Net,
+    core: &Core<P>,
+) -> TimingRec {
+    let p = core.plant_counters();
+    TimingRec {
+        kind,
+        stats,
+        log_dropped: log.dropped(),
+        rejected: net.rejected_total(),
+        delayed: net.delayed(),
+        valve_write_failures: p.write_failures,
+        sensor_read_failures: p.read_failures,
     }
 }
 
@@ -459,9 +504,20 @@ pub fn fill_telemetry<P: Plant>(
     core: &Core<P>,
     now_us: u64,
     stats: &StatsSnapshot,
-    rejected: u32,
+    net: &Net,
 ) {
     t.rcs_time_us = now_us;
+    t.link_status = link::LinkStatus {
+        commands_late: net.commands_late(),
+        delayed: net.delayed(),
+        last_excess_delay_us: sat_u32(net.last_excess_delay_us()),
+    };
+    t.reject_counts = net.rejects().counts();
+    let p = core.plant_counters();
+    t.plant_io = link::PlantIo {
+        valve_write_failures: sat_u32(p.write_failures),
+        sensor_read_failures: sat_u32(p.read_failures),
+    };
     t.state = wire_state(core.state());
     t.fault = wire_fault(core.fault());
     if let Some(c) = core.command() {
@@ -484,7 +540,7 @@ pub fn fill_telemetry<P: Plant>(
         overruns: sat_u32(stats.overruns),
         wake_latency_p99_us: sat_u32(stats.wake_p99_us),
     };
-    t.rejected = rejected;
+    t.rejected = net.rejected_total();
     let measured = core.measured();
     let tip = forward::tip_pose(measured)
         .map(|p| p.translation.vector)
@@ -508,7 +564,7 @@ pub fn fill_telemetry<P: Plant>(
 fn arm_record<P: Plant>(core: &Core<P>, tick: u64, t: &crate::timing::TickTiming) -> ArmRec {
     let mut rec = ArmRec {
         tick,
-        state: state_name(core.state()),
+        state: State::name(core.state()),
         sections: core.measured().len() as u8,
         setpoint: [[0.0; 2]; 16],
         measured: [[0.0; 2]; 16],
@@ -631,7 +687,7 @@ pub fn run_loop<P: Plant, C: Clock>(
             snap.wake_p99_us,
             snap.wake_max_us
         );
-        log.send(CH_TIMING, clock.now(), LogRecord::Timing(TimingRec { kind: "baseline", stats: snap, log_dropped: 0, rejected: 0 }));
+        log.send(CH_TIMING, clock.now(), LogRecord::Timing(timing_record("baseline", snap, &log, &net, &core)));
         snap
     });
 
@@ -658,10 +714,12 @@ pub fn run_loop<P: Plant, C: Clock>(
         tick += 1;
 
         let mut rejected_now = net.rejected_total();
-        let cmd = net.drain(
+        let drained = net.drain(
             now.as_nanos() / 1000,
             |r| {
-                rejected_now = rejected_now.saturating_add(1);
+                if let RejectKind::Link(_) = r.reason {
+                    rejected_now = rejected_now.saturating_add(1);
+                }
                 log.send(
                     CH_REJECT,
                     now,
@@ -688,22 +746,32 @@ pub fn run_loop<P: Plant, C: Clock>(
             |o| events(Event::Offered(o.to)),
         );
 
-        let out = core.tick(now, t.period_ns as f64 * 1e-9, t.dt_s(), cmd.as_ref());
-        if let Some(prev) = out.decision.changed_from {
+        let arrivals = Arrivals {
+            command: drained.command.as_ref(),
+            late: drained.late_by_us.is_some(),
+            estop: drained.estop,
+        };
+        let out = core.tick_arrivals(now, t.period_ns as f64 * 1e-9, t.dt_s(), arrivals);
+        let d = out.decision;
+        if d.changed_from.is_some() || d.fault_changed {
+            let prev = d.changed_from.unwrap_or(d.state);
             log.send(
                 CH_STATE,
                 now,
                 LogRecord::State(StateRec {
-                    from: state_name(prev),
-                    to: state_name(out.decision.state),
-                    fault: fault_name(out.decision.fault),
+                    from: State::name(prev),
+                    to: State::name(d.state),
+                    fault: Fault::name(d.fault),
+                    cause: fault_cause(d.fault),
+                    earlier_fault: Fault::name(d.earlier_fault),
                     tick,
                 }),
             );
             events(Event::StateChanged {
                 from: prev,
-                to: out.decision.state,
-                fault: out.decision.fault,
+                to: d.state,
+                fault: d.fault,
+                earlier_fault: d.earlier_fault,
             });
         }
         log.send(CH_ARM, now, LogRecord::Arm(arm_record(&core, tick, &t)));
@@ -714,13 +782,7 @@ pub fn run_loop<P: Plant, C: Clock>(
         }
         if tick % telemetry_every == 0 {
             let now_us = now.as_nanos() / 1000;
-            fill_telemetry(
-                &mut telemetry,
-                &core,
-                now_us,
-                &stats.last_window(),
-                net.rejected_total(),
-            );
+            fill_telemetry(&mut telemetry, &core, now_us, &stats.last_window(), &net);
             net.send_telemetry(&mut telemetry);
         }
         if tick % status_every == 0 {
@@ -728,19 +790,18 @@ pub fn run_loop<P: Plant, C: Clock>(
             log.send(
                 CH_TIMING,
                 now,
-                LogRecord::Timing(TimingRec {
-                    kind: "window",
-                    stats: w,
-                    log_dropped: log.dropped(),
-                    rejected: net.rejected_total(),
-                }),
+                LogRecord::Timing(timing_record("window", w, &log, &net, &core)),
             );
             events(Event::Status {
                 state: core.state(),
+                fault: core.fault(),
+                earlier_fault: core.earlier_fault(),
                 window: w,
                 baseline_wake_p99_us: baseline.map(|b| b.wake_p99_us),
                 rejected: net.rejected_total(),
                 delayed: net.delayed(),
+                commands_late: net.commands_late(),
+                plant: core.plant_counters(),
                 log_dropped: log.dropped(),
             });
         }
@@ -760,12 +821,7 @@ pub fn run_loop<P: Plant, C: Clock>(
     log.send(
         CH_TIMING,
         clock.now(),
-        LogRecord::Timing(TimingRec {
-            kind: "run",
-            stats: run,
-            log_dropped: log.dropped(),
-            rejected: rejected_total,
-        }),
+        LogRecord::Timing(timing_record("run", run, &log, &net, &core)),
     );
     let log_path = log_handle.as_ref().map(|l| l.path().to_path_buf());
     drop(log);

@@ -4,13 +4,28 @@
 //!            first authentic command            enable held (after a release)
 //!   Idle ───────────────────────────▶ Armed ─────────────────────────────▶ Moving
 //!                                       ▲  ◀───────── enable released ──────  │
-//!                                       │                                     │ no command
+//!                                       │                                     │ no fresh command
 //!                 fresh command         │                                     ▼ for stale_ms
 //!                 (enable → Moving) ────┴──────────────────────────────── Holding
-//!   any state ── e-stop flag / plant fault ──▶ Fault (latched)
+//!   any state, Fault included ── authentic e-stop (fresh or late) ──▶ Fault(EStop)
+//!   Idle/Armed/Moving/Holding ── plant fault / valve writes refused ──▶ Fault(Plant…)
+//!   Armed/Moving/Holding ── no fresh command for stale_ms, late ones arriving ──▶ Fault(CommandsLate)
 //!   Armed/Moving/Holding ── no command for lost_ms ──▶ Fault(LinkLost)
-//!   Fault ── command with `rearm`, enable released, no e-stop, plant healthy ──▶ Armed
+//!   Fault ── fresh command with `rearm`, enable released, no e-stop, plant healthy ──▶ Armed
 //! ```
+//!
+//! **E-stop wins everywhere.** An authentic e-stop is honoured in every state, faults
+//! included, and however late it arrives (acting late on a stop is safe): the state
+//! becomes `Fault(EStop)` and the configured action (hold or vent) applies. A fault it
+//! supersedes stays visible as [`Safety::earlier_fault`] (log and status line). Leaving
+//! e-stop needs a re-arm like any fault.
+//!
+//! **Late commands.** Authentic commands that arrive later than the delay bound are never
+//! acted on (only their e-stop is). If the newest fresh command is older than `stale_ms`
+//! and late ones keep arriving, the link is not lost but delayed: the state latches
+//! `Fault(CommandsLate)` rather than holding on, so the operator sees why, the OCU starts
+//! a new session, and motion resumes only after a deliberate re-arm. A link-lost fault
+//! becomes `CommandsLate` when late commands arrive during it.
 //!
 //! Entering Armed from Idle or Fault asks the loop to **resynchronise** its shape
 //! setpoint to the measured shape (so a vented arm is not yanked back), and sets a
@@ -21,6 +36,7 @@
 //! Command age is measured from the time the RCS *drained* the command from its socket,
 //! so a stall of the RCS itself never makes waiting fresh commands look stale.
 
+use core::fmt;
 use core::time::Duration;
 
 use crate::config::{EstopAction, WatchdogConfig};
@@ -42,6 +58,20 @@ pub enum State {
     Fault,
 }
 
+impl State {
+    /// A stable lower-case name for logs and status lines.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Idle => "idle",
+            Self::Armed => "armed",
+            Self::Moving => "moving",
+            Self::Holding => "holding",
+            Self::Fault => "fault",
+        }
+    }
+}
+
 /// Why the RCS is in [`State::Fault`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Fault {
@@ -49,10 +79,45 @@ pub enum Fault {
     None,
     /// No authentic command for `lost_ms`.
     LinkLost,
+    /// Authentic commands keep arriving, but later than `watchdog.max_command_delay_ms`.
+    CommandsLate,
     /// The plant reported a fault or its sensors dropped out.
     Plant(PlantFault),
+    /// The plant refused `safety.valve_write_failures` valve writes in a row (the newest
+    /// refusal's cause).
+    ValveWrites(PlantFault),
     /// The operator pressed e-stop.
     EStop,
+}
+
+impl Fault {
+    /// A stable kebab-case name for logs and status lines.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::LinkLost => "link-lost",
+            Self::CommandsLate => "commands-late",
+            Self::Plant(_) => "plant-fault",
+            Self::ValveWrites(_) => "valve-writes-refused",
+            Self::EStop => "e-stop",
+        }
+    }
+}
+
+impl fmt::Display for Fault {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::None => f.write_str("no fault"),
+            Self::LinkLost => f.write_str("operator link lost (no command for the lost timeout)"),
+            Self::CommandsLate => f.write_str(
+                "operator commands arrive later than the delay bound (network delay grew, or the OCU's clock jumped)",
+            ),
+            Self::Plant(p) => write!(f, "plant fault: {p}"),
+            Self::ValveWrites(p) => write!(f, "valve commands refused repeatedly: {p}"),
+            Self::EStop => f.write_str("e-stop pressed"),
+        }
+    }
 }
 
 /// What the operator's newest command says to the state machine.
@@ -64,6 +129,29 @@ pub struct OperatorFlags {
     pub estop: bool,
     /// Re-arm requested.
     pub rearm: bool,
+}
+
+/// What the link heard this tick, as the state machine needs it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Heard {
+    /// Flags of the newest fresh authentic command (None: none usable arrived).
+    pub fresh: Option<OperatorFlags>,
+    /// Some authentic command of this tick carried e-stop: fresh, superseded or late.
+    pub estop: bool,
+    /// Authentic commands arrived this tick but too late to be used.
+    pub late: bool,
+}
+
+impl Heard {
+    /// Only a fresh command (or nothing).
+    #[must_use]
+    pub fn fresh(flags: Option<OperatorFlags>) -> Self {
+        Self {
+            fresh: flags,
+            estop: flags.is_some_and(|f| f.estop),
+            late: false,
+        }
+    }
 }
 
 /// What the loop does this tick.
@@ -84,10 +172,14 @@ pub struct Decision {
     pub state: State,
     /// Fault after the step.
     pub fault: Fault,
+    /// The fault that an e-stop superseded (None otherwise).
+    pub earlier_fault: Fault,
     /// What to do with the arm.
     pub motion: Motion,
     /// `Some(previous)` if the state changed in this step.
     pub changed_from: Option<State>,
+    /// `true` if the fault changed in this step (also within Fault, e.g. to e-stop).
+    pub fault_changed: bool,
     /// Reset the shape setpoint to the measured shape.
     pub resync: bool,
 }
@@ -100,7 +192,9 @@ pub struct Safety {
     estop_action: EstopAction,
     state: State,
     fault: Fault,
+    earlier_fault: Fault,
     last_command_at: Option<Timestamp>,
+    last_late_at: Option<Timestamp>,
     flags: OperatorFlags,
     need_release: bool,
 }
@@ -110,12 +204,14 @@ impl Safety {
     #[must_use]
     pub fn new(watchdog: WatchdogConfig, estop_action: EstopAction) -> Self {
         Self {
-            stale: Duration::from_secs_f64(watchdog.stale_ms / 1e3),
-            lost: Duration::from_secs_f64(watchdog.lost_ms / 1e3),
+            stale: Duration::from_micros(ms_to_us(watchdog.stale_ms)),
+            lost: Duration::from_micros(ms_to_us(watchdog.lost_ms)),
             estop_action,
             state: State::Idle,
             fault: Fault::None,
+            earlier_fault: Fault::None,
             last_command_at: None,
+            last_late_at: None,
             flags: OperatorFlags::default(),
             need_release: true,
         }
@@ -133,43 +229,65 @@ impl Safety {
         self.fault
     }
 
-    /// One step at `now`: `command` is the flags of the newest authentic command drained
-    /// in this tick (None if none arrived), `plant_fault` what the plant reports.
-    pub fn step(
-        &mut self,
-        now: Timestamp,
-        command: Option<OperatorFlags>,
-        plant_fault: Option<PlantFault>,
-    ) -> Decision {
-        let before = self.state;
+    /// The fault an e-stop superseded (kept for the log and status; None otherwise).
+    #[must_use]
+    pub fn earlier_fault(&self) -> Fault {
+        self.earlier_fault
+    }
+
+    /// One step at `now`: `heard` is what the link delivered this tick, `plant_fault`
+    /// what the plant reports (a [`Fault::Plant`] or [`Fault::ValveWrites`]).
+    pub fn step(&mut self, now: Timestamp, heard: Heard, plant_fault: Option<Fault>) -> Decision {
+        let before = (self.state, self.fault);
         let mut resync = false;
-        if let Some(f) = command {
+        if let Some(f) = heard.fresh {
             self.last_command_at = Some(now);
             self.flags = f;
             if !f.enable {
                 self.need_release = false;
             }
         }
+        if heard.late {
+            self.last_late_at = Some(now);
+        }
+        let estop = heard.estop || heard.fresh.is_some_and(|f| f.estop);
         let age = self.last_command_at.map(|t| now.saturating_since(t));
-        if self.state == State::Fault {
-            let rearm = command.is_some_and(|f| f.rearm && !f.enable && !f.estop);
+        // Late commands arrived after the newest fresh one: the link is delayed, not lost.
+        let delayed = self
+            .last_late_at
+            .is_some_and(|l| self.last_command_at.is_none_or(|c| l > c));
+        if estop {
+            if self.fault != Fault::EStop {
+                self.earlier_fault = if self.state == State::Fault {
+                    self.fault
+                } else {
+                    Fault::None
+                };
+                self.enter_fault(Fault::EStop);
+            }
+        } else if self.state == State::Fault {
+            let rearm = heard
+                .fresh
+                .is_some_and(|f| f.rearm && !f.enable && !f.estop);
             if rearm && plant_fault.is_none() {
                 self.state = State::Armed;
                 self.fault = Fault::None;
+                self.earlier_fault = Fault::None;
                 self.need_release = false;
                 resync = true;
+            } else if self.fault == Fault::LinkLost && heard.late {
+                self.fault = Fault::CommandsLate;
             }
-        } else if command.is_some_and(|f| f.estop) {
-            self.enter_fault(Fault::EStop);
         } else if let Some(pf) = plant_fault {
-            self.enter_fault(Fault::Plant(pf));
+            self.enter_fault(pf);
         } else {
             match age {
                 None => self.state = State::Idle,
+                Some(a) if a > self.stale && delayed => self.enter_fault(Fault::CommandsLate),
                 Some(a) if a > self.lost => self.enter_fault(Fault::LinkLost),
                 Some(a) if a > self.stale => self.state = State::Holding,
                 Some(_) => {
-                    if before == State::Idle {
+                    if before.0 == State::Idle {
                         // Arming with the deadman already held must see it released first.
                         self.need_release = self.flags.enable;
                         resync = true;
@@ -191,8 +309,10 @@ impl Safety {
         Decision {
             state: self.state,
             fault: self.fault,
+            earlier_fault: self.earlier_fault,
             motion,
-            changed_from: (self.state != before).then_some(before),
+            changed_from: (self.state != before.0).then_some(before.0),
+            fault_changed: self.fault != before.1,
             resync,
         }
     }
@@ -201,6 +321,16 @@ impl Safety {
         self.state = State::Fault;
         self.fault = fault;
         self.need_release = true;
+    }
+}
+
+/// Milliseconds (validated config) to whole microseconds, saturating; never panics.
+fn ms_to_us(ms: f64) -> u64 {
+    if ms.is_finite() && ms > 0.0 {
+        // `as` saturates for out-of-range floats.
+        (ms * 1e3).round() as u64
+    } else {
+        0
     }
 }
 
@@ -226,74 +356,114 @@ mod tests {
     #[test]
     fn idle_armed_moving_holding_fault_rearm() {
         let mut s = sm(EstopAction::Hold);
-        assert_eq!(s.step(t(0), None, None).state, State::Idle);
+        assert_eq!(s.step(t(0), Heard::fresh(None), None).state, State::Idle);
         // Idle never times out.
-        assert_eq!(s.step(t(10_000), None, None).state, State::Idle);
-        let d = s.step(t(10_000), cmd(false), None);
+        assert_eq!(
+            s.step(t(10_000), Heard::fresh(None), None).state,
+            State::Idle
+        );
+        let d = s.step(t(10_000), Heard::fresh(cmd(false)), None);
         assert_eq!(
             (d.state, d.changed_from, d.resync),
             (State::Armed, Some(State::Idle), true)
         );
-        assert_eq!(s.step(t(10_002), cmd(true), None).motion, Motion::Move);
+        assert_eq!(
+            s.step(t(10_002), Heard::fresh(cmd(true)), None).motion,
+            Motion::Move
+        );
         // Stale: exactly at 100 ms still fresh, one tick (2 ms) later holding.
-        assert_eq!(s.step(t(10_102), None, None).state, State::Moving);
-        let d = s.step(t(10_104), None, None);
+        assert_eq!(
+            s.step(t(10_102), Heard::fresh(None), None).state,
+            State::Moving
+        );
+        let d = s.step(t(10_104), Heard::fresh(None), None);
         assert_eq!((d.state, d.motion), (State::Holding, Motion::Hold));
         // Fresh command again: resumes.
-        assert_eq!(s.step(t(10_150), cmd(true), None).state, State::Moving);
+        assert_eq!(
+            s.step(t(10_150), Heard::fresh(cmd(true)), None).state,
+            State::Moving
+        );
         // Lost: 500 ms after the last command.
-        assert_eq!(s.step(t(10_650), None, None).state, State::Holding);
-        let d = s.step(t(10_652), None, None);
+        assert_eq!(
+            s.step(t(10_650), Heard::fresh(None), None).state,
+            State::Holding
+        );
+        let d = s.step(t(10_652), Heard::fresh(None), None);
         assert_eq!((d.state, d.fault), (State::Fault, Fault::LinkLost));
         // Latched: commands without rearm do nothing; rearm with enable held does nothing.
-        assert_eq!(s.step(t(11_000), cmd(false), None).state, State::Fault);
+        assert_eq!(
+            s.step(t(11_000), Heard::fresh(cmd(false)), None).state,
+            State::Fault
+        );
         let held = Some(OperatorFlags {
             enable: true,
             rearm: true,
             estop: false,
         });
-        assert_eq!(s.step(t(11_002), held, None).state, State::Fault);
+        assert_eq!(
+            s.step(t(11_002), Heard::fresh(held), None).state,
+            State::Fault
+        );
         let rearm = Some(OperatorFlags {
             enable: false,
             rearm: true,
             estop: false,
         });
-        let d = s.step(t(11_004), rearm, None);
+        let d = s.step(t(11_004), Heard::fresh(rearm), None);
         assert_eq!(
             (d.state, d.fault, d.resync),
             (State::Armed, Fault::None, true)
         );
-        assert_eq!(s.step(t(11_006), cmd(true), None).state, State::Moving);
+        assert_eq!(
+            s.step(t(11_006), Heard::fresh(cmd(true)), None).state,
+            State::Moving
+        );
     }
 
     #[test]
     fn enable_held_at_connect_must_be_released_first() {
         let mut s = sm(EstopAction::Hold);
-        assert_eq!(s.step(t(0), cmd(true), None).state, State::Armed);
-        assert_eq!(s.step(t(20), cmd(true), None).state, State::Armed);
-        assert_eq!(s.step(t(40), cmd(false), None).state, State::Armed);
-        assert_eq!(s.step(t(60), cmd(true), None).state, State::Moving);
+        assert_eq!(
+            s.step(t(0), Heard::fresh(cmd(true)), None).state,
+            State::Armed
+        );
+        assert_eq!(
+            s.step(t(20), Heard::fresh(cmd(true)), None).state,
+            State::Armed
+        );
+        assert_eq!(
+            s.step(t(40), Heard::fresh(cmd(false)), None).state,
+            State::Armed
+        );
+        assert_eq!(
+            s.step(t(60), Heard::fresh(cmd(true)), None).state,
+            State::Moving
+        );
     }
 
     #[test]
     fn estop_vents_when_configured_and_plant_fault_latches() {
         let mut s = sm(EstopAction::Vent);
-        s.step(t(0), cmd(false), None);
+        s.step(t(0), Heard::fresh(cmd(false)), None);
         let e = Some(OperatorFlags {
             estop: true,
             ..OperatorFlags::default()
         });
-        let d = s.step(t(2), e, None);
+        let d = s.step(t(2), Heard::fresh(e), None);
         assert_eq!(
             (d.state, d.fault, d.motion),
             (State::Fault, Fault::EStop, Motion::Vent)
         );
         let mut h = sm(EstopAction::Hold);
-        h.step(t(0), cmd(false), None);
-        assert_eq!(h.step(t(2), e, None).motion, Motion::Hold);
+        h.step(t(0), Heard::fresh(cmd(false)), None);
+        assert_eq!(h.step(t(2), Heard::fresh(e), None).motion, Motion::Hold);
         let mut p = sm(EstopAction::Hold);
-        p.step(t(0), cmd(true), None);
-        let d = p.step(t(2), cmd(true), Some(PlantFault::SensorDropout));
+        p.step(t(0), Heard::fresh(cmd(true)), None);
+        let d = p.step(
+            t(2),
+            Heard::fresh(cmd(true)),
+            Some(Fault::Plant(PlantFault::SensorDropout)),
+        );
         assert_eq!(d.fault, Fault::Plant(PlantFault::SensorDropout));
         // Re-arm is refused while the plant still reports the fault.
         let rearm = Some(OperatorFlags {
@@ -301,9 +471,229 @@ mod tests {
             ..OperatorFlags::default()
         });
         assert_eq!(
-            p.step(t(4), rearm, Some(PlantFault::SensorDropout)).state,
+            p.step(
+                t(4),
+                Heard::fresh(rearm),
+                Some(Fault::Plant(PlantFault::SensorDropout))
+            )
+            .state,
             State::Fault
         );
-        assert_eq!(p.step(t(6), rearm, None).state, State::Armed);
+        assert_eq!(p.step(t(6), Heard::fresh(rearm), None).state, State::Armed);
+    }
+
+    /// Drives a fresh machine into `target` and returns it with the time reached (ms).
+    fn reach(action: EstopAction, target: &str) -> (Safety, u64) {
+        let mut s = sm(action);
+        let late = Heard {
+            late: true,
+            ..Heard::default()
+        };
+        let mut now = 0;
+        let mut at = |s: &mut Safety, ms: u64, h: Heard, p: Option<Fault>| {
+            now = ms;
+            s.step(t(ms), h, p)
+        };
+        match target {
+            "idle" => {}
+            "armed" => {
+                at(&mut s, 0, Heard::fresh(cmd(false)), None);
+            }
+            "moving" => {
+                at(&mut s, 0, Heard::fresh(cmd(false)), None);
+                at(&mut s, 2, Heard::fresh(cmd(true)), None);
+            }
+            "holding" => {
+                at(&mut s, 0, Heard::fresh(cmd(false)), None);
+                at(&mut s, 2, Heard::fresh(cmd(true)), None);
+                at(&mut s, 200, Heard::default(), None);
+            }
+            "link-lost" => {
+                at(&mut s, 0, Heard::fresh(cmd(false)), None);
+                at(&mut s, 600, Heard::default(), None);
+            }
+            "commands-late" => {
+                at(&mut s, 0, Heard::fresh(cmd(true)), None);
+                at(&mut s, 50, late, None);
+                at(&mut s, 150, late, None);
+            }
+            "plant-fault" => {
+                at(&mut s, 0, Heard::fresh(cmd(false)), None);
+                at(
+                    &mut s,
+                    2,
+                    Heard::fresh(cmd(false)),
+                    Some(Fault::Plant(PlantFault::Supply)),
+                );
+            }
+            "valve-writes-refused" => {
+                at(&mut s, 0, Heard::fresh(cmd(false)), None);
+                let f = Fault::ValveWrites(PlantFault::Communication);
+                at(&mut s, 2, Heard::fresh(cmd(false)), Some(f));
+            }
+            "e-stop" => {
+                at(&mut s, 0, Heard::fresh(cmd(false)), None);
+                let e = Heard {
+                    estop: true,
+                    ..Heard::default()
+                };
+                at(&mut s, 2, e, None);
+            }
+            other => panic!("no such target {other}"),
+        }
+        (s, now)
+    }
+
+    const TARGETS: [&str; 9] = [
+        "idle",
+        "armed",
+        "moving",
+        "holding",
+        "link-lost",
+        "commands-late",
+        "plant-fault",
+        "valve-writes-refused",
+        "e-stop",
+    ];
+
+    #[test]
+    fn every_target_state_is_reached() {
+        for target in TARGETS {
+            let (s, _) = reach(EstopAction::Hold, target);
+            let name = if s.state() == State::Fault {
+                s.fault().name()
+            } else {
+                s.state().name()
+            };
+            assert_eq!(name, target);
+        }
+    }
+
+    #[test]
+    fn estop_is_honoured_in_every_state_with_both_actions() {
+        for action in [EstopAction::Hold, EstopAction::Vent] {
+            for target in TARGETS {
+                for how in ["fresh", "late"] {
+                    let (mut s, now) = reach(action, target);
+                    let before = (s.state(), s.fault());
+                    let heard = if how == "fresh" {
+                        Heard::fresh(Some(OperatorFlags {
+                            estop: true,
+                            ..OperatorFlags::default()
+                        }))
+                    } else {
+                        Heard {
+                            estop: true,
+                            late: true,
+                            fresh: None,
+                        }
+                    };
+                    let ctx = format!("{target} {how} {action:?}");
+                    let d = s.step(t(now + 2), heard, None);
+                    assert_eq!((d.state, d.fault), (State::Fault, Fault::EStop), "{ctx}");
+                    let want = match action {
+                        EstopAction::Hold => Motion::Hold,
+                        EstopAction::Vent => Motion::Vent,
+                    };
+                    assert_eq!(d.motion, want, "{ctx}");
+                    // The fault that e-stop superseded stays visible.
+                    let earlier = match before {
+                        (State::Fault, Fault::EStop) => Fault::None,
+                        (State::Fault, f) => f,
+                        _ => Fault::None,
+                    };
+                    assert_eq!(d.earlier_fault, earlier, "{ctx}");
+                    // Commands without re-arm, or re-arm with enable held, do not leave it.
+                    let d = s.step(t(now + 4), Heard::fresh(cmd(false)), None);
+                    assert_eq!(d.fault, Fault::EStop, "{ctx}");
+                    assert_eq!(d.motion, want, "{ctx}");
+                    let held = OperatorFlags {
+                        enable: true,
+                        rearm: true,
+                        estop: false,
+                    };
+                    assert_eq!(
+                        s.step(t(now + 6), Heard::fresh(Some(held)), None).fault,
+                        Fault::EStop,
+                        "{ctx}"
+                    );
+                    // A late re-arm is not acted on either.
+                    let late_rearm = Heard {
+                        late: true,
+                        ..Heard::default()
+                    };
+                    assert_eq!(
+                        s.step(t(now + 8), late_rearm, None).fault,
+                        Fault::EStop,
+                        "{ctx}"
+                    );
+                    let rearm = OperatorFlags {
+                        rearm: true,
+                        ..OperatorFlags::default()
+                    };
+                    let d = s.step(t(now + 10), Heard::fresh(Some(rearm)), None);
+                    assert_eq!(
+                        (d.state, d.fault, d.earlier_fault, d.resync),
+                        (State::Armed, Fault::None, Fault::None, true),
+                        "{ctx}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sustained_lateness_latches_commands_late_and_needs_rearm() {
+        let mut s = sm(EstopAction::Hold);
+        let late = Heard {
+            late: true,
+            ..Heard::default()
+        };
+        s.step(t(0), Heard::fresh(cmd(false)), None);
+        assert_eq!(
+            s.step(t(20), Heard::fresh(cmd(true)), None).state,
+            State::Moving
+        );
+        // One late command among fresh ones is a hiccup: nothing happens.
+        assert_eq!(s.step(t(40), late, None).state, State::Moving);
+        assert_eq!(
+            s.step(t(60), Heard::fresh(cmd(true)), None).state,
+            State::Moving
+        );
+        // From here every command is late: the last fresh command stays in force for the
+        // stale timeout as usual, then the state says why motion stopped.
+        for ms in (80..=160).step_by(20) {
+            assert_eq!(s.step(t(ms), late, None).state, State::Moving);
+        }
+        let d = s.step(t(180), late, None);
+        assert_eq!((d.state, d.fault), (State::Fault, Fault::CommandsLate));
+        // A new session's fresh commands do not resume motion by themselves.
+        assert_eq!(
+            s.step(t(300), Heard::fresh(cmd(true)), None).state,
+            State::Fault
+        );
+        let rearm = OperatorFlags {
+            rearm: true,
+            ..OperatorFlags::default()
+        };
+        assert_eq!(
+            s.step(t(320), Heard::fresh(Some(rearm)), None).state,
+            State::Armed
+        );
+        assert_eq!(
+            s.step(t(340), Heard::fresh(cmd(true)), None).state,
+            State::Moving
+        );
+    }
+
+    #[test]
+    fn link_lost_becomes_commands_late_when_late_commands_arrive() {
+        let (mut s, now) = reach(EstopAction::Hold, "link-lost");
+        let late = Heard {
+            late: true,
+            ..Heard::default()
+        };
+        let d = s.step(t(now + 2), late, None);
+        assert_eq!((d.fault, d.fault_changed), (Fault::CommandsLate, true));
     }
 }

@@ -234,3 +234,24 @@ fn arm_override_selects_another_arm_file() {
     assert_eq!(missing.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&missing.stderr).contains("/nonexistent/arm.toml"));
 }
+
+/// `--duration-s` outside (0, 1e9] or not a number is a usage error (exit 2, a message
+/// naming the option), never a panic in the float-to-`Duration` conversion (it was exit
+/// 101 for 1e20).
+#[test]
+fn extreme_durations_are_refused_with_a_clear_message() {
+    let s = Setup::new(&[], &[]);
+    for bad in ["1e20", "inf", "NaN", "-1", "0", "1e10", "soon"] {
+        let out = s.output(&["--no-log", &format!("--duration-s={bad}")]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {err}");
+        assert!(err.contains("--duration-s"), "{bad}: {err}");
+        assert!(!err.contains("panicked"), "{bad}: {err}");
+    }
+    let out = s.output(&["--no-log", "--duration-s", "0.3"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -5,11 +5,11 @@ use link::{Command, CommandFlags, Mode};
 use octarm_kin::{PlanarShape, Side};
 use proptest::prelude::*;
 use rcs::config::{PlantConfig, RcsConfig};
-use rcs::core::Core;
+use rcs::core::{Arrivals, Core};
 use rcs::plant::Plant;
 use rcs::plant::emulated::EmulatedPlant;
 use rcs::plant::faulty::{FaultPlan, FaultyPlant};
-use rcs::state::{Fault, State};
+use rcs::state::{Fault, Motion, State};
 use rcs::timing::Timestamp;
 
 const DT_NS: u64 = 2_000_000;
@@ -516,4 +516,214 @@ fn own_stall_with_fresh_command_waiting_does_not_trip_the_watchdog() {
         moved > 0.0 && moved <= 0.06 * 0.004 + 1e-9,
         "bounded step {moved}"
     );
+}
+
+/// A plant that refuses every valve write for 4 s faults the RCS after
+/// `safety.valve_write_failure_ticks` refusals in a row, with the cause; the refusals are
+/// counted; re-arm is refused while the writes still fail and works once they succeed.
+#[test]
+fn a_plant_that_refuses_valve_writes_faults_the_rcs() {
+    let cfg = config();
+    let limit = u64::from(cfg.safety.valve_write_failure_ticks);
+    let plan = FaultPlan {
+        refuse_writes_window_s: Some((0.301, 4.301)),
+        ..FaultPlan::default()
+    };
+    let mut sim = Sim::new(&cfg, FaultyPlant::new(emulated(&cfg), plan, 3));
+    sim.run(10, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
+    sim.run(140, Some(cmd(Mode::Direct, 0.0, 1.0, true)), 5);
+    assert_eq!(sim.core.state(), State::Moving);
+    assert_eq!(sim.core.plant_counters().write_failures, 0);
+    // 0.3 s: writes start failing. Up to the limit the RCS carries on (a refused write or
+    // two is counted, not fatal) ...
+    for _ in 0..limit {
+        let out = sim.tick(Some(cmd(Mode::Direct, 0.0, 1.0, true)));
+        assert!(out.write_refused.is_some());
+        assert_eq!(out.decision.state, State::Moving);
+    }
+    // ... and the next tick faults, naming the cause.
+    let out = sim.tick(Some(cmd(Mode::Direct, 0.0, 1.0, true)));
+    assert_eq!(out.decision.state, State::Fault);
+    assert_eq!(
+        out.decision.fault,
+        Fault::ValveWrites(rcs::plant::PlantFault::Communication)
+    );
+    assert!(
+        out.decision.fault.to_string().contains("lost contact"),
+        "{}",
+        out.decision.fault
+    );
+    // Four seconds of refusals: still in fault; re-arm refused while writes fail.
+    let rearm = Command {
+        flags: CommandFlags {
+            rearm: true,
+            ..CommandFlags::default()
+        },
+        ..cmd(Mode::Direct, 0.0, 0.0, false)
+    };
+    sim.run(1000, Some(rearm), 5);
+    assert_eq!(sim.core.state(), State::Fault);
+    let c = sim.core.plant_counters();
+    assert!(c.write_failures >= 1000, "{c:?}");
+    // 4.3 s: the writes succeed again.
+    sim.run(1000, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
+    assert_eq!(sim.core.plant_counters().write_failures_in_a_row, 0);
+    sim.run(5, Some(rearm), 5);
+    assert_eq!(sim.core.state(), State::Armed);
+}
+
+/// Occasional refused writes (never `valve_write_failure_ticks` in a row) are counted but
+/// do not fault.
+#[test]
+fn occasional_refused_writes_are_counted_not_fatal() {
+    let cfg = config();
+    let plan = FaultPlan {
+        refuse_write_probability: 0.05,
+        ..FaultPlan::default()
+    };
+    let mut sim = Sim::new(&cfg, FaultyPlant::new(emulated(&cfg), plan, 11));
+    sim.run(10, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
+    sim.run(2000, Some(cmd(Mode::Direct, 0.3, 0.0, true)), 5);
+    assert_eq!(sim.core.state(), State::Moving);
+    assert!(sim.core.plant_counters().write_failures > 20);
+}
+
+/// What arrives in one tick of the random safety sequences.
+#[derive(Debug, Clone, Copy)]
+enum Arrival {
+    Nothing,
+    Fresh(Command),
+    Late {
+        estop: bool,
+    },
+    /// Nothing for long enough to trip the lost timeout.
+    Gap,
+}
+
+/// Operator flags as an operator (or a confused client) sends them: mostly enable held
+/// or released, re-arm with and without enable, e-stop now and then.
+fn any_flags() -> impl Strategy<Value = CommandFlags> {
+    let f = |enable, estop, rearm| CommandFlags {
+        enable,
+        estop,
+        rearm,
+    };
+    prop_oneof![
+        16 => Just(f(true, false, false)),
+        8 => Just(f(false, false, false)),
+        5 => Just(f(false, false, true)),
+        2 => Just(f(true, false, true)),
+        1 => Just(f(false, true, false)),
+        1 => Just(f(true, true, true)),
+    ]
+}
+
+fn any_arrival() -> impl Strategy<Value = Arrival> {
+    let fresh = (any_command(), any_flags()).prop_map(|(c, flags)| {
+        c.map_or(Arrival::Nothing, |c| Arrival::Fresh(Command { flags, ..c }))
+    });
+    prop_oneof![
+        2 => Just(Arrival::Nothing),
+        10 => fresh,
+        1 => any::<bool>().prop_map(|estop| Arrival::Late { estop }),
+        1 => Just(Arrival::Gap),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    /// Long random sequences of authentic commands (fresh and late, any flags), gaps
+    /// that trip the watchdog, refused writes and sensor dropouts, with either e-stop
+    /// action. For every tick:
+    /// - no motion unless the newest fresh command holds enable without e-stop;
+    /// - e-stop, fresh or late, is honoured in every state (state, fault and action);
+    /// - no exit from e-stop without a fresh re-arm with enable released;
+    /// - the setpoint changes only when moving, or by the re-sync on arming;
+    /// - no section's setpoint moves faster than its mode's speed cap.
+    #[test]
+    fn safety_invariants_hold_for_every_tick(
+        vent in any::<bool>(),
+        faults in (0.0..0.05f64, 0.0..0.02f64, 0.0..2.0f64, 0.0..0.3f64),
+        steps in proptest::collection::vec((any_arrival(), 1u64..40), 1..60),
+    ) {
+        let mut cfg = config();
+        cfg.safety.estop_action = if vent {
+            rcs::config::EstopAction::Vent
+        } else {
+            rcs::config::EstopAction::Hold
+        };
+        let plan = FaultPlan {
+            refuse_write_probability: faults.0,
+            dropout_probability: faults.1,
+            refuse_writes_window_s: Some((faults.2, faults.2 + faults.3)),
+            ..FaultPlan::default()
+        };
+        let mut core = Core::new(&cfg, FaultyPlant::new(emulated(&cfg), plan, 5)).expect("core");
+        let caps = cfg.synergy.speed_caps;
+        let (mut now, mut seq) = (0u64, 0u64);
+        let mut newest: Option<Command> = None;
+        for (arrival, repeat) in steps {
+            let repeat = if matches!(arrival, Arrival::Gap) { 260 } else { repeat };
+            for k in 0..repeat {
+                now += DT_NS;
+                let before_sp = core.setpoint().to_vec();
+                let before_fault = core.fault();
+                let fresh = match arrival {
+                    Arrival::Fresh(mut c) if k % 10 == 0 => {
+                        seq += 1;
+                        c.sequence = seq;
+                        Some(c)
+                    }
+                    _ => None,
+                };
+                let (late, late_estop) = match arrival {
+                    Arrival::Late { estop } if k % 10 == 0 => (true, estop),
+                    _ => (false, false),
+                };
+                let arrivals = Arrivals {
+                    command: fresh.as_ref(),
+                    late,
+                    estop: late_estop || fresh.is_some_and(|c| c.flags.estop),
+                };
+                if fresh.is_some() {
+                    newest = fresh;
+                }
+                let d = core.tick_arrivals(Timestamp::from_nanos(now), DT_S, DT_S, arrivals).decision;
+
+                if std::env::var_os("SAFETY_COVERAGE").is_some() {
+                    eprintln!("COV {:?} {:?} {}", d.state, d.fault, before_fault == Fault::EStop && d.fault != Fault::EStop);
+                }
+                if d.motion == Motion::Move {
+                    let c = newest.expect("moving needs a command");
+                    prop_assert!(c.flags.enable && !c.flags.estop, "moving on {:?}", c.flags);
+                }
+                if arrivals.estop {
+                    prop_assert_eq!((d.state, d.fault), (State::Fault, Fault::EStop));
+                    let want = if vent { Motion::Vent } else { Motion::Hold };
+                    prop_assert_eq!(d.motion, want);
+                }
+                if before_fault == Fault::EStop && d.fault != Fault::EStop {
+                    let c = fresh.expect("left e-stop without a fresh command");
+                    prop_assert!(c.flags.rearm && !c.flags.enable && !c.flags.estop, "{:?}", c.flags);
+                    prop_assert_eq!(d.state, State::Armed);
+                }
+                if d.motion != Motion::Move && !d.resync {
+                    prop_assert_eq!(core.setpoint(), &before_sp[..], "setpoint moved in {:?}", d.state);
+                }
+                if d.motion == Motion::Move && !d.resync {
+                    let mode = core.input().mode;
+                    let cap = caps[usize::from(mode.index())];
+                    for (i, (a, b)) in before_sp.iter().zip(core.setpoint()).enumerate() {
+                        let dk = (b.signed_curvature_per_m - a.signed_curvature_per_m).abs();
+                        let ds = (b.length_m - a.length_m).abs();
+                        prop_assert!(dk <= cap.curvature_rate_per_m_s * DT_S * (1.0 + 1e-9) + 1e-12,
+                            "{:?} section {} curvature moved {} in one tick", mode, i, dk);
+                        prop_assert!(ds <= cap.length_rate_m_s * DT_S * (1.0 + 1e-9) + 1e-12,
+                            "{:?} section {} length moved {} in one tick", mode, i, ds);
+                    }
+                }
+            }
+        }
+    }
 }

@@ -335,7 +335,7 @@ fn link_loss_faults_then_rearm_works() {
 /// An attacker holds an authentic command back and releases it later (the link crate
 /// accepts it: it is signed, of the current session and the newest). The RCS measures its
 /// lateness against the session's best delay and drops it as stale ("delayed"): it is
-/// never applied, and the watchdog holds and then faults as if nothing had arrived.
+/// never applied; the watchdog holds, and the RCS latches the `CommandsLate` fault.
 #[test]
 fn a_command_held_back_and_released_late_is_not_applied() {
     let rcs = start(true);
@@ -383,10 +383,17 @@ fn a_command_held_back_and_released_late_is_not_applied() {
         "the tip did not move: {k_before} -> {}",
         t.sections[2].signed_curvature_per_m
     );
-    assert!(t.rejected >= 1, "counted in the telemetry's reject total");
-    // The watchdog carries on as if nothing had arrived: link lost.
+    assert_eq!(t.rejected, 0, "delayed is not a link reject reason");
+    assert!(
+        t.link_status.delayed >= 1 && t.link_status.commands_late,
+        "telemetry says the commands arrive late: {:?}",
+        t.link_status
+    );
+    assert!(t.link_status.last_excess_delay_us > 250_000);
+    // Nothing fresh arrives and the only command was late: the state says so (latched
+    // until a re-arm), rather than "link lost".
     let t = ocu.drive_until(None, WAIT, |t| t.state == RcsState::Fault);
-    assert_eq!(t.fault, FaultReason::LinkLost);
+    assert_eq!(t.fault, FaultReason::CommandsLate);
     let path = rcs.handle.log_path.clone().expect("log");
     let s = rcs.handle.stop_and_join().expect("stop");
     let delayed = s

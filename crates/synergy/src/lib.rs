@@ -26,6 +26,11 @@
 //! - Velocity control: rate = stick deflection × the mode's maximum speed
 //!   ([`Speeds`], curvature in 1/(m·s), length in m/s), for the `dt_s` passed in. A motion
 //!   can be halted, reversed and restarted at any tick; more deflection is faster.
+//! - **[`Speeds`] bound every section.** No section's curvature or length ever moves
+//!   faster than the speeds passed in, in any mode: where sections move at different
+//!   rates (the tuned sweep's alpha), the fastest moves at the speed and the others
+//!   slower, keeping their ratio. A caller's speed cap is therefore a cap on every section
+//!   (checked by a property test over every mode and any command).
 //! - Within one tick, a section that saturates part-way hands its remaining *time* to the
 //!   next section in the algorithm's order, so the motion does not depend on the tick
 //!   rate (checked at 100 Hz against 1 kHz).
@@ -53,7 +58,9 @@
 //!   constricting hook sweeping across a surface. *Uncorral*: its mirror, straightening
 //!   both ends first (the alternative reading is discussed in the module).
 //! - [`ModeId::TunedSweep`] — **6 → 2** ([`modes::tuned_sweep`]). x curves every active
-//!   section toward the left (fixed, as in the paper), the tuned ones at alpha × the rate;
+//!   section toward the left (fixed, as in the paper), the tuned ones at alpha × the
+//!   untuned ones' rate (with alpha > 1 the tuned ones move at the speed, the others at
+//!   speed / alpha);
 //!   alpha (the second input) is stepped with the hat switch ([`AlphaRange`]); alpha = 0
 //!   locks the tuned sections.
 //! - [`ModeId::Direct`] — no reduction (2 of 6 at a time) ([`modes::direct`]): one

@@ -313,23 +313,25 @@ fn fig6b_corral_six_sections() {
     corral_scenario(6);
 }
 
-/// Fig. 5: tip tuned. (a) alpha = 5, right: the tip curves 5× faster. (b) alpha = 0, left:
+/// Fig. 5: tip tuned. (a) alpha = 5, right: the tip curves 5× faster (at the speed
+/// setting; the others at a fifth of it). (b) alpha = 0, left:
 /// the tip does not uncurve at all while the others straighten.
 #[test]
 fn fig5_tuned_sweep_three_sections() {
     let mut rig = Rig::new(3, ModeId::TunedSweep);
     rig.input.alpha = 5.0;
-    rig.hold(0.5, 0.0, 1.0);
+    rig.hold(0.5, 0.0, 5.0);
     assert!(
         near(rig.k(0), -1.0) && near(rig.k(1), -1.0),
-        "untuned sections curve left at x × rate"
+        "untuned sections curve left at x × rate / alpha: {}",
+        rig.k(0)
     );
     assert!(
         near(rig.k(2), -5.0),
-        "the tuned tip curves 5× faster: {}",
+        "the tuned tip curves 5× faster, at x × rate (the speed bounds the fastest): {}",
         rig.k(2)
     );
-    rig.hold(1.0, 0.0, 10.0);
+    rig.hold(1.0, 0.0, 60.0);
     assert!(
         rig.at_max(2, Side::Left) && rig.at_max(0, Side::Left),
         "each saturates at its own maximum"

@@ -2,8 +2,8 @@
 #![allow(dead_code)]
 
 use link::{
-    Command, CommandFlags, FaultReason, Key, LoopStats, MAX_SECTIONS, Mode, RcsState,
-    SectionTelemetry, SessionId, Telemetry,
+    Command, CommandFlags, FaultReason, Key, LinkStatus, LoopStats, MAX_SECTIONS, Mode, PlantIo,
+    RcsState, RejectReason, SectionTelemetry, SessionId, Telemetry,
 };
 use proptest::prelude::*;
 
@@ -100,6 +100,11 @@ pub fn telemetry_with(
         (f.clone(), f.clone(), f.clone()),
         any::<[u32; 6]>(),
         (f.clone(), f.clone(), f.clone()),
+        (
+            any::<bool>(),
+            any::<[u32; 4]>(),
+            any::<[u32; RejectReason::COUNT]>(),
+        ),
     );
     let secs = (1u8..=MAX_SECTIONS as u8).prop_flat_map(move |n| {
         (
@@ -108,7 +113,9 @@ pub fn telemetry_with(
         )
     });
     (head, secs).prop_map(|(h, (n, secs))| {
-        let (session, times, state, fault, mode, masks, direct_section, rates, stats, tip) = h;
+        let (session, times, state, fault, mode, masks, direct_section, rates, stats, tip, extra) =
+            h;
+        let (commands_late, io, reject_counts) = extra;
         let mut sections = [SectionTelemetry::default(); MAX_SECTIONS];
         sections[..secs.len()].copy_from_slice(&secs);
         Telemetry {
@@ -135,6 +142,16 @@ pub fn telemetry_with(
                 wake_latency_p99_us: stats[4],
             },
             rejected: stats[5],
+            link_status: LinkStatus {
+                commands_late,
+                delayed: io[0],
+                last_excess_delay_us: io[1],
+            },
+            plant_io: PlantIo {
+                valve_write_failures: io[2],
+                sensor_read_failures: io[3],
+            },
+            reject_counts,
             tip_m: [tip.0, tip.1, tip.2],
             section_count: n,
             sections,

@@ -21,6 +21,10 @@ KEY = bytes(range(32))
 NONCE = bytes(range(0xA0, 0xB0))
 SESSION = bytes(range(0xC0, 0xD0))
 HERE = pathlib.Path(__file__).parent
+VERSION = 2
+N_REJECT_REASONS = 17
+# Reject-reason indices (docs/protocol.md section 6 table).
+BAD_TAG, REPLAYED = 5, 14
 
 
 def sign(signed: bytes) -> bytes:
@@ -28,7 +32,7 @@ def sign(signed: bytes) -> bytes:
 
 
 def header(msg_type: int) -> bytes:
-    return b"OCTL" + bytes([1, msg_type])
+    return b"OCTL" + bytes([VERSION, msg_type])
 
 
 def hello(nonce, t_us):
@@ -47,12 +51,15 @@ def command(seq, sent, mode, flags, direct, sx, sy, active, tuned, wrap, alpha, 
 
 
 def telemetry(seq, t, last, echo, state, fault, mode, direct, masks, alpha, kdot, ldot,
-              stats, rejected, tip, sections):
+              stats, rejected, link, io, rejects, tip, sections):
     body = SESSION + struct.pack("<QQQQ", seq, t, last, echo)
     body += struct.pack("<BBBB", state, fault, mode, direct)
     body += struct.pack("<III", *masks)
     body += struct.pack("<fff", alpha, kdot, ldot)
     body += struct.pack("<IIIII", *stats) + struct.pack("<I", rejected)
+    body += struct.pack("<BII", *link) + struct.pack("<II", *io)
+    assert len(rejects) == N_REJECT_REASONS
+    body += struct.pack(f"<{N_REJECT_REASONS}I", *rejects)
     body += struct.pack("<fff", *tip)
     body += bytes([len(sections)])
     for s in sections:
@@ -62,6 +69,9 @@ def telemetry(seq, t, last, echo, state, fault, mode, direct, masks, alpha, kdot
 
 
 nan = float("nan")
+V5_REJECTS = [0] * N_REJECT_REASONS
+V5_REJECTS[BAD_TAG], V5_REJECTS[REPLAYED] = 10, 2
+V6_REJECTS = [0] * N_REJECT_REASONS
 v5_sections = []
 for i in range(3):
     f = float(i)
@@ -80,10 +90,12 @@ vectors = {
     # state 2 = Moving, fault 0 = None
     "v5_telemetry": telemetry(7, 5_000_000, 1, 1_020_000, 2, 0, 1, 2, (0b111, 0b100, 0b110),
                               1.5, 2.0, 0.0625, (2000, 2150, 4800, 3, 90), 12,
+                              (0, 2, 1_500), (4, 1), V5_REJECTS,
                               (0.125, -0.5, 0.75), v5_sections),
-    # state 4 = Fault, fault 3 = EStop; NaN = reading not available
+    # state 4 = Fault, fault 3 = EStop; link_flags 1 = commands_late; NaN = not available
     "v6_telemetry": telemetry(8, 5_600_000, 2, 1_040_000, 4, 3, 0, 0, (1, 0, 0),
-                              0.0, 0.5, 0.0, (0, 0, 0, 0, 0), 0, (0.0, 0.0, 0.2),
+                              0.0, 0.5, 0.0, (0, 0, 0, 0, 0), 0, (1, 7, 150_000), (0, 0),
+                              V6_REJECTS, (0.0, 0.0, 0.2),
                               [[0.2, nan, 0.2, 0.2, 0.2, nan, nan, nan, 0.0, 0.0, 0.0]]),
 }
 
@@ -132,8 +144,11 @@ def doc_table(heading):
 
 def pack(ty, size, value):
     kind = ty.split(",")[0].strip().split(" ")[0]
-    if "×" in ty:  # "3 × f32, m"
-        return struct.pack("<3f", *value)
+    m = re.match(r"([0-9]+) × (u32|f32)", ty)  # "3 × f32, m", "17 × u32"
+    if m:
+        count, kind = int(m.group(1)), m.group(2)
+        assert count * SIZES[kind] == size, (ty, size)
+        return struct.pack(f"<{count}{FMT[kind][1]}", *value)
     if kind in FMT:
         assert SIZES[kind] == size, (ty, size)
         return struct.pack(FMT[kind], value)
@@ -142,7 +157,7 @@ def pack(ty, size, value):
 
 
 def build_from_doc(msg_type, heading, values, sections=()):
-    out = b"OCTL" + bytes([1, msg_type])
+    out = b"OCTL" + bytes([VERSION, msg_type])
     for off, size, field, ty in doc_table(heading):
         if field == "tag":
             break
@@ -174,7 +189,7 @@ def cmd_values(seq, sent, mode, flags, direct, sx, sy, act, tun, wrap, alpha, kd
 
 
 def tel_values(seq, t, last, echo, state, fault, mode, direct, masks, alpha, kdot, ldot,
-               stats, rejected, tip, n):
+               stats, rejected, link, io, rejects, tip, n):
     return {"session": SESSION, "sequence": seq, "rcs_time_us": t,
             "last_applied_command": last, "echo_sent_at_us": echo, "state": state,
             "fault": fault, "mode": mode, "direct_section": direct,
@@ -183,7 +198,9 @@ def tel_values(seq, t, last, echo, state, fault, mode, direct, masks, alpha, kdo
             "max_curvature_rate_per_m_s": kdot, "max_length_rate_m_s": ldot,
             "period_p50_us": stats[0], "period_p99_us": stats[1], "period_max_us": stats[2],
             "overruns": stats[3], "wake_latency_p99_us": stats[4], "rejected": rejected,
-            "tip_m": tip, "section_count": n}
+            "link_flags": link[0], "delayed": link[1], "last_excess_delay_us": link[2],
+            "valve_write_failures": io[0], "sensor_read_failures": io[1],
+            "reject_counts": rejects, "tip_m": tip, "section_count": n}
 
 
 from_doc = {
@@ -193,13 +210,15 @@ from_doc = {
     "v4_command": build_from_doc(3, "### 4.3 Command", cmd_values(2, 1_040_000, 0, 6, 15, -1.0, 1.0, 0x8001, 0, 0, 0.0, 0.5, 0.0)),
     "v5_telemetry": build_from_doc(4, "### 4.4 Telemetry", tel_values(
         7, 5_000_000, 1, 1_020_000, 2, 0, 1, 2, (7, 4, 6), 1.5, 2.0, 0.0625,
-        (2000, 2150, 4800, 3, 90), 12, (0.125, -0.5, 0.75), 3), [sec(s) for s in v5_sections]),
+        (2000, 2150, 4800, 3, 90), 12, (0, 2, 1_500), (4, 1), V5_REJECTS,
+        (0.125, -0.5, 0.75), 3), [sec(s) for s in v5_sections]),
     "v6_telemetry": build_from_doc(4, "### 4.4 Telemetry", tel_values(
         8, 5_600_000, 2, 1_040_000, 4, 3, 0, 0, (1, 0, 0), 0.0, 0.5, 0.0, (0, 0, 0, 0, 0), 0,
+        (1, 7, 150_000), (0, 0), V6_REJECTS,
         (0.0, 0.0, 0.2), 1), [sec([0.2, nan, 0.2, 0.2, 0.2, nan, nan, nan, 0.0, 0.0, 0.0])]),
 }
 lengths = {"v1_hello": 46, "v2_welcome": 55, "v3_command": 89, "v4_command": 89,
-           "v5_telemetry": 135 + 44 * 3, "v6_telemetry": 135 + 44}
+           "v5_telemetry": 220 + 44 * 3, "v6_telemetry": 220 + 44}
 for name, d in from_doc.items():
     check(f"{name} rebuilt from the section 4 tables", d == vectors[name],
           f"doc tables give {d.hex()}")

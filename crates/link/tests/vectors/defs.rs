@@ -1,7 +1,7 @@
 // Shared definitions of the test-vector messages (included by tests/vectors.rs).
 use link::{
-    Command, CommandFlags, FaultReason, Hello, LoopStats, MAX_SECTIONS, Mode, RcsState,
-    SectionTelemetry, SessionId, Telemetry, Welcome,
+    Command, CommandFlags, FaultReason, Hello, LinkStatus, LoopStats, MAX_SECTIONS, Mode, PlantIo,
+    RcsState, RejectReason, SectionTelemetry, SessionId, Telemetry, Welcome,
 };
 
 pub const NONCE: [u8; 16] = [
@@ -108,6 +108,22 @@ pub fn v5_telemetry() -> Telemetry {
             wake_latency_p99_us: 90,
         },
         rejected: 12,
+        link_status: LinkStatus {
+            commands_late: false,
+            delayed: 2,
+            last_excess_delay_us: 1_500,
+        },
+        plant_io: PlantIo {
+            valve_write_failures: 4,
+            sensor_read_failures: 1,
+        },
+        // 10 bad tags + 2 replays = rejected.
+        reject_counts: {
+            let mut c = [0; RejectReason::COUNT];
+            c[RejectReason::BadTag.index()] = 10;
+            c[RejectReason::Replayed.index()] = 2;
+            c
+        },
         tip_m: [0.125, -0.5, 0.75],
         section_count: 3,
         sections,
@@ -141,6 +157,13 @@ pub fn v6_telemetry() -> Telemetry {
         max_length_rate_m_s: 0.0,
         loop_stats: LoopStats::default(),
         rejected: 0,
+        link_status: LinkStatus {
+            commands_late: true,
+            delayed: 7,
+            last_excess_delay_us: 150_000,
+        },
+        plant_io: PlantIo::default(),
+        reject_counts: [0; RejectReason::COUNT],
         tip_m: [0.0, 0.0, 0.2],
         section_count: 1,
         sections,

@@ -121,6 +121,9 @@ pub fn fault_words(fault: FaultReason) -> &'static str {
         FaultReason::EStop => "emergency stop pressed",
         FaultReason::LimitViolation => "limit violation: the arm reached a safety limit",
         FaultReason::ConfigMismatch => "configuration mismatch between OCU and RCS",
+        FaultReason::CommandsLate => {
+            "commands arrive late: the network delay grew, or this computer slept"
+        }
     }
 }
 
@@ -427,6 +430,18 @@ fn draw_status(frame: &mut Frame<'_>, area: Rect, snap: &Snapshot) {
                 "Link lost: nothing from the RCS for {} — is it running? (it holds, then \
                  faults; press re-arm when it is back)",
                 age_words(snap.telemetry_age)
+            ),
+            Style::new().fg(Color::Red).add_modifier(Modifier::BOLD),
+        ),
+        Some(t) if t.link_status.commands_late => Span::styled(
+            format!(
+                "Commands arrive {:.0} ms late at the RCS: not used — {}",
+                f64::from(t.link_status.last_excess_delay_us) / 1000.0,
+                if snap.link_stats.last_new_session.is_some() {
+                    "starting a new session; re-arm when it is up"
+                } else {
+                    "waiting for a new session"
+                }
             ),
             Style::new().fg(Color::Red).add_modifier(Modifier::BOLD),
         ),

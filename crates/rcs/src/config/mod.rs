@@ -181,6 +181,8 @@ pub struct SafetyConfig {
     pub estop_action: EstopAction,
     /// Consecutive ticks of missing sensor readings before a plant fault.
     pub sensor_dropout_ticks: u32,
+    /// Consecutive valve writes the plant refuses before a plant fault.
+    pub valve_write_failure_ticks: u32,
 }
 
 /// Emulated plant parameters.
@@ -661,9 +663,18 @@ fn validate(
         1,
         100_000,
     )? as u32;
+    let valve_write_failure_ticks = opt_int(
+        ctx,
+        "safety.valve_write_failure_ticks",
+        s.valve_write_failure_ticks.as_ref(),
+        25,
+        1,
+        100_000,
+    )? as u32;
     let safety = SafetyConfig {
         estop_action,
         sensor_dropout_ticks,
+        valve_write_failure_ticks,
     };
 
     let p = &raw.plant;

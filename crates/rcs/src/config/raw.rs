@@ -65,6 +65,7 @@ pub struct RawWatchdog {
 pub struct RawSafety {
     pub estop_action: Option<Spanned<String>>,
     pub sensor_dropout_ticks: Option<Spanned<i64>>,
+    pub valve_write_failure_ticks: Option<Spanned<i64>>,
 }
 
 #[derive(Debug, Default, Deserialize)]

@@ -1,6 +1,6 @@
 //! A seeded fault-injecting wrapper around any [`Plant`], for tests: stuck valves,
-//! sensor dropout (readings become NaN), extra sensor noise, and a plant-reported fault
-//! from a given emulated time on. Faults are chosen by the caller (deterministic), and
+//! sensor dropout (readings become NaN), extra sensor noise, refused valve writes, and a
+//! plant-reported fault from a given emulated time on. Faults are chosen by the caller (deterministic), and
 //! random dropout/noise comes from a seeded [`SplitMix64`].
 
 use super::rng::SplitMix64;
@@ -21,6 +21,11 @@ pub struct FaultPlan {
     pub extra_length_noise_m: f64,
     /// The plant reports this fault from the given time on.
     pub reported_fault: Option<(f64, PlantFault)>,
+    /// Every valve write during `[start, end)` seconds is refused (as a dead bus
+    /// would), with [`PlantFault::Communication`]; the valves keep their last command.
+    pub refuse_writes_window_s: Option<(f64, f64)>,
+    /// Probability per write that it is refused.
+    pub refuse_write_probability: f64,
 }
 
 /// Wraps a plant and injects the faults of a [`FaultPlan`].
@@ -62,6 +67,15 @@ impl<P: Plant> Plant for FaultyPlant<P> {
     fn write_valves(&mut self, valve_commands: &[f64]) -> Result<(), PlantFault> {
         if valve_commands.len() != self.passed.len() {
             return Err(PlantFault::SliceLength);
+        }
+        let in_window = self
+            .plan
+            .refuse_writes_window_s
+            .is_some_and(|(a, b)| self.time_s >= a && self.time_s < b);
+        let random = self.plan.refuse_write_probability > 0.0
+            && self.rng.uniform() < self.plan.refuse_write_probability;
+        if in_window || random {
+            return Err(PlantFault::Communication);
         }
         let stuck_now = self.time_s >= self.plan.stuck_after_s;
         for (i, &u) in valve_commands.iter().enumerate() {

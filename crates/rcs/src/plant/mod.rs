@@ -49,14 +49,22 @@ pub enum PlantFault {
     SliceLength,
 }
 
-impl fmt::Display for PlantFault {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
+impl PlantFault {
+    /// The cause in words (for logs, status lines and the operator).
+    #[must_use]
+    pub const fn text(self) -> &'static str {
+        match self {
             Self::Communication => "lost contact with valves or sensors",
             Self::SensorDropout => "sensor readings missing",
             Self::Supply => "supply pressure fault",
             Self::SliceLength => "wrong number of actuators",
-        })
+        }
+    }
+}
+
+impl fmt::Display for PlantFault {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.text())
     }
 }
 

@@ -17,6 +17,12 @@
 //! - Sections move independently, so nothing carries over between them.
 //! - `alpha` is [`crate::AlphaRange`]-stepped by the caller and sanitised to
 //!   `[0, ALPHA_MAX]` here.
+//! - **The speed setting bounds the fastest section.** With `alpha > 1` and a tuned
+//!   section active, the untuned sections move at `x × rate / alpha` and the tuned ones
+//!   at `x × rate`: the alpha ratio is kept and no section exceeds `rate` (the paper
+//!   leaves the absolute speeds open; a speed cap that some section may exceed fivefold
+//!   is no cap). With `alpha ≤ 1` the untuned sections are the fastest and move at
+//!   `x × rate`.
 
 use octarm_kin::Side;
 
@@ -39,6 +45,8 @@ impl Synergy for TunedSweep {
         if rate == 0.0 || dt == 0.0 || cmd.active().is_empty() {
             return StepReport::IDLE;
         }
+        let any_tuned = cmd.active().bits() & cmd.tuned().bits() != 0;
+        let fastest = if any_tuned { cmd.alpha().max(1.0) } else { 1.0 };
         let mut used = 0.0_f64;
         for i in cmd.active().proximal_to_distal() {
             let factor = if cmd.tuned().contains(i) {
@@ -46,7 +54,7 @@ impl Synergy for TunedSweep {
             } else {
                 1.0
             };
-            let speed = rate.abs() * factor;
+            let speed = rate.abs() * factor / fastest;
             if speed == 0.0 {
                 continue;
             }

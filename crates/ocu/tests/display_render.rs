@@ -240,3 +240,27 @@ fn arm_view_keeps_its_scale_so_lengthening_shows() {
     );
     assert!(s.contains("0.300 m"), "arm length in the title\n{s}");
 }
+
+/// Telemetry that says the commands arrive late: the operator reads it, by how much, and
+/// that a new session is being started.
+#[test]
+fn late_commands_are_shown_with_the_lateness_and_the_new_session() {
+    let mut term = Terminal::new(TestBackend::new(160, 36)).unwrap();
+    let mut t = telemetry(RcsState::Fault, FaultReason::CommandsLate);
+    t.link_status.commands_late = true;
+    t.link_status.last_excess_delay_us = 152_000;
+    let mut snap = snapshot(Some(t));
+    snap.link_stats.last_new_session = Some(ocu::link_client::NewSessionReason::CommandsLate);
+    term.draw(|f| draw(f, &snap)).unwrap();
+    let s = text(&term);
+    assert!(s.contains("Commands arrive 152 ms late"), "{s}");
+    assert!(s.contains("starting a new session"), "{s}");
+    // Once the new session's commands are used, the fault itself is shown in words.
+    let mut t = telemetry(RcsState::Fault, FaultReason::CommandsLate);
+    t.link_status.commands_late = false;
+    let snap = snapshot(Some(t));
+    term.draw(|f| draw(f, &snap)).unwrap();
+    let s = text(&term);
+    assert!(s.contains("commands arrive late"), "{s}");
+    assert!(s.contains("press re-arm"), "{s}");
+}

@@ -86,12 +86,10 @@ fn script_moves_the_emulated_arm_through_a_real_rcs() {
         "rcs accepted {}",
         rcs_summary.accepted
     );
-    // A Hello retried before the RCS's loop started answers twice; the Welcome to the older
-    // Hello is refused (nonce mismatch). Nothing else may be rejected.
-    assert!(
-        summary.rejects.iter().all(|(r, _)| *r == "nonce_mismatch"),
-        "{summary}"
-    );
+    // A clean start rejects nothing, on either side (Hellos retried during the RCS's
+    // start-up baseline draw one Welcome, for the newest).
+    assert_eq!(summary.rejected, 0, "{summary}");
+    assert_eq!(rcs_summary.rejected_total, 0, "{:?}", rcs_summary.rejects);
     assert!(summary.rtt_smoothed_us.is_some(), "{summary}");
     assert!(!summary.final_state.enable_held);
 

@@ -335,6 +335,11 @@ impl Net {
     ) -> Drained {
         let mut newest: Option<(Command, SocketAddr, usize, u64)> = None;
         let mut estop = false;
+        // Only the newest Hello's Welcome can ever start a session (each Hello replaces the
+        // pending session), so answer only the last of the drain: Hellos an OCU retried
+        // while the RCS was starting would otherwise draw Welcomes for nonces it has
+        // already replaced, which it must reject (`NonceMismatch`).
+        let mut welcome: Option<(link::WelcomeDatagram, SocketAddr)> = None;
         for _ in 0..MAX_DATAGRAMS_PER_TICK {
             let (len, from) = match self.socket.recv_from(&mut self.buf[..]) {
                 Ok(x) => x,
@@ -363,15 +368,11 @@ impl Net {
                         on_accept(&older, older_from);
                     }
                 }
-                Ok(Inbound::Welcome(w)) if !rng_failed => {
-                    if self.socket.send_to(w.as_bytes(), from).is_err() {
-                        self.send_errors += 1;
-                    }
-                    on_offer(Offered { to: from });
-                }
+                Ok(Inbound::Welcome(w)) if !rng_failed => welcome = Some((w, from)),
                 Ok(Inbound::Welcome(_)) => {
                     // Never offer a predictable session id.
                     self.acceptor.end_sessions();
+                    welcome = None;
                     self.send_errors += 1;
                 }
                 Err(reason) => {
@@ -383,6 +384,12 @@ impl Net {
                     });
                 }
             }
+        }
+        if let Some((w, to)) = welcome {
+            if self.socket.send_to(w.as_bytes(), to).is_err() {
+                self.send_errors += 1;
+            }
+            on_offer(Offered { to });
         }
         let Some((cmd, from, len, late_us)) = newest else {
             return Drained::default();
@@ -508,6 +515,32 @@ mod tests {
             Drained::default(),
             "socket drained"
         );
+    }
+
+    /// Hellos an OCU retried while the RCS was busy (its start-up baseline) draw one
+    /// Welcome, for the newest, which the OCU accepts: a clean start rejects nothing.
+    #[test]
+    fn hellos_queued_during_start_up_draw_one_welcome_for_the_newest() {
+        let key = Key::from_bytes([8; 32]);
+        let mut net = Net::bind("127.0.0.1:0".parse().expect("addr"), &key, 3, GATE).expect("bind");
+        let addr = net.local_addr().expect("addr");
+        let client = UdpSocket::bind("127.0.0.1:0").expect("bind");
+        client
+            .set_read_timeout(Some(std::time::Duration::from_millis(300)))
+            .expect("timeout");
+        let mut ocu = TelemetryReceiver::new(&key);
+        let mut b = [0u8; MAX_DATAGRAM_LEN];
+        for nonce in [[1; 16], [2; 16], [3; 16]] {
+            let n = ocu.hello(nonce, 0, &mut b).expect("hello");
+            client.send_to(&b[..n], addr).expect("send");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(30));
+        let mut offers = 0;
+        net.drain(0, |_| {}, |_, _| {}, |_| offers += 1);
+        assert_eq!(offers, 1);
+        let (n, _) = client.recv_from(&mut b).expect("a welcome");
+        assert!(ocu.on_welcome(&b[..n]).is_ok(), "for the newest Hello");
+        assert!(client.recv_from(&mut b).is_err(), "and no other");
     }
 
     #[test]

@@ -38,7 +38,8 @@ pub struct RunOptions {
     pub no_gamepad: bool,
     /// Do not write a run log.
     pub no_log: bool,
-    /// Stop after this long (default: script end, or until quit / signal).
+    /// Stop after this long (default: until quit / signal); with a script, the earlier of
+    /// this and the script's end.
     pub duration: Option<Duration>,
     /// Wait at most this long for the RCS's Welcome before giving up (`None` = forever).
     pub connect_timeout: Option<Duration>,
@@ -139,6 +140,18 @@ pub enum AppError {
     },
 }
 
+/// Read and parse a script file.
+pub fn load_script(path: &std::path::Path) -> Result<Script, AppError> {
+    let text = std::fs::read_to_string(path).map_err(|source| AppError::ScriptRead {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Script::parse(&text).map_err(|source| AppError::Script {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
 /// Load the key the config names (or the default path).
 pub fn load_key(config: &OcuConfig) -> Result<(link::Key, PathBuf), AppError> {
     let path = match &config.key_file {
@@ -172,19 +185,7 @@ pub fn run(
     stop: &Arc<AtomicBool>,
 ) -> Result<RunSummary, AppError> {
     let cfg = &opts.config;
-    let script = match &opts.script {
-        None => None,
-        Some(path) => {
-            let text = std::fs::read_to_string(path).map_err(|source| AppError::ScriptRead {
-                path: path.clone(),
-                source,
-            })?;
-            Some(Script::parse(&text).map_err(|source| AppError::Script {
-                path: path.clone(),
-                source,
-            })?)
-        }
-    };
+    let script = opts.script.as_deref().map(load_script).transpose()?;
     let (key, key_path) = load_key(cfg)?;
     let mut op_cfg: OperatorConfig = cfg.operator;
     if script.is_some() {
@@ -282,7 +283,8 @@ pub fn run(
         // depend on how long the handshake took.
         let script_elapsed = script_start.map(|t| now.saturating_since(t));
         if let (Some(p), Some(se)) = (&player, script_elapsed) {
-            if opts.duration.is_none() && p.finished(se) {
+            // The earlier of the script's end and `--duration-s` ends the run.
+            if p.finished(se) {
                 break;
             }
         }

@@ -43,7 +43,8 @@ struct Args {
     /// Do not write a run log.
     #[arg(long)]
     no_log: bool,
-    /// Stop after this many seconds (default: the script's end, or until quit/SIGINT).
+    /// Stop after this many seconds (default: until quit/SIGINT). With --script, the
+    /// earlier of this and the script's `end` ends the run.
     #[arg(long, value_name = "SECONDS")]
     duration_s: Option<f64>,
     /// Give up if the RCS has not answered the handshake within this many seconds
@@ -131,8 +132,26 @@ fn run_main(args: &Args) -> Result<(), MainError> {
         connect_timeout: secs("connect-timeout-s", args.connect_timeout_s)?,
     };
     if args.check {
-        ocu::app::load_key(&opts.config)?;
-        println!("config and key OK");
+        let (_, key_path) = ocu::app::load_key(&opts.config)?;
+        println!("config OK; key {} OK", key_path.display());
+        if let Some(p) = &opts.script {
+            let s = ocu::app::load_script(p)?;
+            println!(
+                "script {} OK: {} events, ends at {:.2} s",
+                p.display(),
+                s.events.len(),
+                s.end.as_secs_f64()
+            );
+        }
+        if opts.no_log {
+            println!("log off");
+        } else {
+            println!(
+                "a run would write {}/ocu-<UTC time>.mcap",
+                opts.config.log_folder.display()
+            );
+        }
+        println!("nothing was written");
         return Ok(());
     }
     let stop = Arc::new(AtomicBool::new(false));

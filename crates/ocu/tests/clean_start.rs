@@ -63,7 +63,17 @@ fn rcs_first_then_ocu_at_once_or_later_rejects_nothing() {
         let handle = start_rcs(dir.path(), addr);
         std::thread::sleep(Duration::from_millis(delay_ms));
         let stop = Arc::new(AtomicBool::new(false));
-        let s = run(&ocu_opts(dir.path(), addr), &SystemClock::new(), &stop).expect("ocu");
+        // A --duration-s far beyond the script's end: the earlier of the two ends the run.
+        let opts = RunOptions {
+            duration: Some(Duration::from_secs(600)),
+            ..ocu_opts(dir.path(), addr)
+        };
+        let started = std::time::Instant::now();
+        let s = run(&opts, &SystemClock::new(), &stop).expect("ocu");
+        assert!(
+            started.elapsed() < Duration::from_secs(300),
+            "the script's end did not end the run"
+        );
         let r = handle.stop_and_join().expect("rcs");
         assert!(s.telemetry_received > 0, "{s}");
         assert_eq!(s.rejected, 0, "OCU after {delay_ms} ms: {s}");

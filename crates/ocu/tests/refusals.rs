@@ -159,3 +159,37 @@ fn help_documents_exit_status_and_environment() {
         assert!(s.contains(want), "--help lacks {want:?}\n{s}");
     }
 }
+
+/// `--check` validates config, key and script, says what a run would write, and writes
+/// nothing (no log folder, no log).
+#[test]
+fn check_writes_nothing_and_checks_the_script() {
+    let dir = tempfile::tempdir().unwrap();
+    let key = dir.path().join("link.key");
+    std::fs::write(&key, "00".repeat(32)).unwrap();
+    std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o600)).unwrap();
+    let script = dir.path().join("s.txt");
+    std::fs::write(&script, "0.0 enable down\n1.5 end\n").unwrap();
+    let logs = dir.path().join("logs");
+    let out = ocu()
+        .args(["--check", "--headless", "--key-file"])
+        .arg(&key)
+        .arg("--script")
+        .arg(&script)
+        .arg("--log-dir")
+        .arg(&logs)
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("ends at 1.50 s"), "{text}");
+    assert!(text.contains("a run would write"), "{text}");
+    assert!(text.contains("nothing was written"), "{text}");
+    assert!(!logs.exists(), "--check made the log folder");
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+}

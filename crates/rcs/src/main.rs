@@ -39,7 +39,8 @@ struct Args {
     /// positive number up to 1e9 (about 31 years).
     #[arg(long, value_name = "SECONDS", value_parser = parse_duration_s)]
     duration_s: Option<Duration>,
-    /// Check the configuration, print the banner and exit without running.
+    /// Check the configuration, the key and the address, say what a run would create,
+    /// and exit without running or writing anything.
     #[arg(long)]
     check: bool,
 }
@@ -96,11 +97,12 @@ fn load(args: &Args) -> Result<RcsConfig, RunError> {
 fn run(args: &Args) -> Result<(), RunError> {
     let cfg = load(args)?;
     let plant = plant_from_config(&cfg)?;
-    let prepared = prepare(cfg, plant)?;
-    tracing::info!("{}", prepared.banner());
     if args.check {
+        println!("{}", rcs::run::check(&cfg, plant)?);
         return Ok(());
     }
+    let prepared = prepare(cfg, plant)?;
+    tracing::info!("{}", prepared.banner());
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, Arc::clone(&stop))

@@ -91,6 +91,68 @@ pub struct Prepared<P> {
     plant_description: String,
 }
 
+/// What `rcs --check` found: the configuration is valid, the arm fits the plant, the key
+/// and the address are usable, and what a run would create. Writes nothing: no key, no
+/// log, no folder.
+pub fn check<P: Plant>(cfg: &RcsConfig, plant: P) -> Result<String, RunError> {
+    let plant_description = plant.describe();
+    Core::new(cfg, plant)?;
+    let key_path = match cfg.link.key_file.clone() {
+        Some(p) => p,
+        None => link::keyfile::default_path().map_err(NetError::Key)?,
+    };
+    let key = if key_path.exists() {
+        link::keyfile::load(&key_path).map_err(NetError::Key)?;
+        format!("{} (exists, usable)", key_path.display())
+    } else if cfg.link.create_key_if_missing {
+        format!(
+            "{} does not exist: a run would create it (owner-only, 0600)",
+            key_path.display()
+        )
+    } else {
+        return Err(NetError::NoKey { path: key_path }.into());
+    };
+    // Binding and closing a socket creates nothing; it shows the address is free.
+    let bound = std::net::UdpSocket::bind(cfg.link.bind)
+        .map_err(|source| NetError::Bind {
+            addr: cfg.link.bind,
+            source,
+        })?
+        .local_addr()
+        .map_or_else(|_| cfg.link.bind.to_string(), |a| a.to_string());
+    let log = if cfg.log.enabled {
+        format!(
+            "a run would write {}/rcs-<UTC time>.mcap{}",
+            cfg.log.dir.display(),
+            if cfg.log.dir.exists() {
+                ""
+            } else {
+                " (creating the folder)"
+            }
+        )
+    } else {
+        "off".to_string()
+    };
+    Ok(format!(
+        "configuration OK: {} (arm: {})
+  arm      {}: {} sections, {} valves
+  plant    {}
+  link     udp://{} is free
+  key      {}
+  log      {}
+  nothing was written",
+        cfg.source.display(),
+        cfg.arm_source.display(),
+        cfg.arm.name,
+        cfg.arm.section_count(),
+        cfg.arm.actuator_count(),
+        plant_description,
+        bound,
+        key,
+        log,
+    ))
+}
+
 /// Sets up the plant, the key, the socket and the run log (in this order; nothing is
 /// sent to the plant before the loop runs).
 pub fn prepare<P: Plant>(cfg: RcsConfig, plant: P) -> Result<Prepared<P>, RunError> {

@@ -255,3 +255,26 @@ fn extreme_durations_are_refused_with_a_clear_message() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// `--check` validates and says what a run would create, but writes nothing: no key, no
+/// log, no log folder.
+#[test]
+fn check_writes_nothing_and_says_what_a_run_would_create() {
+    let setup = Setup::new(&[], &[]);
+    let before: Vec<_> = std::fs::read_dir(setup.dir.path())
+        .expect("dir")
+        .map(|e| e.expect("entry").file_name())
+        .collect();
+    let out = setup.output(&["--check"]);
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("a run would create it"), "{text}");
+    assert!(text.contains("a run would write"), "{text}");
+    assert!(text.contains("nothing was written"), "{text}");
+    let after: Vec<_> = std::fs::read_dir(setup.dir.path())
+        .expect("dir")
+        .map(|e| e.expect("entry").file_name())
+        .collect();
+    assert_eq!(before, after, "--check created files");
+    assert!(!setup.logs().exists());
+}

@@ -182,7 +182,11 @@ fn check_writes_nothing_and_checks_the_script() {
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(text.contains("ends at 1.50 s"), "{text}");
     assert!(text.contains("a run would write"), "{text}");
     assert!(text.contains("nothing was written"), "{text}");

@@ -10,6 +10,7 @@
 //! | `/rcs/state` | state or fault change: fault reason, the plant's cause in words, the fault an e-stop superseded | each change |
 //! | `/rcs/arm` | per-tick arm state: setpoint and measured shape, length setpoints, sensed lengths and pressures, valve commands, tick timing | every tick |
 //! | `/rcs/timing` | loop statistics window (and the start-up baseline) | each status interval |
+//! | `/rcs/config` | the configuration the run used: both files' text, and the arm's limits as validated | once, at start |
 //! | `/tf` | `foxglove.FrameTransforms`: `base` → `section_i` end frames | `log.scene_rate_hz` |
 //! | `/arm/scene` | `foxglove.SceneUpdate`: backbone line strips, one colour per section | `log.scene_rate_hz` |
 
@@ -100,7 +101,7 @@ pub struct StateRec {
     pub tick: u64,
 }
 
-/// Per-tick arm state.
+/// Per-tick arm state, in full (f64) precision, so a log can be checked or replayed.
 #[derive(Debug, Clone, Copy)]
 pub struct ArmRec {
     /// Tick number.
@@ -110,17 +111,17 @@ pub struct ArmRec {
     /// Sections.
     pub sections: u8,
     /// Setpoint shape: `[length_m, signed_curvature_per_m]` per section.
-    pub setpoint: [[f32; 2]; 16],
+    pub setpoint: [[f64; 2]; 16],
     /// Measured shape.
-    pub measured: [[f32; 2]; 16],
+    pub measured: [[f64; 2]; 16],
     /// Actuator length setpoints (m).
-    pub length_setpoints_m: [f32; MAX_ACTUATORS],
+    pub length_setpoints_m: [f64; MAX_ACTUATORS],
     /// Sensed actuator lengths (m).
-    pub lengths_m: [f32; MAX_ACTUATORS],
+    pub lengths_m: [f64; MAX_ACTUATORS],
     /// Sensed pressures (kPa).
-    pub pressures_kpa: [f32; MAX_ACTUATORS],
+    pub pressures_kpa: [f64; MAX_ACTUATORS],
     /// Valve commands (0..1).
-    pub valve_commands: [f32; MAX_ACTUATORS],
+    pub valve_commands: [f64; MAX_ACTUATORS],
     /// Wake latency (µs).
     pub wake_latency_us: u32,
     /// Period (µs).
@@ -189,12 +190,12 @@ fn ser_addr<S: serde::Serializer>(a: &SocketAddr, s: S) -> Result<S::Ok, S::Erro
 struct ArmJson<'a> {
     tick: u64,
     state: &'static str,
-    setpoint: &'a [[f32; 2]],
-    measured: &'a [[f32; 2]],
-    length_setpoints_m: &'a [f32],
-    lengths_m: &'a [f32],
-    pressures_kpa: &'a [f32],
-    valve_commands: &'a [f32],
+    setpoint: &'a [[f64; 2]],
+    measured: &'a [[f64; 2]],
+    length_setpoints_m: &'a [f64],
+    lengths_m: &'a [f64],
+    pressures_kpa: &'a [f64],
+    valve_commands: &'a [f64],
     wake_latency_us: u32,
     period_us: u32,
     dt_us: u32,
@@ -285,7 +286,7 @@ impl runlog::Record for LogRecord {
 }
 
 /// Topic, schema name and JSON schema of every RCS channel, in registration order.
-pub const CHANNELS: [(&str, &str, &str); 7] = [
+pub const CHANNELS: [(&str, &str, &str); 8] = [
     ("/rcs/command", "octarm.rcs.Command", COMMAND_SCHEMA),
     ("/rcs/reject", "octarm.rcs.Reject", REJECT_SCHEMA),
     ("/rcs/state", "octarm.rcs.State", STATE_SCHEMA),
@@ -301,7 +302,88 @@ pub const CHANNELS: [(&str, &str, &str); 7] = [
         foxglove::WellKnown::SceneUpdate.name(),
         foxglove::SCENE_UPDATE_SCHEMA,
     ),
+    ("/rcs/config", "octarm.rcs.Config", CONFIG_SCHEMA),
 ];
+
+const CONFIG_SCHEMA: &str = r#"{"type":"object","description":"The configuration a run used: the RCS and arm files as read, and the arm's limits as validated (lengths m, curvatures 1/m)","properties":{
+"rcs_source":{"type":"string"},"arm_source":{"type":"string"},"rcs_toml":{"type":"string"},"arm_toml":{"type":"string"},
+"arm":{"type":"object","properties":{"name":{"type":"string"},"supply_pressure_kpa":{"type":"number"},
+"sections":{"type":"array","items":{"type":"object","properties":{"name":{"type":"string"},
+"actuator_radius_m":{"type":"number"},"actuator_angles_rad":{"type":"array","items":{"type":"number"}},
+"length_min_m":{"type":"number"},"length_max_m":{"type":"number"},"curvature_cap_per_m":{"type":["number","null"]},
+"max_curvature_per_m_at_mid_length":{"type":"number"},"full_stroke_pressure_kpa":{"type":"number"}}}}}},
+"loop_rate_hz":{"type":"number"},"plant":{"type":"string"}}}"#;
+
+#[derive(Serialize)]
+struct SectionLimits<'a> {
+    name: &'a str,
+    actuator_radius_m: f64,
+    actuator_angles_rad: [f64; 3],
+    length_min_m: f64,
+    length_max_m: f64,
+    curvature_cap_per_m: Option<f64>,
+    max_curvature_per_m_at_mid_length: f64,
+    full_stroke_pressure_kpa: f64,
+}
+
+#[derive(Serialize)]
+struct ArmLimits<'a> {
+    name: &'a str,
+    supply_pressure_kpa: f64,
+    sections: Vec<SectionLimits<'a>>,
+}
+
+#[derive(Serialize)]
+struct ConfigJson<'a> {
+    rcs_source: String,
+    arm_source: String,
+    rcs_toml: &'a str,
+    arm_toml: &'a str,
+    arm: ArmLimits<'a>,
+    loop_rate_hz: f64,
+    plant: &'a str,
+}
+
+/// The `/rcs/config` record (JSON), made once before the loop starts.
+#[must_use]
+pub fn config_json(cfg: &crate::config::RcsConfig, plant_description: &str) -> Vec<u8> {
+    let sections = cfg
+        .arm
+        .sections
+        .iter()
+        .map(|s| {
+            let g = &s.geometry;
+            let r = g.length_limits();
+            let cap = g.curvature_cap_per_m();
+            SectionLimits {
+                name: &s.name,
+                actuator_radius_m: g.actuator_radius_m(),
+                actuator_angles_rad: g.actuator_angles_rad(),
+                length_min_m: r.min_m,
+                length_max_m: r.max_m,
+                curvature_cap_per_m: cap.is_finite().then_some(cap),
+                max_curvature_per_m_at_mid_length: g
+                    .max_curvature_per_m(0.5 * (r.min_m + r.max_m), 0.0)
+                    .unwrap_or(f64::NAN),
+                full_stroke_pressure_kpa: s.full_stroke_pressure_kpa,
+            }
+        })
+        .collect();
+    let rec = ConfigJson {
+        rcs_source: cfg.source.display().to_string(),
+        arm_source: cfg.arm_source.display().to_string(),
+        rcs_toml: &cfg.source_text,
+        arm_toml: &cfg.arm.source_text,
+        arm: ArmLimits {
+            name: &cfg.arm.name,
+            supply_pressure_kpa: cfg.arm.supply_pressure_kpa,
+            sections,
+        },
+        loop_rate_hz: cfg.loop_.rate_hz,
+        plant: plant_description,
+    };
+    serde_json::to_vec(&rec).unwrap_or_default()
+}
 
 const COMMAND_SCHEMA: &str = r#"{"type":"object","description":"An accepted operator command","properties":{
 "received_mono_ns":{"type":"integer"},"from":{"type":"string"},"sequence":{"type":"integer"},

@@ -87,7 +87,7 @@ pub struct Prepared<P> {
     net: Net,
     key: KeyInfo,
     local_addr: SocketAddr,
-    log: Option<(RunLog<LogRecord>, [ChannelId; 7])>,
+    log: Option<(RunLog<LogRecord>, [ChannelId; CHANNEL_COUNT])>,
     plant_description: String,
 }
 
@@ -170,12 +170,17 @@ pub fn prepare<P: Plant>(cfg: RcsConfig, plant: P) -> Result<Prepared<P>, RunErr
     let log = if cfg.log.enabled {
         let mut b = RunLogBuilder::<LogRecord>::create(&cfg.log.dir, "rcs")?
             .capacity(cfg.log.channel_capacity);
-        let mut ids = [None; 7];
+        let mut ids = [None; CHANNEL_COUNT];
         for (i, (topic, schema, text)) in logrec::CHANNELS.iter().enumerate() {
             ids[i] = Some(b.register_json(topic, schema, text)?);
         }
         let ids = ids.map(|x| x.unwrap_or_else(|| unreachable!("every channel registered above")));
-        Some((b.start()?, ids))
+        let log = b.start()?;
+        // The configuration goes in first (encoded here, once, never in the loop).
+        let config = logrec::config_json(&cfg, &plant_description);
+        log.sender()
+            .send_bytes(ids[CH_CONFIG], runlog::unix_time_ns(), config);
+        Some((log, ids))
     } else {
         None
     };
@@ -640,10 +645,10 @@ fn arm_record<P: Plant>(core: &Core<P>, tick: u64, t: &crate::timing::TickTiming
         missed: sat_u32(t.missed),
     };
     for (d, s) in rec.setpoint.iter_mut().zip(core.setpoint()) {
-        *d = [s.length_m as f32, s.signed_curvature_per_m as f32];
+        *d = [s.length_m, s.signed_curvature_per_m];
     }
     for (d, s) in rec.measured.iter_mut().zip(core.measured()) {
-        *d = [s.length_m as f32, s.signed_curvature_per_m as f32];
+        *d = [s.length_m, s.signed_curvature_per_m];
     }
     for (i, r) in core
         .readings()
@@ -651,10 +656,10 @@ fn arm_record<P: Plant>(core: &Core<P>, tick: u64, t: &crate::timing::TickTiming
         .enumerate()
         .take(logrec::MAX_ACTUATORS)
     {
-        rec.lengths_m[i] = r.length_m as f32;
-        rec.pressures_kpa[i] = r.pressure_kpa as f32;
-        rec.length_setpoints_m[i] = core.length_setpoints_m()[i] as f32;
-        rec.valve_commands[i] = core.valves()[i] as f32;
+        rec.lengths_m[i] = r.length_m;
+        rec.pressures_kpa[i] = r.pressure_kpa;
+        rec.length_setpoints_m[i] = core.length_setpoints_m()[i];
+        rec.valve_commands[i] = core.valves()[i];
     }
     rec
 }
@@ -673,7 +678,7 @@ fn scene_record<P: Plant>(core: &Core<P>, time_ns: u64) -> SceneRec {
 
 /// Sends to the log if there is one (never blocks).
 struct Log {
-    tx: Option<(LogSender<LogRecord>, [ChannelId; 7])>,
+    tx: Option<(LogSender<LogRecord>, [ChannelId; CHANNEL_COUNT])>,
     unix0_ns: u64,
     mono0: Timestamp,
 }
@@ -700,6 +705,8 @@ const CH_ARM: usize = 3;
 const CH_TIMING: usize = 4;
 const CH_TF: usize = 5;
 const CH_SCENE: usize = 6;
+const CH_CONFIG: usize = 7;
+const CHANNEL_COUNT: usize = logrec::CHANNELS.len();
 
 /// The loop itself, on any [`Clock`] (the real one in [`Prepared::spawn`]; a mock one in
 /// tests). Returns when `stop` is set or `opts.duration` has passed on `clock`.

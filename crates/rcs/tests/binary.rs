@@ -218,6 +218,58 @@ fn sigint_finishes_the_log_cleanly() {
         .collect();
     assert!(kinds.iter().any(|k| k == "baseline"), "{kinds:?}");
     assert!(kinds.iter().any(|k| k == "run"), "{kinds:?}");
+
+    // The log carries what a reader needs without the config files: both files' text,
+    // the arm's limits, and setpoints in full precision.
+    let config = runlog::read_topic(&path, "/rcs/config").expect("config");
+    assert_eq!(config.len(), 1);
+    let c: serde_json::Value = serde_json::from_slice(&config[0].data).expect("json");
+    let rcs_text = std::fs::read_to_string(s.config()).expect("config text");
+    assert_eq!(c["rcs_toml"].as_str(), Some(rcs_text.as_str()));
+    assert!(
+        c["arm_toml"]
+            .as_str()
+            .is_some_and(|t| t.contains("[[section]]"))
+    );
+    let sections = c["arm"]["sections"].as_array().expect("sections");
+    assert_eq!(sections.len(), 3);
+    let arm = rcs::config::RcsConfig::load(&s.config())
+        .expect("config")
+        .arm;
+    for (j, sc) in sections.iter().zip(&arm.sections) {
+        let r = sc.geometry.length_limits();
+        assert_eq!(j["length_min_m"].as_f64(), Some(r.min_m));
+        assert_eq!(j["length_max_m"].as_f64(), Some(r.max_m));
+        assert!(
+            j["max_curvature_per_m_at_mid_length"]
+                .as_f64()
+                .is_some_and(|k| k > 0.0)
+        );
+    }
+    let arm_recs = runlog::read_topic(&path, "/rcs/arm").expect("arm");
+    let v: serde_json::Value = serde_json::from_slice(&arm_recs[0].data).expect("json");
+    let values: Vec<f64> = v["setpoint"]
+        .as_array()
+        .expect("setpoint")
+        .iter()
+        .flat_map(|p| {
+            p.as_array()
+                .expect("pair")
+                .iter()
+                .filter_map(serde_json::Value::as_f64)
+        })
+        .chain(
+            v["length_setpoints_m"]
+                .as_array()
+                .expect("lengths")
+                .iter()
+                .filter_map(serde_json::Value::as_f64),
+        )
+        .collect();
+    assert!(
+        values.iter().any(|x| f64::from(*x as f32) != *x),
+        "setpoints are written in full precision: {values:?}"
+    );
 }
 
 #[test]
@@ -267,7 +319,11 @@ fn check_writes_nothing_and_says_what_a_run_would_create() {
         .collect();
     let out = setup.output(&["--check"]);
     let text = String::from_utf8_lossy(&out.stdout).to_string();
-    assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(text.contains("a run would create it"), "{text}");
     assert!(text.contains("a run would write"), "{text}");
     assert!(text.contains("nothing was written"), "{text}");

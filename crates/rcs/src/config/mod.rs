@@ -76,6 +76,8 @@ pub struct ArmConfig {
     pub supply_pressure_kpa: f64,
     /// Sections, base first; 1..=16.
     pub sections: Vec<SectionConfig>,
+    /// The arm file's text as read (written to the run log, so a log says which arm ran).
+    pub source_text: String,
 }
 
 impl ArmConfig {
@@ -305,6 +307,8 @@ pub struct RcsConfig {
     pub log: LogConfig,
     /// Real time.
     pub realtime: RealtimeConfig,
+    /// The RCS file's text as read (written to the run log).
+    pub source_text: String,
 }
 
 impl RcsConfig {
@@ -435,6 +439,7 @@ impl ArmConfig {
             name,
             supply_pressure_kpa: supply,
             sections,
+            source_text: src.to_string(),
         })
     }
 }
@@ -922,6 +927,7 @@ fn validate(
         synergy,
         log,
         realtime,
+        source_text: ctx.src.to_string(),
     })
 }
 

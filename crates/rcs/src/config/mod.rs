@@ -953,9 +953,11 @@ mod tests {
     /// The code's defaults (used for keys left out) are exactly the shipped file's values.
     #[test]
     fn defaults_equal_the_shipped_file() {
-        let minimal =
+        let mut minimal =
             RcsConfig::from_strs("arm = \"octarm-v.toml\"\n", BUILTIN_ARM_TOML).expect("valid");
         let shipped = RcsConfig::builtin().expect("valid");
+        // Only the text (kept for the run log) differs.
+        minimal.source_text.clone_from(&shipped.source_text);
         assert_eq!(minimal, shipped);
     }
 

@@ -59,6 +59,12 @@ fn input_of(f: &Fixture, t: &Tick) -> Input {
         alpha: t.alpha,
         direct_section: t.direct,
         speeds: SPEEDS,
+        // The wrapping mask's top bit is beyond any arm: reuse it as a random sweep side.
+        sweep_side: if t.wrapping & 0x8000_0000 != 0 {
+            Side::Right
+        } else {
+            Side::Left
+        },
         ..input(t.mode, f, t.x, t.y, t.dt_s)
     }
 }
@@ -242,6 +248,7 @@ proptest! {
             wrapping: SectionSet(bits.2),
             direct_section: bits.3,
             speeds: Speeds { curvature_rate_per_m_s: vals[4], length_rate_m_s: vals[5] },
+            sweep_side: if bits.3 % 2 == 0 { Side::Left } else { Side::Right },
         };
         let mut engine = Engine::new();
         for _ in 0..3 {

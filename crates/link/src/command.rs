@@ -7,7 +7,7 @@
 //! | 22 | 8 | sequence | u64 | strictly increasing within a session |
 //! | 30 | 8 | sent_at_us | u64, µs, sender clock | any (latency only) |
 //! | 38 | 1 | mode | [`Mode`] code | 0..=4 |
-//! | 39 | 1 | flags | bit 0 enable, bit 1 estop, bit 2 rearm | bits 3..7 zero |
+//! | 39 | 1 | flags | bit 0 enable, bit 1 estop, bit 2 rearm, bit 3 sweep_right | bits 4..7 zero |
 //! | 40 | 1 | direct_section | u8 section index | 0..=15 |
 //! | 41 | 4 | stick_x | f32 | finite, −1..=1 |
 //! | 45 | 4 | stick_y | f32 | finite, −1..=1 |
@@ -80,13 +80,16 @@ pub struct CommandFlags {
     pub estop: bool,
     /// Request to re-arm after a fault.
     pub rearm: bool,
+    /// The tuned sweep curves to the right instead of the left (the paper's default).
+    pub sweep_right: bool,
 }
 
 impl CommandFlags {
     const ENABLE: u8 = 1 << 0;
     const ESTOP: u8 = 1 << 1;
     const REARM: u8 = 1 << 2;
-    const KNOWN: u8 = Self::ENABLE | Self::ESTOP | Self::REARM;
+    const SWEEP_RIGHT: u8 = 1 << 3;
+    const KNOWN: u8 = Self::ENABLE | Self::ESTOP | Self::REARM | Self::SWEEP_RIGHT;
 
     /// Encode as the flag byte.
     #[must_use]
@@ -94,6 +97,11 @@ impl CommandFlags {
         (if self.enable { Self::ENABLE } else { 0 })
             | (if self.estop { Self::ESTOP } else { 0 })
             | (if self.rearm { Self::REARM } else { 0 })
+            | (if self.sweep_right {
+                Self::SWEEP_RIGHT
+            } else {
+                0
+            })
     }
 
     /// Decode the flag byte; undefined bits are rejected rather than ignored, since a flag
@@ -106,6 +114,7 @@ impl CommandFlags {
             enable: bits & Self::ENABLE != 0,
             estop: bits & Self::ESTOP != 0,
             rearm: bits & Self::REARM != 0,
+            sweep_right: bits & Self::SWEEP_RIGHT != 0,
         })
     }
 }

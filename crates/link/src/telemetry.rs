@@ -24,7 +24,7 @@
 //! | 94 | 4 | overruns | u32 |
 //! | 98 | 4 | wake_latency_p99_us | u32 |
 //! | 102 | 4 | rejected | u32, datagrams rejected so far (sum of `reject_counts`) |
-//! | 106 | 1 | link_flags | bit 0: `commands_late`; other bits reserved (0) |
+//! | 106 | 1 | link_flags | bit 0: `commands_late`; bit 1: `sweep_right` in force; other bits reserved (0) |
 //! | 107 | 4 | delayed | u32, authentic commands dropped as late so far |
 //! | 111 | 4 | last_excess_delay_us | u32, µs, lateness of the newest authentic command |
 //! | 115 | 4 | valve_write_failures | u32, valve writes the plant refused so far |
@@ -250,6 +250,8 @@ pub struct PlantIo {
 
 /// Bit of `link_flags`: [`LinkStatus::commands_late`].
 const LINK_FLAG_COMMANDS_LATE: u8 = 0x01;
+/// Bit of `link_flags`: [`Telemetry::sweep_right`].
+const LINK_FLAG_SWEEP_RIGHT: u8 = 0x02;
 
 /// One telemetry message.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -294,6 +296,8 @@ pub struct Telemetry {
     pub plant_io: PlantIo,
     /// Rejected datagrams per reason, indexed by [`RejectReason::index`].
     pub reject_counts: [u32; RejectReason::COUNT],
+    /// The tuned sweep curves right (in force; the default, left, is `false`).
+    pub sweep_right: bool,
     /// Tip position in the base frame, m.
     pub tip_m: [f32; 3],
     /// Number of valid entries in `sections` (1..=16); only those go on the wire.
@@ -346,11 +350,17 @@ impl Telemetry {
             w.u32(s.wake_latency_p99_us);
             w.u32(self.rejected);
             let l = &self.link_status;
-            w.u8(if l.commands_late {
+            let late = if l.commands_late {
                 LINK_FLAG_COMMANDS_LATE
             } else {
                 0
-            });
+            };
+            let right = if self.sweep_right {
+                LINK_FLAG_SWEEP_RIGHT
+            } else {
+                0
+            };
+            w.u8(late | right);
             w.u32(l.delayed);
             w.u32(l.last_excess_delay_us);
             w.u32(self.plant_io.valve_write_failures);
@@ -378,6 +388,7 @@ impl Telemetry {
                 .map(|n| telemetry_len(usize::from(n)))
         };
         let mut r = wire::open(datagram, MessageType::Telemetry, expected, auth)?;
+        let sweep_right;
         let mut t = Telemetry {
             session: SessionId(r.array()?),
             sequence: r.u64()?,
@@ -404,9 +415,10 @@ impl Telemetry {
             rejected: r.u32()?,
             link_status: {
                 let flags = r.u8()?;
-                if flags & !LINK_FLAG_COMMANDS_LATE != 0 {
+                if flags & !(LINK_FLAG_COMMANDS_LATE | LINK_FLAG_SWEEP_RIGHT) != 0 {
                     return Err(RejectReason::ReservedBits);
                 }
+                sweep_right = flags & LINK_FLAG_SWEEP_RIGHT != 0;
                 LinkStatus {
                     commands_late: flags & LINK_FLAG_COMMANDS_LATE != 0,
                     delayed: r.u32()?,
@@ -427,7 +439,9 @@ impl Telemetry {
             tip_m: [r.f32()?, r.f32()?, r.f32()?],
             section_count: check::section_count(r.u8()?)?,
             sections: [SectionTelemetry::default(); MAX_SECTIONS],
+            sweep_right: false,
         };
+        t.sweep_right = sweep_right;
         for i in 0..usize::from(t.section_count) {
             let s = SectionTelemetry::read(&mut r)?;
             if let Some(slot) = t.sections.get_mut(i) {

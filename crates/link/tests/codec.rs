@@ -192,7 +192,7 @@ fn authentic_but_invalid_fields_get_their_own_reasons() {
     let cases: Vec<(Vec<u8>, RejectReason)> = vec![
         (signed_command(|d| d[38] = 5), RejectReason::UnknownMode),
         (
-            signed_command(|d| d[39] = 0b1000),
+            signed_command(|d| d[39] = 0b1_0000),
             RejectReason::ReservedBits,
         ),
         (signed_command(|d| d[40] = 16), RejectReason::OutOfRange),
@@ -271,9 +271,10 @@ fn telemetry_enum_codes_and_section_count_are_checked() {
         Telemetry::parse(&patched(55, 6), &a).map(|t| t.fault),
         Ok(link::FaultReason::CommandsLate)
     );
-    // link_flags: bit 0 is commands_late, the others are reserved.
+    // link_flags: bit 0 is commands_late, bit 1 sweep_right, the others are reserved.
     assert!(Telemetry::parse(&patched(106, 1), &a).is_ok_and(|t| t.link_status.commands_late));
-    for bit in 1..8 {
+    assert!(Telemetry::parse(&patched(106, 2), &a).is_ok_and(|t| t.sweep_right));
+    for bit in 2..8 {
         assert_eq!(
             Telemetry::parse(&patched(106, 1 << bit), &a),
             Err(RejectReason::ReservedBits)
@@ -393,7 +394,7 @@ proptest! {
                 d[54] = small[0];
                 d[55] = small[1];
                 d[56] = small[2] % 5;
-                d[106] = small[3] % 2;
+                d[106] = small[3] % 4;
                 d[203] = n;
             }
             _ => {}

@@ -186,6 +186,9 @@ pub fn run(
 ) -> Result<RunSummary, AppError> {
     let cfg = &opts.config;
     let script = opts.script.as_deref().map(load_script).transpose()?;
+    for w in script.iter().flat_map(|s| &s.warnings) {
+        tracing::warn!("script: {w}");
+    }
     let (key, key_path) = load_key(cfg)?;
     let mut op_cfg: OperatorConfig = cfg.operator;
     if script.is_some() {

@@ -87,6 +87,8 @@ struct RawConfig {
     #[serde(default)]
     alpha: RawAlpha,
     #[serde(default)]
+    tuned_sweep: RawTunedSweep,
+    #[serde(default)]
     speeds: RawSpeeds,
     #[serde(default)]
     keyboard: RawKeyboard,
@@ -181,6 +183,12 @@ struct RawAlpha {
     max: V<f64>,
     step: V<f64>,
     initial: V<f64>,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawTunedSweep {
+    side: V<String>,
 }
 
 #[derive(Debug, Deserialize, Default)]
@@ -652,6 +660,21 @@ impl OcuConfig {
             )
         })?;
 
+        let sweep_right = match &raw.tuned_sweep.side {
+            None => false,
+            Some(v) => match v.get_ref().as_str() {
+                "left" => false,
+                "right" => true,
+                other => {
+                    return Err(ctx.at(
+                        "tuned_sweep.side",
+                        v.span().start,
+                        format!("must be \"left\" or \"right\", got \"{other}\""),
+                    ));
+                }
+            },
+        };
+
         let sp = &raw.speeds;
         let step_factor = ctx.f64_in("speeds.step_factor", &sp.step_factor, 1.25, 1.0, 10.0)?;
         if step_factor <= 1.0 {
@@ -749,6 +772,7 @@ impl OcuConfig {
                 speeds,
                 speed_caps: caps,
                 speed_step_factor: step_factor as f32,
+                sweep_right,
                 inactivity_timeout: (inactivity > 0.0).then(|| secs(inactivity)),
                 rearm_pulse: Duration::from_millis(500),
             },

@@ -262,13 +262,28 @@ pub enum Setting {
     Wrapping(u32),
     /// Set the section direct mode drives (clamped to the arm).
     DirectSection(u8),
-    /// Set the current mode's maximum speeds (clamped to the configured caps).
+    /// The side the tuned sweep curves toward: right (`true`) or left.
+    SweepRight(bool),
+    /// Set a mode's maximum speeds (clamped to the configured caps).
     Speeds {
+        /// The mode (None: the mode in force).
+        #[serde(
+            skip_serializing_if = "Option::is_none",
+            serialize_with = "ser_opt_mode"
+        )]
+        mode: Option<Mode>,
         /// Maximum curvature rate, 1/(m·s).
         curvature_rate_per_m_s: f32,
         /// Maximum length rate, m/s.
         length_rate_m_s: f32,
     },
+}
+
+fn ser_opt_mode<S: serde::Serializer>(mode: &Option<Mode>, s: S) -> Result<S::Ok, S::Error> {
+    match mode {
+        Some(m) => s.serialize_str(crate::operator::mode_name(*m)),
+        None => s.serialize_none(),
+    }
 }
 
 fn ser_mode<S: serde::Serializer>(mode: &Mode, s: S) -> Result<S::Ok, S::Error> {

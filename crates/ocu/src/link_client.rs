@@ -277,6 +277,7 @@ pub fn command_from_intent(intent: &CommandIntent, sent_at_us: u64) -> Command {
             enable: intent.enable,
             estop: intent.estop,
             rearm: intent.rearm,
+            sweep_right: intent.sweep_right,
         },
         ..Command::default()
     }

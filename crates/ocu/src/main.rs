@@ -142,6 +142,9 @@ fn run_main(args: &Args) -> Result<(), MainError> {
                 s.events.len(),
                 s.end.as_secs_f64()
             );
+            for w in &s.warnings {
+                println!("script warning: {w}");
+            }
         }
         if opts.no_log {
             println!("log off");

@@ -123,6 +123,8 @@ pub struct OperatorConfig {
     pub speed_caps: [ModeSpeeds; 5],
     /// Factor applied by speed up / speed down (> 1).
     pub speed_step_factor: f32,
+    /// The tuned sweep curves right at start-up (the paper's default is left).
+    pub sweep_right: bool,
     /// No input for this long with the stick off-centre → zero and drop enable.
     /// `None` disables the rule (used for scripts, which cannot freeze).
     pub inactivity_timeout: Option<Duration>,
@@ -158,6 +160,7 @@ impl Default for OperatorConfig {
                 s(8.0, 0.08),
             ],
             speed_step_factor: 1.25,
+            sweep_right: false,
             inactivity_timeout: Some(Duration::from_secs(2)),
             rearm_pulse: Duration::from_millis(500),
         }
@@ -218,6 +221,8 @@ pub struct OperatorState {
     pub alpha: f32,
     /// Current maximum speeds per mode, indexed like [`MODES`].
     pub speeds: [ModeSpeeds; 5],
+    /// The tuned sweep curves right (else left, the paper's default).
+    pub sweep_right: bool,
     /// Time of the last input event.
     pub last_input_at: MonoTime,
 }
@@ -256,6 +261,8 @@ pub struct CommandIntent {
     pub estop: bool,
     /// Re-arm requested.
     pub rearm: bool,
+    /// The tuned sweep curves right (else left).
+    pub sweep_right: bool,
 }
 
 /// Mask of the first `n` sections.
@@ -299,6 +306,7 @@ impl OperatorState {
             cursor: n - 1,
             alpha: cfg.alpha.range.clamp(f64::from(cfg.alpha.initial)) as f32,
             speeds: cfg.speeds,
+            sweep_right: cfg.sweep_right,
             last_input_at: now,
         }
     }
@@ -505,11 +513,13 @@ impl OperatorState {
             Setting::Tuned(m) => s.tuned = m & all,
             Setting::Wrapping(m) => s.wrapping = m & all,
             Setting::DirectSection(i) => s.cursor = i.min(s.section_count - 1),
+            Setting::SweepRight(right) => s.sweep_right = right,
             Setting::Speeds {
+                mode,
                 curvature_rate_per_m_s,
                 length_rate_m_s,
             } => {
-                let i = mode_index(s.mode);
+                let i = mode_index(mode.unwrap_or(s.mode));
                 s.speeds[i] = ModeSpeeds {
                     curvature_rate_per_m_s,
                     length_rate_m_s,
@@ -565,6 +575,7 @@ impl OperatorState {
             enable: open,
             estop: self.estop_latched,
             rearm: self.rearm_until.is_some_and(|t| now < t),
+            sweep_right: self.sweep_right,
         }
     }
 }

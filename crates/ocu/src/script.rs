@@ -19,8 +19,16 @@
 //! | `alpha A` | set alpha (clamped to the configured range) |
 //! | `active LIST`, `tuned LIST`, `wrapping LIST` | set a section set: `all`, `none`, or indices `0,2` (0 = base) |
 //! | `direct_section I` | the section direct mode drives |
-//! | `speeds C L` | the current mode's maximum speeds: curvature 1/(m·s), length m/s |
-//! | `end` | the run ends here (default: one second after the last event) |
+//! | `sweep_side left` / `sweep_side right` | the side the tuned sweep curves toward (default: `[tuned_sweep] side` of the config, the paper's left) |
+//! | `speeds C L` | the maximum speeds of the mode in force at this line: curvature 1/(m·s), length m/s |
+//! | `speeds MODE C L` | the maximum speeds of `MODE`, whatever mode is in force |
+//! | `end` | the run ends here (default: one second after the last event); with `--duration-s`, the earlier of the two ends the run |
+//!
+//! **Speeds are per mode**, as on the gamepad: `speeds C L` sets the speeds of the mode in
+//! force and does not follow a later mode change. A `speeds C L` line followed by a `mode`
+//! change before the stick moves is reported as a warning ([`Script::warnings`]; the OCU
+//! prints them at start and `ocu --check` lists them): write `speeds MODE C L` for the
+//! mode that will move.
 //!
 //! Actions: `enable estop rearm mode_next mode_prev section_next section_prev section_toggle
 //! tuned_toggle boundary_proximal boundary_distal alpha_up alpha_down speed_up speed_down`.
@@ -120,6 +128,9 @@ pub struct Script {
     pub events: Vec<(Duration, InputEvent)>,
     /// When the run ends.
     pub end: Duration,
+    /// Lines that are valid but probably not what the author meant (e.g. speeds set for a
+    /// mode the script leaves before moving), in words with their line numbers.
+    pub warnings: Vec<String>,
 }
 
 fn num(tok: &str, line: usize) -> Result<f32, ScriptError> {
@@ -162,6 +173,11 @@ impl Script {
         let mut events = Vec::new();
         let mut last = Duration::ZERO;
         let mut end: Option<Duration> = None;
+        let mut warnings = Vec::new();
+        // The mode in force as far as the script says (None after mode_next/prev), and a
+        // `speeds C L` for it that no stick motion has used yet.
+        let mut mode_in_force: Option<link::Mode> = None;
+        let mut unused_speeds: Option<(usize, Option<link::Mode>)> = None;
         for (i, raw_line) in text.lines().enumerate() {
             let line = i + 1;
             let content = raw_line.split('#').next().unwrap_or("").trim();
@@ -243,6 +259,9 @@ impl Script {
                             });
                         }
                     }
+                    if x != 0.0 || y != 0.0 {
+                        unused_speeds = None;
+                    }
                     events.push((t, InputEvent::Stick { x, y }));
                 }
                 "enable" => {
@@ -262,11 +281,18 @@ impl Script {
                 }
                 "press" | "release" => {
                     want(1)?;
-                    events.push((t, act(action(args[0])?, cmd == "press")));
+                    let a = action(args[0])?;
+                    if matches!(a, Action::ModeNext | Action::ModePrev) {
+                        mode_in_force = None;
+                    }
+                    events.push((t, act(a, cmd == "press")));
                 }
                 "button" => {
                     want(1)?;
                     let a = action(args[0])?;
+                    if matches!(a, Action::ModeNext | Action::ModePrev) {
+                        mode_in_force = None;
+                    }
                     events.push((t, act(a, true)));
                     events.push((t, act(a, false)));
                 }
@@ -287,7 +313,32 @@ impl Script {
                         kind: ScriptErrorKind::UnknownMode,
                         text: args[0].to_string(),
                     })?;
+                    if let Some((at, for_mode)) = unused_speeds.take() {
+                        if for_mode != Some(m) {
+                            warnings.push(format!(
+                                "line {at}: `speeds` set the speeds of {} only, and line {line} changes the mode before the stick moves: write `speeds {} C L` to set that mode's",
+                                for_mode.map_or("the mode then in force", crate::operator::mode_name),
+                                crate::operator::mode_name(m),
+                            ));
+                        }
+                    }
+                    mode_in_force = Some(m);
                     events.push((t, set(Setting::Mode(m))));
+                }
+                "sweep_side" => {
+                    want(1)?;
+                    let right = match args[0] {
+                        "left" => false,
+                        "right" => true,
+                        other => {
+                            return Err(ScriptError {
+                                line,
+                                kind: ScriptErrorKind::OutOfRange,
+                                text: other.to_string(),
+                            });
+                        }
+                    };
+                    events.push((t, set(Setting::SweepRight(right))));
                 }
                 "alpha" => {
                     want(1)?;
@@ -325,10 +376,23 @@ impl Script {
                     events.push((t, set(Setting::DirectSection(i))));
                 }
                 "speeds" => {
-                    want(2)?;
-                    let c = num(args[0], line)?;
-                    let l = num(args[1], line)?;
-                    for (v, tok) in [(c, args[0]), (l, args[1])] {
+                    let (mode, nums) = match args.len() {
+                        3 => {
+                            let m = mode_from_name(args[0]).ok_or_else(|| ScriptError {
+                                line,
+                                kind: ScriptErrorKind::UnknownMode,
+                                text: args[0].to_string(),
+                            })?;
+                            (Some(m), &args[1..])
+                        }
+                        _ => {
+                            want(2)?;
+                            (None, &args[..])
+                        }
+                    };
+                    let c = num(nums[0], line)?;
+                    let l = num(nums[1], line)?;
+                    for (v, tok) in [(c, nums[0]), (l, nums[1])] {
                         if v < 0.0 {
                             return Err(ScriptError {
                                 line,
@@ -337,9 +401,13 @@ impl Script {
                             });
                         }
                     }
+                    if mode.is_none() {
+                        unused_speeds = Some((line, mode_in_force));
+                    }
                     events.push((
                         t,
                         set(Setting::Speeds {
+                            mode,
                             curvature_rate_per_m_s: c,
                             length_rate_m_s: l,
                         }),
@@ -359,7 +427,11 @@ impl Script {
             }
         }
         let end = end.unwrap_or(last + Duration::from_secs(1));
-        Ok(Self { events, end })
+        Ok(Self {
+            events,
+            end,
+            warnings,
+        })
     }
 }
 
@@ -473,5 +545,57 @@ mod tests {
         assert!(p.next_due(Duration::from_millis(2500)).is_none());
         assert!(!p.finished(Duration::from_millis(2500)));
         assert!(p.finished(Duration::from_secs(3)));
+    }
+
+    #[test]
+    fn speeds_for_a_mode_the_script_leaves_before_moving_are_warned_about() {
+        let s = Script::parse(
+            "0 mode tuned_sweep\n0 speeds 3 0.02\n1 mode curling_reach\n2 stick -1 0\n",
+        )
+        .expect("valid");
+        assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
+        assert!(s.warnings[0].starts_with("line 2:"), "{:?}", s.warnings);
+        assert!(
+            s.warnings[0].contains("speeds curling_reach C L"),
+            "{:?}",
+            s.warnings
+        );
+        // Used by a stick motion first, or set for a named mode: no warning.
+        for ok in [
+            "0 mode tuned_sweep\n0 speeds 3 0.02\n1 stick -1 0\n2 mode curling_reach\n",
+            "0 mode tuned_sweep\n0 speeds curling_reach 3 0.02\n1 mode curling_reach\n",
+            "0 mode curling_reach\n0 speeds 3 0.02\n1 mode curling_reach\n",
+        ] {
+            assert!(
+                Script::parse(ok).expect("valid").warnings.is_empty(),
+                "{ok}"
+            );
+        }
+    }
+
+    #[test]
+    fn speeds_with_a_mode_and_the_sweep_side_parse() {
+        let s =
+            Script::parse("0 speeds tuned_sweep 1.5 0.01\n0 sweep_side right\n0 sweep_side left\n")
+                .expect("valid");
+        let set = |setting| InputEvent::Set { setting };
+        assert_eq!(
+            s.events,
+            vec![
+                (
+                    Duration::ZERO,
+                    set(Setting::Speeds {
+                        mode: Some(link::Mode::TunedSweep),
+                        curvature_rate_per_m_s: 1.5,
+                        length_rate_m_s: 0.01,
+                    })
+                ),
+                (Duration::ZERO, set(Setting::SweepRight(true))),
+                (Duration::ZERO, set(Setting::SweepRight(false))),
+            ]
+        );
+        for bad in ["0 sweep_side up\n", "0 speeds flying 1 1\n", "0 speeds 1\n"] {
+            assert!(Script::parse(bad).is_err(), "{bad}");
+        }
     }
 }

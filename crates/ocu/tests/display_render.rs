@@ -264,3 +264,15 @@ fn late_commands_are_shown_with_the_lateness_and_the_new_session() {
     assert!(s.contains("commands arrive late"), "{s}");
     assert!(s.contains("press re-arm"), "{s}");
 }
+
+/// The tuned sweep's side is shown with alpha.
+#[test]
+fn the_tuned_sweep_side_is_shown() {
+    let mut term = Terminal::new(TestBackend::new(160, 36)).unwrap();
+    let mut snap = snapshot(Some(telemetry(RcsState::Moving, FaultReason::None)));
+    term.draw(|f| draw(f, &snap)).unwrap();
+    assert!(text(&term).contains("right bends left"));
+    snap.operator.sweep_right = true;
+    term.draw(|f| draw(f, &snap)).unwrap();
+    assert!(text(&term).contains("right bends RIGHT"));
+}

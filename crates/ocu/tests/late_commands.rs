@@ -57,6 +57,7 @@ fn intent(enable: bool, rearm: bool, estop: bool, stick_y: f32) -> CommandIntent
         enable,
         estop,
         rearm,
+        sweep_right: false,
     }
 }
 

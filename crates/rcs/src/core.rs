@@ -329,6 +329,11 @@ impl<P: Plant> Core<P> {
                     .min(cap.curvature_rate_per_m_s),
                 length_rate_m_s: req(c.max_length_rate_m_s).min(cap.length_rate_m_s),
             },
+            sweep_side: if c.flags.sweep_right {
+                octarm_kin::Side::Right
+            } else {
+                octarm_kin::Side::Left
+            },
         }
     }
 

@@ -600,6 +600,7 @@ pub fn fill_telemetry<P: Plant>(
     t.alpha = input.alpha as f32;
     t.max_curvature_rate_per_m_s = input.speeds.curvature_rate_per_m_s as f32;
     t.max_length_rate_m_s = input.speeds.length_rate_m_s as f32;
+    t.sweep_right = input.sweep_side == octarm_kin::Side::Right;
     t.loop_stats = link::LoopStats {
         period_p50_us: sat_u32(stats.period_p50_us),
         period_p99_us: sat_u32(stats.period_p99_us),

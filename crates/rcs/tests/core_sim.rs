@@ -77,6 +77,7 @@ fn cmd(mode: Mode, x: f32, y: f32, enable: bool) -> Command {
             enable,
             estop: false,
             rearm: false,
+            sweep_right: false,
         },
         ..Command::default()
     }
@@ -445,7 +446,7 @@ fn any_command() -> impl Strategy<Value = Option<Command>> {
             max_curvature_rate_per_m_s: kr,
             max_length_rate_m_s: lr,
             // E-stop rarely, so that sequences also move for long stretches.
-            flags: CommandFlags { enable: en || re, estop: es && re && en, rearm: re && !en },
+            flags: CommandFlags { enable: en || re, estop: es && re && en, rearm: re && !en, sweep_right: false },
             ..Command::default()
         })),
     ]
@@ -607,6 +608,7 @@ fn any_flags() -> impl Strategy<Value = CommandFlags> {
         enable,
         estop,
         rearm,
+        sweep_right: false,
     };
     prop_oneof![
         16 => Just(f(true, false, false)),

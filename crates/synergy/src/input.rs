@@ -4,6 +4,7 @@
 
 use crate::error::SynergyError;
 use crate::set::{MAX_SECTIONS, SectionSet};
+use octarm_kin::Side;
 
 /// The largest tick the core accepts (s). A longer `dt_s` (a stalled loop, a clock
 /// jump) is cut to this, so one late tick cannot sweep the arm across its range.
@@ -134,6 +135,8 @@ pub struct Input {
     pub direct_section: u8,
     /// The maximum speeds of the selected mode.
     pub speeds: Speeds,
+    /// The side the tuned sweep curves toward (the paper's prototype: left).
+    pub sweep_side: Side,
 }
 
 impl Input {
@@ -154,6 +157,7 @@ impl Input {
             wrapping: tip,
             direct_section: if n == 0 { 0 } else { (n - 1) as u8 },
             speeds: Speeds::DEFAULT,
+            sweep_side: Side::Left,
         }
     }
 }
@@ -194,6 +198,7 @@ pub struct Command {
     wrapping: SectionSet,
     direct: SectionSet,
     speeds: Speeds,
+    sweep_side: Side,
 }
 
 impl Command {
@@ -221,7 +226,14 @@ impl Command {
                 curvature_rate_per_m_s: rate(input.speeds.curvature_rate_per_m_s),
                 length_rate_m_s: rate(input.speeds.length_rate_m_s),
             },
+            sweep_side: input.sweep_side,
         }
+    }
+
+    /// The side the tuned sweep curves toward.
+    #[must_use]
+    pub fn sweep_side(&self) -> Side {
+        self.sweep_side
     }
 
     /// Stick x in `[-1, 1]` (`> 0` right).

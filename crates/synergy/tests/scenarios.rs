@@ -524,3 +524,22 @@ fn changing_the_active_set_rereads_the_side() {
         rig.shapes
     );
 }
+
+/// The tuned sweep's side is a setting: with `sweep_side = Right`, pushing right curves
+/// every section right (the paper's prototype, and the default, curve left).
+#[test]
+fn tuned_sweep_side_is_a_setting() {
+    let mut rig = Rig::new(3, ModeId::TunedSweep);
+    rig.input.alpha = 1.0;
+    rig.input.sweep_side = Side::Right;
+    rig.hold(1.0, 0.0, 0.5);
+    assert!((0..3).all(|i| rig.k(i) > 0.0), "all curve right");
+    rig.hold(-1.0, 0.0, 5.0);
+    assert!(
+        (0..3).all(|i| rig.k(i) == 0.0),
+        "left straightens and stops at zero"
+    );
+    rig.input.sweep_side = Side::Left;
+    rig.hold(1.0, 0.0, 0.5);
+    assert!((0..3).all(|i| rig.k(i) < 0.0), "the default side again");
+}

@@ -33,10 +33,11 @@ pub fn mode() -> impl Strategy<Value = Mode> {
 }
 
 pub fn flags() -> impl Strategy<Value = CommandFlags> {
-    (any::<bool>(), any::<bool>(), any::<bool>()).prop_map(|(enable, estop, rearm)| CommandFlags {
+    any::<[bool; 4]>().prop_map(|[enable, estop, rearm, sweep_right]| CommandFlags {
         enable,
         estop,
         rearm,
+        sweep_right,
     })
 }
 
@@ -152,6 +153,7 @@ pub fn telemetry_with(
                 sensor_read_failures: io[3],
             },
             reject_counts,
+            sweep_right: commands_late ^ (io[0] % 2 == 1),
             tip_m: [tip.0, tip.1, tip.2],
             section_count: n,
             sections,

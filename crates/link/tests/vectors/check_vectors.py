@@ -84,17 +84,17 @@ vectors = {
     # mode 1 = WrapAndPull, flags 0b001 = enable
     "v3_command": command(1, 1_020_000, 1, 0b001, 2, 0.5, -0.25, 0b111, 0b100, 0b110,
                           1.5, 2.0, 0.0625),
-    # mode 0 = Direct, flags 0b110 = estop + rearm
-    "v4_command": command(2, 1_040_000, 0, 0b110, 15, -1.0, 1.0, 0x8001, 0, 0,
+    # mode 0 = Direct, flags 0b1110 = estop + rearm + sweep_right
+    "v4_command": command(2, 1_040_000, 0, 0b1110, 15, -1.0, 1.0, 0x8001, 0, 0,
                           0.0, 0.5, 0.0),
     # state 2 = Moving, fault 0 = None
     "v5_telemetry": telemetry(7, 5_000_000, 1, 1_020_000, 2, 0, 1, 2, (0b111, 0b100, 0b110),
                               1.5, 2.0, 0.0625, (2000, 2150, 4800, 3, 90), 12,
                               (0, 2, 1_500), (4, 1), V5_REJECTS,
                               (0.125, -0.5, 0.75), v5_sections),
-    # state 4 = Fault, fault 3 = EStop; link_flags 1 = commands_late; NaN = not available
+    # state 4 = Fault, fault 3 = EStop; link_flags 3 = commands_late + sweep_right; NaN = n/a
     "v6_telemetry": telemetry(8, 5_600_000, 2, 1_040_000, 4, 3, 0, 0, (1, 0, 0),
-                              0.0, 0.5, 0.0, (0, 0, 0, 0, 0), 0, (1, 7, 150_000), (0, 0),
+                              0.0, 0.5, 0.0, (0, 0, 0, 0, 0), 0, (3, 7, 150_000), (0, 0),
                               V6_REJECTS, (0.0, 0.0, 0.2),
                               [[0.2, nan, 0.2, 0.2, 0.2, nan, nan, nan, 0.0, 0.0, 0.0]]),
 }
@@ -207,14 +207,14 @@ from_doc = {
     "v1_hello": build_from_doc(1, "### 4.1 Hello", {"client_nonce": NONCE, "client_time_us": 1_000_000}),
     "v2_welcome": build_from_doc(2, "### 4.2 Welcome", {"client_nonce": NONCE, "session": SESSION, "section_count": 3}),
     "v3_command": build_from_doc(3, "### 4.3 Command", cmd_values(1, 1_020_000, 1, 1, 2, 0.5, -0.25, 7, 4, 6, 1.5, 2.0, 0.0625)),
-    "v4_command": build_from_doc(3, "### 4.3 Command", cmd_values(2, 1_040_000, 0, 6, 15, -1.0, 1.0, 0x8001, 0, 0, 0.0, 0.5, 0.0)),
+    "v4_command": build_from_doc(3, "### 4.3 Command", cmd_values(2, 1_040_000, 0, 14, 15, -1.0, 1.0, 0x8001, 0, 0, 0.0, 0.5, 0.0)),
     "v5_telemetry": build_from_doc(4, "### 4.4 Telemetry", tel_values(
         7, 5_000_000, 1, 1_020_000, 2, 0, 1, 2, (7, 4, 6), 1.5, 2.0, 0.0625,
         (2000, 2150, 4800, 3, 90), 12, (0, 2, 1_500), (4, 1), V5_REJECTS,
         (0.125, -0.5, 0.75), 3), [sec(s) for s in v5_sections]),
     "v6_telemetry": build_from_doc(4, "### 4.4 Telemetry", tel_values(
         8, 5_600_000, 2, 1_040_000, 4, 3, 0, 0, (1, 0, 0), 0.0, 0.5, 0.0, (0, 0, 0, 0, 0), 0,
-        (1, 7, 150_000), (0, 0), V6_REJECTS,
+        (3, 7, 150_000), (0, 0), V6_REJECTS,
         (0.0, 0.0, 0.2), 1), [sec([0.2, nan, 0.2, 0.2, 0.2, nan, nan, nan, 0.0, 0.0, 0.0])]),
 }
 lengths = {"v1_hello": 46, "v2_welcome": 55, "v3_command": 89, "v4_command": 89,

@@ -45,6 +45,7 @@ pub fn v3_command() -> Command {
             enable: true,
             estop: false,
             rearm: false,
+            sweep_right: false,
         },
     }
 }
@@ -68,6 +69,7 @@ pub fn v4_command() -> Command {
             enable: false,
             estop: true,
             rearm: true,
+            sweep_right: true,
         },
     }
 }
@@ -124,6 +126,7 @@ pub fn v5_telemetry() -> Telemetry {
             c[RejectReason::Replayed.index()] = 2;
             c
         },
+        sweep_right: false,
         tip_m: [0.125, -0.5, 0.75],
         section_count: 3,
         sections,
@@ -164,6 +167,7 @@ pub fn v6_telemetry() -> Telemetry {
         },
         plant_io: PlantIo::default(),
         reject_counts: [0; RejectReason::COUNT],
+        sweep_right: true,
         tip_m: [0.0, 0.0, 0.2],
         section_count: 1,
         sections,

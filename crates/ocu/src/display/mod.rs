@@ -355,7 +355,14 @@ fn draw_alpha(frame: &mut Frame<'_>, area: Rect, snap: &Snapshot) {
             )
             .gauge_style(Style::new().fg(Color::Magenta))
             .ratio(ratio)
-            .label(format!("α = {a:.2}  [{lo:.1} … {hi:.1}]")),
+            .label(format!(
+                "α = {a:.2}  [{lo:.1} … {hi:.1}]  right bends {}",
+                if snap.operator.sweep_right {
+                    "RIGHT"
+                } else {
+                    "left"
+                }
+            )),
         area,
     );
 }

@@ -8,12 +8,15 @@
 //! > fixed to the left. [...] If α = 0 then the tuned sections do not change curvature
 //! > at all.
 //!
+//! The side is a setting here ([`crate::Input::sweep_side`], default [`SWEEP_SIDE`], the
+//! paper's left), so that pushing right can bend the arm right on an operator's request.
 //! ## Exact behaviour
-//! - Right (x > 0): every active section's curvature toward [`SWEEP_SIDE`] (left)
+//! - Right (x > 0): every active section's curvature toward the sweep side (default left)
 //!   increases at `x × rate` (tuned: `alpha × x × rate`), each saturating at its own
-//!   maximum. A section curved right is driven through straight to the left.
+//!   maximum. A section curved the other way is driven through straight to the sweep
+//!   side.
 //! - Left (x < 0): every active section straightens at `|x| × rate` (tuned: `alpha ×`),
-//!   stopping at zero; it never crosses to the right.
+//!   stopping at zero; it never crosses to the other side.
 //! - Sections move independently, so nothing carries over between them.
 //! - `alpha` is [`crate::AlphaRange`]-stepped by the caller and sanitised to
 //!   `[0, ALPHA_MAX]` here.
@@ -31,7 +34,8 @@ use crate::arm::Arm;
 use crate::input::Command;
 use crate::report::{Activity, StepReport};
 
-/// The side the tuned sweep curves toward (the paper fixes it to the left).
+/// The default side the tuned sweep curves toward (the paper's prototype fixes it to the
+/// left).
 pub const SWEEP_SIDE: Side = Side::Left;
 
 /// The tuned sweep mode (stateless).
@@ -59,7 +63,7 @@ impl Synergy for TunedSweep {
                 continue;
             }
             let m = if rate > 0.0 {
-                arm.drive_curvature(i, SWEEP_SIDE.sign() * speed, dt)
+                arm.drive_curvature(i, cmd.sweep_side().sign() * speed, dt)
             } else {
                 arm.straighten(i, speed, dt)
             };

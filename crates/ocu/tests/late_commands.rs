@@ -144,6 +144,7 @@ impl Rig {
                 command: d.command.as_ref(),
                 late: d.late_by_us.is_some(),
                 estop: d.estop,
+                new_session: d.new_session,
             };
             let out =
                 self.core

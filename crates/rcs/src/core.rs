@@ -54,6 +54,8 @@ pub struct Arrivals<'a> {
     pub late: bool,
     /// Some authentic command of this tick carried e-stop: fresh, superseded or late.
     pub estop: bool,
+    /// `command` is the first used command of a new session.
+    pub new_session: bool,
 }
 
 impl<'a> Arrivals<'a> {
@@ -64,6 +66,7 @@ impl<'a> Arrivals<'a> {
             command,
             late: false,
             estop: command.is_some_and(|c| c.flags.estop),
+            new_session: false,
         }
     }
 }
@@ -246,6 +249,7 @@ impl<P: Plant> Core<P> {
             }),
             estop: arrivals.estop,
             late: arrivals.late,
+            new_session: arrivals.new_session,
         };
         let decision = self.safety.step(now, heard, plant_fault);
         if decision.resync {

@@ -208,6 +208,9 @@ pub struct Drained {
     pub late_by_us: Option<u64>,
     /// Some accepted command of this tick (fresh, superseded or late) carried e-stop.
     pub estop: bool,
+    /// [`Self::command`] is the first used command of a new session (another session's
+    /// command was used before it, or none was).
+    pub new_session: bool,
 }
 
 /// A session offer answered this tick.
@@ -227,6 +230,7 @@ pub struct Net {
     delayed: u32,
     commands_late: bool,
     last_excess_delay_us: u64,
+    used_session: Option<SessionId>,
     peer: Option<SocketAddr>,
     buf: Box<[u8; MAX_DATAGRAM_LEN + 1]>,
     out: Box<[u8; MAX_DATAGRAM_LEN]>,
@@ -255,6 +259,7 @@ impl Net {
             delayed: 0,
             commands_late: false,
             last_excess_delay_us: 0,
+            used_session: None,
             peer: None,
             buf: Box::new([0; MAX_DATAGRAM_LEN + 1]),
             out: Box::new([0; MAX_DATAGRAM_LEN]),
@@ -412,13 +417,17 @@ impl Net {
                 command: None,
                 late_by_us: Some(late_us),
                 estop,
+                new_session: false,
             };
         }
         on_accept(&cmd, from);
+        let new_session = self.used_session != Some(cmd.session);
+        self.used_session = Some(cmd.session);
         Drained {
             command: Some(cmd),
             late_by_us: None,
             estop,
+            new_session,
         }
     }
 
@@ -541,6 +550,28 @@ mod tests {
         let (n, _) = client.recv_from(&mut b).expect("a welcome");
         assert!(ocu.on_welcome(&b[..n]).is_ok(), "for the newest Hello");
         assert!(client.recv_from(&mut b).is_err(), "and no other");
+    }
+
+    #[test]
+    fn the_first_used_command_of_each_session_is_flagged_new() {
+        let key = Key::from_bytes([2; 32]);
+        let (mut net, addr, client, mut ocu) = connected(&key);
+        send_at(&mut ocu, &client, addr, 1_000);
+        let (d, _, _) = drain_full(&mut net, 2_000);
+        assert!(d.command.is_some() && d.new_session);
+        send_at(&mut ocu, &client, addr, 21_000);
+        let (d, _, _) = drain_full(&mut net, 22_000);
+        assert!(d.command.is_some() && !d.new_session);
+        // The OCU starts a new session: its first used command is flagged.
+        let mut b = [0u8; MAX_DATAGRAM_LEN];
+        let n = ocu.hello([9; 16], 0, &mut b).expect("hello");
+        client.send_to(&b[..n], addr).expect("send");
+        drain_full(&mut net, 30_000);
+        let (n, _) = client.recv_from(&mut b).expect("welcome");
+        ocu.on_welcome(&b[..n]).expect("welcome accepted");
+        send_at(&mut ocu, &client, addr, 41_000);
+        let (d, _, _) = drain_full(&mut net, 42_000);
+        assert!(d.command.is_some() && d.new_session);
     }
 
     #[test]

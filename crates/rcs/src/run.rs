@@ -820,6 +820,7 @@ pub fn run_loop<P: Plant, C: Clock>(
             command: drained.command.as_ref(),
             late: drained.late_by_us.is_some(),
             estop: drained.estop,
+            new_session: drained.new_session,
         };
         let out = core.tick_arrivals(now, t.period_ns as f64 * 1e-9, t.dt_s(), arrivals);
         let d = out.decision;

@@ -31,7 +31,10 @@
 //! setpoint to the measured shape (so a vented arm is not yanked back), and sets a
 //! *release* latch: Moving needs the enable flag to have been seen released once since
 //! arming, so a stuck or held deadman cannot start motion by itself. Holding resumes
-//! directly when fresh commands return (stale is a hiccup; lost is a fault).
+//! directly when fresh commands return (stale is a hiccup; lost is a fault). The first
+//! command of a **new session** sets the release latch too if it holds enable: a new
+//! session never inherits motion (Moving becomes Armed until enable is released and
+//! pressed again); a latched fault carries over.
 //!
 //! Command age is measured from the time the RCS *drained* the command from its socket,
 //! so a stall of the RCS itself never makes waiting fresh commands look stale.
@@ -140,6 +143,8 @@ pub struct Heard {
     pub estop: bool,
     /// Authentic commands arrived this tick but too late to be used.
     pub late: bool,
+    /// `fresh` is the first used command of a new session.
+    pub new_session: bool,
 }
 
 impl Heard {
@@ -150,6 +155,7 @@ impl Heard {
             fresh: flags,
             estop: flags.is_some_and(|f| f.estop),
             late: false,
+            new_session: false,
         }
     }
 }
@@ -245,6 +251,10 @@ impl Safety {
             self.flags = f;
             if !f.enable {
                 self.need_release = false;
+            } else if heard.new_session {
+                // A new session taking over with enable held must see it released first,
+                // as on arming: the deadman is edge-triggered per session.
+                self.need_release = true;
             }
         }
         if heard.late {
@@ -585,7 +595,7 @@ mod tests {
                         Heard {
                             estop: true,
                             late: true,
-                            fresh: None,
+                            ..Heard::default()
                         }
                     };
                     let ctx = format!("{target} {how} {action:?}");

@@ -642,7 +642,9 @@ proptest! {
     /// - e-stop, fresh or late, is honoured in every state (state, fault and action);
     /// - no exit from e-stop without a fresh re-arm with enable released;
     /// - the setpoint changes only when moving, or by the re-sync on arming;
-    /// - no section's setpoint moves faster than its mode's speed cap.
+    /// - no section's setpoint moves faster than its mode's speed cap;
+    /// - a new session's first command never moves the arm (the deadman is edge-triggered
+    ///   per session).
     #[test]
     fn safety_invariants_hold_for_every_tick(
         vent in any::<bool>(),
@@ -683,10 +685,13 @@ proptest! {
                     Arrival::Late { estop } if k % 10 == 0 => (true, estop),
                     _ => (false, false),
                 };
+                // Now and then the command is the first of a new session.
+                let new_session = fresh.is_some() && seq % 7 == 0;
                 let arrivals = Arrivals {
                     command: fresh.as_ref(),
                     late,
                     estop: late_estop || fresh.is_some_and(|c| c.flags.estop),
+                    new_session,
                 };
                 if fresh.is_some() {
                     newest = fresh;
@@ -699,6 +704,9 @@ proptest! {
                 if d.motion == Motion::Move {
                     let c = newest.expect("moving needs a command");
                     prop_assert!(c.flags.enable && !c.flags.estop, "moving on {:?}", c.flags);
+                }
+                if new_session {
+                    prop_assert_ne!(d.state, State::Moving, "a new session inherited motion");
                 }
                 if arrivals.estop {
                     prop_assert_eq!((d.state, d.fault), (State::Fault, Fault::EStop));

@@ -10,6 +10,7 @@ pub mod geometry;
 pub mod jacobian;
 pub mod math;
 pub mod planar;
+pub mod sample;
 pub mod shape;
 
 pub use error::KinError;

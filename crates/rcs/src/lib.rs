@@ -6,6 +6,10 @@
 //!
 //! ## Layers, from the outside in
 //! - [`run`]: set-up (plant, key, socket, log), banner, and the fixed-rate loop thread.
+//! - [`tick`]: the loop's per-tick path after the wake-up as one callable step (the code
+//!   the loop runs, also driven by the whole-tick benchmark and the allocation test).
+//! - [`live`]: the live-loop measurement against a same-run bare baseline
+//!   (`rcs-live-loop`); [`loopback`]: a scripted OCU on loopback and synthetic arms.
 //! - [`net`]: non-blocking UDP, the link crate's acceptor, reject counters, telemetry.
 //! - [`logrec`]: the MCAP records (per-tick arm state, commands, rejects, states, timing,
 //!   Foxglove transforms and scene), encoded in the runlog writer thread.
@@ -16,7 +20,8 @@
 //! - [`plant`]: the one narrow [`plant::Plant`] trait; the emulated nine-valve plant and a
 //!   seeded fault injector. The loop cannot see past the trait.
 //! - [`timing`]: clock trait (real and mock), absolute deadlines without catch-up bursts,
-//!   fixed-size histograms, the bare-loop baseline.
+//!   the wait (sleep or hybrid sleep-then-spin), fixed-size histograms, the bare-loop
+//!   baseline.
 //! - [`config`]: TOML → raw serde structs → validated typed config; every error names
 //!   file, key and line.
 //! - [`rt`]: optional SCHED_FIFO, CPU affinity and mlockall, with warnings when refused.
@@ -36,10 +41,13 @@
 pub mod config;
 pub mod control;
 pub mod core;
+pub mod live;
 pub mod logrec;
+pub mod loopback;
 pub mod net;
 pub mod plant;
 pub mod rt;
 pub mod run;
 pub mod state;
+pub mod tick;
 pub mod timing;

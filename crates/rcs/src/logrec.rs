@@ -16,7 +16,7 @@
 use std::net::SocketAddr;
 
 use octarm_kin::PlanarShape;
-use octarm_kin::forward;
+use octarm_kin::{forward, sample};
 use runlog::foxglove::{self, FrameTransforms, Pose, SceneUpdate};
 use serde::Serialize;
 
@@ -214,19 +214,20 @@ impl SceneRec {
 
     fn scene(&self) -> SceneUpdate {
         let shapes = self.planar();
-        let mut start = 0.0;
-        let mut strips = Vec::with_capacity(shapes.len());
-        for s in &shapes {
-            let pts: Vec<[f64; 3]> = (0..=POINTS_PER_SECTION)
-                .filter_map(|k| {
-                    let arc = start + s.length_m * k as f64 / POINTS_PER_SECTION as f64;
-                    forward::backbone_point(&shapes, arc.min(forward::total_length_m(&shapes))).ok()
-                })
-                .map(|p| [p.x, p.y, p.z])
-                .collect();
-            strips.push(pts);
-            start += s.length_m;
-        }
+        let m = POINTS_PER_SECTION;
+        // Sections up to the first refused shape are drawn (later ones hang off it).
+        let valid = shapes
+            .iter()
+            .take_while(|s| s.to_spatial().check().is_ok())
+            .count();
+        let mut pts = vec![sample::Point::origin(); valid * (m + 1)];
+        // Cannot fail: the length matches and every shape was checked above.
+        let _ = sample::sample_sections(&shapes[..valid], m, &mut pts);
+        let mut strips: Vec<Vec<[f64; 3]>> = pts
+            .chunks(m + 1)
+            .map(|c| c.iter().map(|p| [p.x, p.y, p.z]).collect())
+            .collect();
+        strips.resize(shapes.len(), Vec::new());
         SceneUpdate::backbone(self.time_ns, foxglove::BASE_FRAME, "arm", strips, 0.02)
     }
 }

@@ -27,16 +27,15 @@ use runlog::{ChannelId, LogSender, LogStats, RunLog, RunLogBuilder, RunLogError}
 
 use crate::config::{PlantConfig, RcsConfig};
 use crate::core::{Core, CoreError};
-use crate::logrec::{
-    self, ArmRec, CommandRec, LogRecord, RejectRec, SceneRec, StateRec, TimingRec,
-};
-use crate::net::{DelayGate, KeyInfo, Net, NetError, RejectKind, load_key};
+use crate::logrec::{self, ArmRec, CommandRec, LogRecord, SceneRec, TimingRec};
+use crate::net::{DelayGate, KeyInfo, Net, NetError, load_key};
 use crate::plant::Plant;
 use crate::plant::emulated::EmulatedPlant;
 use crate::rt::{self, RealtimeOutcome};
 use crate::state::{Fault, State};
+use crate::tick::LoopTick;
 use crate::timing::{
-    Clock, LoopStats, MonotonicClock, Scheduler, StatsSnapshot, Timestamp, measure_baseline,
+    Clock, Histogram, MonotonicClock, Scheduler, StatsSnapshot, Timestamp, measure_baseline,
 };
 
 /// Why the RCS could not start or finish.
@@ -82,12 +81,12 @@ pub struct RunOptions {
 /// Everything set up, not yet running.
 #[derive(Debug)]
 pub struct Prepared<P> {
-    cfg: RcsConfig,
-    core: Core<P>,
-    net: Net,
+    pub(crate) cfg: RcsConfig,
+    pub(crate) core: Core<P>,
+    pub(crate) net: Net,
     key: KeyInfo,
     local_addr: SocketAddr,
-    log: Option<(RunLog<LogRecord>, [ChannelId; 7])>,
+    pub(crate) log: Option<(RunLog<LogRecord>, [ChannelId; 7])>,
     plant_description: String,
 }
 
@@ -368,6 +367,14 @@ pub struct RunSummary {
     pub log: Option<LogStats>,
     /// Log file.
     pub log_path: Option<PathBuf>,
+    /// Time the hybrid wait spent spinning, whole run (ns; 0 with `loop.wait = "sleep"`).
+    pub wait_spun_ns: u64,
+    /// Ticks that finished after the next deadline (wake latency + work > period).
+    pub late_finishes: u64,
+    /// Whole-run wake latency histogram.
+    pub wake: Histogram,
+    /// Whole-run period histogram.
+    pub period: Histogram,
 }
 
 impl std::fmt::Display for RunSummary {
@@ -430,7 +437,7 @@ pub fn wire_fault(f: Fault) -> FaultReason {
     }
 }
 
-fn state_name(s: State) -> &'static str {
+pub(crate) fn state_name(s: State) -> &'static str {
     match s {
         State::Idle => "idle",
         State::Armed => "armed",
@@ -440,7 +447,7 @@ fn state_name(s: State) -> &'static str {
     }
 }
 
-fn fault_name(f: Fault) -> &'static str {
+pub(crate) fn fault_name(f: Fault) -> &'static str {
     match f {
         Fault::None => "none",
         Fault::LinkLost => "link-lost",
@@ -505,7 +512,8 @@ pub fn fill_telemetry<P: Plant>(
     }
 }
 
-fn arm_record<P: Plant>(core: &Core<P>, tick: u64, t: &crate::timing::TickTiming) -> ArmRec {
+/// The per-tick arm record of the run log (no allocation).
+pub fn arm_record<P: Plant>(core: &Core<P>, tick: u64, t: &crate::timing::TickTiming) -> ArmRec {
     let mut rec = ArmRec {
         tick,
         state: state_name(core.state()),
@@ -541,7 +549,7 @@ fn arm_record<P: Plant>(core: &Core<P>, tick: u64, t: &crate::timing::TickTiming
     rec
 }
 
-fn scene_record<P: Plant>(core: &Core<P>, time_ns: u64) -> SceneRec {
+pub(crate) fn scene_record<P: Plant>(core: &Core<P>, time_ns: u64) -> SceneRec {
     let mut rec = SceneRec {
         time_ns,
         sections: core.measured().len() as u8,
@@ -554,34 +562,35 @@ fn scene_record<P: Plant>(core: &Core<P>, time_ns: u64) -> SceneRec {
 }
 
 /// Sends to the log if there is one (never blocks).
-struct Log {
-    tx: Option<(LogSender<LogRecord>, [ChannelId; 7])>,
-    unix0_ns: u64,
-    mono0: Timestamp,
+#[derive(Debug)]
+pub(crate) struct Log {
+    pub(crate) tx: Option<(LogSender<LogRecord>, [ChannelId; 7])>,
+    pub(crate) unix0_ns: u64,
+    pub(crate) mono0: Timestamp,
 }
 
 impl Log {
-    fn send(&self, ch: usize, now: Timestamp, rec: LogRecord) {
+    pub(crate) fn send(&self, ch: usize, now: Timestamp, rec: LogRecord) {
         if let Some((tx, ids)) = &self.tx {
             tx.send(ids[ch], self.unix_ns(now), rec);
         }
     }
-    fn unix_ns(&self, now: Timestamp) -> u64 {
+    pub(crate) fn unix_ns(&self, now: Timestamp) -> u64 {
         self.unix0_ns
             .saturating_add(now.as_nanos().saturating_sub(self.mono0.as_nanos()))
     }
-    fn dropped(&self) -> u64 {
+    pub(crate) fn dropped(&self) -> u64 {
         self.tx.as_ref().map_or(0, |(tx, _)| tx.dropped())
     }
 }
 
-const CH_COMMAND: usize = 0;
-const CH_REJECT: usize = 1;
-const CH_STATE: usize = 2;
-const CH_ARM: usize = 3;
-const CH_TIMING: usize = 4;
-const CH_TF: usize = 5;
-const CH_SCENE: usize = 6;
+pub(crate) const CH_COMMAND: usize = 0;
+pub(crate) const CH_REJECT: usize = 1;
+pub(crate) const CH_STATE: usize = 2;
+pub(crate) const CH_ARM: usize = 3;
+pub(crate) const CH_TIMING: usize = 4;
+pub(crate) const CH_TF: usize = 5;
+pub(crate) const CH_SCENE: usize = 6;
 
 /// The loop itself, on any [`Clock`] (the real one in [`Prepared::spawn`]; a mock one in
 /// tests). Returns when `stop` is set or `opts.duration` has passed on `clock`.
@@ -592,30 +601,13 @@ pub fn run_loop<P: Plant, C: Clock>(
     opts: &RunOptions,
     mut events: impl FnMut(Event),
 ) -> Result<RunSummary, RunError> {
-    let Prepared {
-        cfg,
-        mut core,
-        mut net,
-        log: runlog_,
-        ..
-    } = p;
-    let realtime = rt::apply(&cfg.realtime);
-    let period_ns = cfg.loop_.period_ns();
-    let (log_handle, ids) = match runlog_ {
-        Some((l, ids)) => (Some(l), Some(ids)),
-        None => (None, None),
-    };
-    let log = Log {
-        tx: log_handle
-            .as_ref()
-            .zip(ids)
-            .map(|(l, ids)| (l.sender(), ids)),
-        unix0_ns: runlog::unix_time_ns(),
-        mono0: clock.now(),
-    };
+    let realtime = rt::apply(&p.cfg.realtime);
+    let loop_cfg = p.cfg.loop_;
+    let period_ns = loop_cfg.period_ns();
+    let (mut body, log_handle) = LoopTick::from_prepared(p, clock.now());
 
-    let baseline = (cfg.loop_.baseline_s > 0.0).then(|| {
-        let h = measure_baseline(clock, period_ns, (cfg.loop_.baseline_s * 1e9) as u64);
+    let baseline = (loop_cfg.baseline_s > 0.0).then(|| {
+        let h = measure_baseline(clock, period_ns, (loop_cfg.baseline_s * 1e9) as u64);
         let snap = StatsSnapshot {
             ticks: h.count(),
             wake_p50_us: h.quantile_us(0.5),
@@ -625,13 +617,13 @@ pub fn run_loop<P: Plant, C: Clock>(
         };
         tracing::info!(
             "baseline: bare sleep-until loop at {} Hz for {} s: wake latency p50 {} us, p99 {} us, max {} us",
-            cfg.loop_.rate_hz,
-            cfg.loop_.baseline_s,
+            loop_cfg.rate_hz,
+            loop_cfg.baseline_s,
             snap.wake_p50_us,
             snap.wake_p99_us,
             snap.wake_max_us
         );
-        log.send(CH_TIMING, clock.now(), LogRecord::Timing(TimingRec { kind: "baseline", stats: snap, log_dropped: 0, rejected: 0 }));
+        body.set_baseline(clock.now(), snap);
         snap
     });
 
@@ -639,114 +631,28 @@ pub fn run_loop<P: Plant, C: Clock>(
     let end = opts
         .duration
         .map(|d| start.plus_nanos(u64::try_from(d.as_nanos()).unwrap_or(u64::MAX)));
-    let mut sched = Scheduler::new(start, period_ns, cfg.loop_.max_dt_periods);
-    let mut stats = LoopStats::new();
-    let rate = cfg.loop_.rate_hz;
-    let every = |hz: f64| ((rate / hz).round() as u64).max(1);
-    let telemetry_every = every(cfg.link.telemetry_rate_hz);
-    let scene_every = every(cfg.log.scene_rate_hz);
-    let status_every = ((cfg.loop_.status_interval_s * rate).round() as u64).max(1);
-    let mut telemetry = Telemetry::default();
-    let mut tick: u64 = 0;
-    let mut accepted: u64 = 0;
+    let mut sched = Scheduler::new(start, period_ns, loop_cfg.max_dt_periods);
 
     while !stop.load(Ordering::Relaxed) && end.is_none_or(|e| clock.now() < e) {
-        clock.sleep_until(sched.deadline());
+        let waited = loop_cfg.wait.wait_until(clock, sched.deadline());
         let now = clock.now();
         let t = sched.on_wake(now);
-        stats.record_wake(t.period_ns, t.wake_latency_ns, t.missed);
-        tick += 1;
-
-        let mut rejected_now = net.rejected_total();
-        let cmd = net.drain(
-            now.as_nanos() / 1000,
-            |r| {
-                rejected_now = rejected_now.saturating_add(1);
-                log.send(
-                    CH_REJECT,
-                    now,
-                    LogRecord::Reject(RejectRec {
-                        reason: r.reason.name(),
-                        excess_delay_us: match r.reason {
-                            RejectKind::Delayed { excess_delay_us } => Some(excess_delay_us),
-                            RejectKind::Link(_) => None,
-                        },
-                        from: r.from,
-                        len: r.len,
-                        total: rejected_now,
-                    }),
-                );
-            },
-            |c, from| {
-                accepted += 1;
-                log.send(
-                    CH_COMMAND,
-                    now,
-                    LogRecord::Command(command_record(c, from, now)),
-                );
-            },
-            |o| events(Event::Offered(o.to)),
-        );
-
-        let out = core.tick(now, t.period_ns as f64 * 1e-9, t.dt_s(), cmd.as_ref());
-        if let Some(prev) = out.decision.changed_from {
-            log.send(
-                CH_STATE,
-                now,
-                LogRecord::State(StateRec {
-                    from: state_name(prev),
-                    to: state_name(out.decision.state),
-                    fault: fault_name(out.decision.fault),
-                    tick,
-                }),
-            );
-            events(Event::StateChanged {
-                from: prev,
-                to: out.decision.state,
-                fault: out.decision.fault,
-            });
-        }
-        log.send(CH_ARM, now, LogRecord::Arm(arm_record(&core, tick, &t)));
-        if tick % scene_every == 0 {
-            let rec = scene_record(&core, log.unix_ns(now));
-            log.send(CH_TF, now, LogRecord::Frames(rec));
-            log.send(CH_SCENE, now, LogRecord::Scene(rec));
-        }
-        if tick % telemetry_every == 0 {
-            let now_us = now.as_nanos() / 1000;
-            fill_telemetry(
-                &mut telemetry,
-                &core,
-                now_us,
-                &stats.last_window(),
-                net.rejected_total(),
-            );
-            net.send_telemetry(&mut telemetry);
-        }
-        if tick % status_every == 0 {
-            let w = stats.close_window();
-            log.send(
-                CH_TIMING,
-                now,
-                LogRecord::Timing(TimingRec {
-                    kind: "window",
-                    stats: w,
-                    log_dropped: log.dropped(),
-                    rejected: net.rejected_total(),
-                }),
-            );
-            events(Event::Status {
-                state: core.state(),
-                window: w,
-                baseline_wake_p99_us: baseline.map(|b| b.wake_p99_us),
-                rejected: net.rejected_total(),
-                delayed: net.delayed(),
-                log_dropped: log.dropped(),
-            });
-        }
-        stats.record_work(clock.now().as_nanos().saturating_sub(now.as_nanos()));
+        body.note_wait(waited);
+        body.step(clock, now, &t, &mut events);
     }
+    let wait_spun_ns = body.spun_ns();
+    let late_finishes = body.late_finishes();
 
+    let LoopTick {
+        mut core,
+        net,
+        log,
+        stats,
+        accepted,
+        ..
+    } = body;
+    let wake = stats.run_wake().clone();
+    let period = stats.run_period().clone();
     // Shutdown vents: every valve to 0. The emulated arm, like a real one, then relaxes to
     // its fully contracted rest shape (a real arm sags under gravity on the way), so park
     // it where it can relax safely before stopping. Idle, armed, holding and faults never
@@ -784,10 +690,14 @@ pub fn run_loop<P: Plant, C: Clock>(
         realtime,
         log: log_stats,
         log_path,
+        wait_spun_ns,
+        late_finishes,
+        wake,
+        period,
     })
 }
 
-fn command_record(c: &link::Command, from: SocketAddr, now: Timestamp) -> CommandRec {
+pub(crate) fn command_record(c: &link::Command, from: SocketAddr, now: Timestamp) -> CommandRec {
     CommandRec {
         received_mono_ns: now.as_nanos(),
         from,

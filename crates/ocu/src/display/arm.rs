@@ -2,11 +2,13 @@
 //!
 //! The canvas shows the arm's bend plane with the base at the origin, the backbone leaving
 //! it along +z (up on the screen) and +x (right bends, positive curvature) to the right.
-//! Points come from octarm-kin's forward kinematics ([`octarm_kin::forward::backbone_point`]).
+//! Points come from octarm-kin's backbone sampling by incremental rotation
+//! ([`octarm_kin::sample::sample_sections`]).
 
 use link::SectionTelemetry;
 use octarm_kin::PlanarShape;
-use octarm_kin::forward::{backbone_point, total_length_m};
+use octarm_kin::forward::total_length_m;
+use octarm_kin::sample::{Point, sample_sections};
 use ratatui::Frame;
 use ratatui::layout::Rect;
 use ratatui::style::{Color, Style};
@@ -40,19 +42,20 @@ pub fn shapes_from_telemetry(sections: &[SectionTelemetry]) -> Vec<PlanarShape> 
 /// shape octarm-kin refuses are left empty.
 #[must_use]
 pub fn backbone_polylines(shapes: &[PlanarShape]) -> Vec<Vec<(f64, f64)>> {
-    let mut start = 0.0;
-    let mut out = Vec::with_capacity(shapes.len());
-    for s in shapes {
-        let mut pts = Vec::with_capacity(POINTS_PER_SECTION + 1);
-        for j in 0..=POINTS_PER_SECTION {
-            let arc = start + s.length_m * (j as f64) / (POINTS_PER_SECTION as f64);
-            if let Ok(p) = backbone_point(shapes, arc) {
-                pts.push((p.x, p.z));
-            }
-        }
-        start += s.length_m;
-        out.push(pts);
-    }
+    let m = POINTS_PER_SECTION;
+    // Sections up to the first refused shape are drawn (later ones hang off it).
+    let valid = shapes
+        .iter()
+        .take_while(|s| s.to_spatial().check().is_ok())
+        .count();
+    let mut pts = vec![Point::origin(); valid * (m + 1)];
+    // Cannot fail: the length matches and every shape was checked above.
+    let _ = sample_sections(&shapes[..valid], m, &mut pts);
+    let mut out: Vec<Vec<(f64, f64)>> = pts
+        .chunks(m + 1)
+        .map(|c| c.iter().map(|p| (p.x, p.z)).collect())
+        .collect();
+    out.resize(shapes.len(), Vec::new());
     out
 }
 

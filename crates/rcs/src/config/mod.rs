@@ -22,6 +22,7 @@ pub mod raw;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 
+use crate::timing::WaitMode;
 use octarm_kin::{LengthRange, SectionGeometry};
 use toml::Spanned;
 
@@ -109,6 +110,8 @@ pub struct LoopConfig {
     pub baseline_s: f64,
     /// Interval (s) of the status line.
     pub status_interval_s: f64,
+    /// How the loop waits for its deadlines (`loop.wait`, `loop.spin_us`).
+    pub wait: WaitMode,
 }
 
 impl LoopConfig {
@@ -515,6 +518,50 @@ pub const MODE_KEYS: [&str; 5] = [
     "tuned_sweep",
 ];
 
+/// `loop.wait` ("sleep" or "hybrid") and `loop.spin_us` (hybrid only, below one period).
+fn wait_mode(ctx: Ctx<'_>, l: &raw::RawLoop, rate_hz: f64) -> Result<WaitMode, ConfigError> {
+    let hybrid = match &l.wait {
+        None => false,
+        Some(w) => match w.get_ref().as_str() {
+            "sleep" => false,
+            "hybrid" => true,
+            other => {
+                return Err(ctx.at(
+                    "loop.wait",
+                    w.span(),
+                    format!("must be \"sleep\" or \"hybrid\", got \"{other}\""),
+                ));
+            }
+        },
+    };
+    if !hybrid {
+        if let Some(s) = &l.spin_us {
+            return Err(ctx.at(
+                "loop.spin_us",
+                s.span(),
+                "is only used with loop.wait = \"hybrid\"".to_string(),
+            ));
+        }
+        return Ok(WaitMode::Sleep);
+    }
+    let period_us = 1e6 / rate_hz;
+    let spin_us = opt_in(
+        ctx,
+        "loop.spin_us",
+        l.spin_us.as_ref(),
+        DEFAULT_SPIN_US.min(0.5 * period_us),
+        1.0,
+        period_us,
+    )?;
+    Ok(WaitMode::Hybrid {
+        spin_ns: (spin_us * 1000.0).round() as u64,
+    })
+}
+
+/// Default `loop.spin_us` of the hybrid wait: above the p99 wake latency of a plain
+/// sleep on the machines measured (`docs/performance.md`), capped at half a period.
+pub const DEFAULT_SPIN_US: f64 = 200.0;
+
 fn validate(
     ctx: Ctx<'_>,
     raw: &raw::RawRcs,
@@ -557,6 +604,7 @@ fn validate(
             0.1,
             3600.0,
         )?,
+        wait: wait_mode(ctx, l, rate_hz)?,
     };
 
     let k = &raw.link;
@@ -1017,6 +1065,39 @@ mod tests {
     fn rcs_err(extra: &str) -> ConfigError {
         let src = format!("arm = \"x.toml\"\n{extra}");
         RcsConfig::from_strs(&src, BUILTIN_ARM_TOML).expect_err("must be refused")
+    }
+
+    #[test]
+    fn wait_mode_is_parsed_and_checked_with_positions() {
+        let ok = |extra: &str| {
+            let src = format!("arm = \"x.toml\"\n{extra}");
+            RcsConfig::from_strs(&src, BUILTIN_ARM_TOML).expect("valid")
+        };
+        assert_eq!(ok("").loop_.wait, WaitMode::Sleep);
+        assert_eq!(
+            ok("[loop]\nrate_hz = 1000\nwait = \"hybrid\"\nspin_us = 150\n")
+                .loop_
+                .wait,
+            WaitMode::Hybrid { spin_ns: 150_000 }
+        );
+        // The default spin is capped at half a period.
+        assert_eq!(
+            ok("[loop]\nrate_hz = 10000\nwait = \"hybrid\"\n")
+                .loop_
+                .wait,
+            WaitMode::Hybrid { spin_ns: 50_000 }
+        );
+        let e = rcs_err("[loop]\nwait = \"yield\"\n");
+        assert_eq!((e.key(), e.line()), (Some("loop.wait"), Some(3)));
+        assert!(
+            e.to_string().starts_with("<built-in>:3:8: `loop.wait`"),
+            "{e}"
+        );
+        let e = rcs_err("[loop]\nrate_hz = 1000\nwait = \"hybrid\"\nspin_us = 2000\n");
+        assert_eq!((e.key(), e.line()), (Some("loop.spin_us"), Some(5)));
+        let e = rcs_err("[loop]\nspin_us = 100\n");
+        assert_eq!((e.key(), e.line()), (Some("loop.spin_us"), Some(3)));
+        assert!(e.to_string().contains("only used with"), "{e}");
     }
 
     #[test]

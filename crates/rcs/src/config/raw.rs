@@ -40,6 +40,8 @@ pub struct RawLoop {
     pub max_dt_periods: Option<Spanned<f64>>,
     pub baseline_s: Option<Spanned<f64>>,
     pub status_interval_s: Option<Spanned<f64>>,
+    pub wait: Option<Spanned<String>>,
+    pub spin_us: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Default, Deserialize)]

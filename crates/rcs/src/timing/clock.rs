@@ -40,6 +40,12 @@ pub trait Clock {
     fn now(&self) -> Timestamp;
     /// Sleeps until `t` (returns at once if `t` has passed).
     fn sleep_until(&self, t: Timestamp);
+    /// Busy-waits on the clock until `t` (the last part of a hybrid wait).
+    fn spin_until(&self, t: Timestamp) {
+        while self.now() < t {
+            core::hint::spin_loop();
+        }
+    }
 }
 
 /// CLOCK_MONOTONIC, with absolute `clock_nanosleep(TIMER_ABSTIME)` so that sleeping
@@ -127,5 +133,10 @@ impl Clock for MockClock {
     fn sleep_until(&self, t: Timestamp) {
         let late = self.wake_latency.get() + self.stall_once.replace(0);
         self.now.set(self.now.get().max(t.0.saturating_add(late)));
+    }
+
+    /// Spinning reaches `t` exactly (time moves by itself while spinning).
+    fn spin_until(&self, t: Timestamp) {
+        self.now.set(self.now.get().max(t.0));
     }
 }

@@ -4,10 +4,12 @@
 pub mod clock;
 pub mod schedule;
 pub mod stats;
+pub mod wait;
 
 pub use clock::{Clock, MockClock, MonotonicClock, Timestamp};
 pub use schedule::{Scheduler, TickTiming};
 pub use stats::{Histogram, LoopStats, StatsSnapshot};
+pub use wait::{WaitMode, Waited};
 
 /// Runs a bare sleep-until loop for `duration_ns` at `period_ns` and returns the wake
 /// latency histogram: what the machine gives a loop that does nothing (the cyclictest

@@ -226,6 +226,18 @@ impl LoopStats {
         }
     }
 
+    /// The whole run's wake latency histogram.
+    #[must_use]
+    pub fn run_wake(&self) -> &Histogram {
+        &self.run_wake
+    }
+
+    /// The whole run's period histogram.
+    #[must_use]
+    pub fn run_period(&self) -> &Histogram {
+        &self.run_period
+    }
+
     /// The whole run.
     #[must_use]
     pub fn run(&self) -> StatsSnapshot {

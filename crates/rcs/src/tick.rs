@@ -1,0 +1,305 @@
+//! The loop's per-tick path after the wake-up, as one callable step ([`LoopTick::step`]):
+//! the same code [`crate::run::run_loop`] runs every period, so that benchmarks and the
+//! zero-allocation test exercise exactly what the loop does, not a copy of it.
+//!
+//! One step, in order:
+//! 1. the wake-up figures go into the loop statistics;
+//! 2. the socket is drained to the newest authentic, fresh command ([`Net::drain`]:
+//!    receive, verify, session, sequence and delay checks), rejects and accepted commands
+//!    are logged;
+//! 3. [`Core::tick`]: plant step and read, watchdog and state machine, synergy, clamp,
+//!    shape → lengths, controller, valve write; a state change is logged and reported;
+//! 4. the per-tick arm record is enqueued to the run log, the Foxglove transforms and
+//!    scene at `log.scene_rate_hz`;
+//! 5. telemetry is filled, signed and sent at `link.telemetry_rate_hz`;
+//! 6. every `loop.status_interval_s` the statistics window is closed, logged and reported;
+//! 7. the work time (wake-up to here) is recorded.
+//!
+//! Nothing here allocates or blocks (`crates/rcs/tests/no_alloc.rs` counts it).
+
+use link::Telemetry;
+use runlog::{ChannelId, LogSender, RunLog};
+
+use crate::config::RcsConfig;
+use crate::core::{Core, TickOutcome};
+use crate::logrec::{LogRecord, RejectRec, StateRec, TimingRec};
+use crate::net::{Net, RejectKind};
+use crate::plant::Plant;
+use crate::run::{
+    CH_ARM, CH_COMMAND, CH_REJECT, CH_SCENE, CH_STATE, CH_TF, CH_TIMING, Event, Log, Prepared,
+    arm_record, command_record, fault_name, fill_telemetry, scene_record, state_name,
+};
+use crate::timing::{Clock, LoopStats, StatsSnapshot, TickTiming, Timestamp, Waited};
+
+/// What one [`LoopTick::step`] did, beyond the core's own outcome.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutcome {
+    /// The core's outcome.
+    pub tick: TickOutcome,
+    /// A command was accepted and applied this tick.
+    pub command: bool,
+    /// A telemetry datagram was sent this tick.
+    pub telemetry_sent: bool,
+    /// The Foxglove transforms and scene were enqueued this tick.
+    pub scene: bool,
+    /// The status window was closed this tick.
+    pub status: bool,
+}
+
+/// The loop's state between ticks: the core, the link endpoint, the log sender, the
+/// statistics and the counters of the periodic outputs.
+#[derive(Debug)]
+pub struct LoopTick<P> {
+    pub(crate) core: Core<P>,
+    pub(crate) net: Net,
+    pub(crate) log: Log,
+    pub(crate) stats: LoopStats,
+    pub(crate) accepted: u64,
+    telemetry: Telemetry,
+    tick: u64,
+    telemetry_every: u64,
+    scene_every: u64,
+    status_every: u64,
+    baseline_wake_p99_us: Option<u64>,
+    period_ns: u64,
+    late_finishes: u64,
+    spun_ns: u64,
+}
+
+/// Every `rate / hz` ticks, at least every tick.
+fn every(rate_hz: f64, hz: f64) -> u64 {
+    ((rate_hz / hz).round() as u64).max(1)
+}
+
+impl<P: Plant> LoopTick<P> {
+    /// Takes a prepared RCS apart into the loop's state (`mono0`: the monotonic time the
+    /// log's wall-clock origin is taken at) and the run log handle to finish at the end.
+    pub fn from_prepared(p: Prepared<P>, mono0: Timestamp) -> (Self, Option<RunLog<LogRecord>>) {
+        let Prepared {
+            cfg,
+            core,
+            net,
+            log: runlog_,
+            ..
+        } = p;
+        let (handle, ids) = match runlog_ {
+            Some((l, ids)) => (Some(l), Some(ids)),
+            None => (None, None),
+        };
+        let tx: Option<(LogSender<LogRecord>, [ChannelId; 7])> =
+            handle.as_ref().zip(ids).map(|(l, ids)| (l.sender(), ids));
+        let log = Log {
+            tx,
+            unix0_ns: runlog::unix_time_ns(),
+            mono0,
+        };
+        (Self::new(&cfg, core, net, log), handle)
+    }
+
+    fn new(cfg: &RcsConfig, core: Core<P>, net: Net, log: Log) -> Self {
+        let rate = cfg.loop_.rate_hz;
+        Self {
+            core,
+            net,
+            log,
+            stats: LoopStats::new(),
+            accepted: 0,
+            telemetry: Telemetry::default(),
+            tick: 0,
+            telemetry_every: every(rate, cfg.link.telemetry_rate_hz),
+            scene_every: every(rate, cfg.log.scene_rate_hz),
+            status_every: ((cfg.loop_.status_interval_s * rate).round() as u64).max(1),
+            baseline_wake_p99_us: None,
+            period_ns: cfg.loop_.period_ns(),
+            late_finishes: 0,
+            spun_ns: 0,
+        }
+    }
+
+    /// Accounts for the wait before this tick (the hybrid wait's spinning).
+    pub fn note_wait(&mut self, w: Waited) {
+        self.spun_ns = self.spun_ns.saturating_add(w.spun_ns);
+    }
+
+    /// Time spent spinning in hybrid waits so far (ns).
+    #[must_use]
+    pub fn spun_ns(&self) -> u64 {
+        self.spun_ns
+    }
+
+    /// Ticks that finished after the next deadline (wake latency + work > period).
+    #[must_use]
+    pub fn late_finishes(&self) -> u64 {
+        self.late_finishes
+    }
+
+    /// Sets the bare-loop baseline reported beside the status line, and logs it.
+    pub fn set_baseline(&mut self, now: Timestamp, baseline: StatsSnapshot) {
+        self.baseline_wake_p99_us = Some(baseline.wake_p99_us);
+        self.log.send(
+            CH_TIMING,
+            now,
+            LogRecord::Timing(TimingRec {
+                kind: "baseline",
+                stats: baseline,
+                log_dropped: 0,
+                rejected: 0,
+            }),
+        );
+    }
+
+    /// The core.
+    pub fn core(&self) -> &Core<P> {
+        &self.core
+    }
+
+    /// The link endpoint.
+    pub fn net(&self) -> &Net {
+        &self.net
+    }
+
+    /// Ticks run so far.
+    #[must_use]
+    pub fn ticks(&self) -> u64 {
+        self.tick
+    }
+
+    /// Commands accepted so far.
+    #[must_use]
+    pub fn accepted(&self) -> u64 {
+        self.accepted
+    }
+
+    /// The loop statistics.
+    #[must_use]
+    pub fn stats(&self) -> &LoopStats {
+        &self.stats
+    }
+
+    /// Log records dropped so far (queue full).
+    #[must_use]
+    pub fn log_dropped(&self) -> u64 {
+        self.log.dropped()
+    }
+
+    /// One tick woken at `now` with timing `t` (from [`crate::timing::Scheduler::on_wake`]);
+    /// `clock` is read once more at the end for the work time.
+    pub fn step<C: Clock>(
+        &mut self,
+        clock: &C,
+        now: Timestamp,
+        t: &TickTiming,
+        events: &mut impl FnMut(Event),
+    ) -> StepOutcome {
+        self.stats
+            .record_wake(t.period_ns, t.wake_latency_ns, t.missed);
+        self.tick += 1;
+        let tick = self.tick;
+        let log = &self.log;
+        let accepted = &mut self.accepted;
+
+        let mut rejected_now = self.net.rejected_total();
+        let cmd = self.net.drain(
+            now.as_nanos() / 1000,
+            |r| {
+                rejected_now = rejected_now.saturating_add(1);
+                log.send(
+                    CH_REJECT,
+                    now,
+                    LogRecord::Reject(RejectRec {
+                        reason: r.reason.name(),
+                        excess_delay_us: match r.reason {
+                            RejectKind::Delayed { excess_delay_us } => Some(excess_delay_us),
+                            RejectKind::Link(_) => None,
+                        },
+                        from: r.from,
+                        len: r.len,
+                        total: rejected_now,
+                    }),
+                );
+            },
+            |c, from| {
+                *accepted += 1;
+                log.send(
+                    CH_COMMAND,
+                    now,
+                    LogRecord::Command(command_record(c, from, now)),
+                );
+            },
+            |o| events(Event::Offered(o.to)),
+        );
+
+        let core = &mut self.core;
+        let out = core.tick(now, t.period_ns as f64 * 1e-9, t.dt_s(), cmd.as_ref());
+        if let Some(prev) = out.decision.changed_from {
+            log.send(
+                CH_STATE,
+                now,
+                LogRecord::State(StateRec {
+                    from: state_name(prev),
+                    to: state_name(out.decision.state),
+                    fault: fault_name(out.decision.fault),
+                    tick,
+                }),
+            );
+            events(Event::StateChanged {
+                from: prev,
+                to: out.decision.state,
+                fault: out.decision.fault,
+            });
+        }
+        log.send(CH_ARM, now, LogRecord::Arm(arm_record(core, tick, t)));
+        let scene = tick % self.scene_every == 0;
+        if scene {
+            let rec = scene_record(core, log.unix_ns(now));
+            log.send(CH_TF, now, LogRecord::Frames(rec));
+            log.send(CH_SCENE, now, LogRecord::Scene(rec));
+        }
+        let mut telemetry_sent = false;
+        if tick % self.telemetry_every == 0 {
+            let now_us = now.as_nanos() / 1000;
+            fill_telemetry(
+                &mut self.telemetry,
+                core,
+                now_us,
+                &self.stats.last_window(),
+                self.net.rejected_total(),
+            );
+            telemetry_sent = self.net.send_telemetry(&mut self.telemetry);
+        }
+        let status = tick % self.status_every == 0;
+        if status {
+            let w = self.stats.close_window();
+            log.send(
+                CH_TIMING,
+                now,
+                LogRecord::Timing(TimingRec {
+                    kind: "window",
+                    stats: w,
+                    log_dropped: log.dropped(),
+                    rejected: self.net.rejected_total(),
+                }),
+            );
+            events(Event::Status {
+                state: core.state(),
+                window: w,
+                baseline_wake_p99_us: self.baseline_wake_p99_us,
+                rejected: self.net.rejected_total(),
+                delayed: self.net.delayed(),
+                log_dropped: log.dropped(),
+            });
+        }
+        let work_ns = clock.now().as_nanos().saturating_sub(now.as_nanos());
+        self.stats.record_work(work_ns);
+        if t.wake_latency_ns.saturating_add(work_ns) > self.period_ns {
+            self.late_finishes += 1;
+        }
+        StepOutcome {
+            tick: out,
+            command: cmd.is_some(),
+            telemetry_sent,
+            scene,
+            status,
+        }
+    }
+}

@@ -159,7 +159,7 @@ impl Rig {
             &self.core,
             t_us,
             &StatsSnapshot::default(),
-            &self.net,
+            &self.net.counters(),
         );
         let telemetry_sent = self.net.send_telemetry(&mut self.telemetry);
         // The OCU reads what came back (a Welcome and/or telemetry).

@@ -213,6 +213,21 @@ pub struct Drained {
     pub new_session: bool,
 }
 
+/// The link's counters as telemetry carries them ([`Net::counters`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LinkCounters {
+    /// Datagrams refused by the link's checks (the sum of `reject_counts`).
+    pub rejected: u32,
+    /// Per [`RejectReason`], indexed by [`RejectReason::index`].
+    pub reject_counts: [u32; RejectReason::COUNT],
+    /// Authentic commands dropped as late.
+    pub delayed: u32,
+    /// The newest accepted command of the current session was late.
+    pub commands_late: bool,
+    /// Its lateness over the session's best delay (µs).
+    pub last_excess_delay_us: u64,
+}
+
 /// A session offer answered this tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Offered {
@@ -289,6 +304,18 @@ impl Net {
     #[must_use]
     pub fn rejected_total(&self) -> u32 {
         self.rejects.total()
+    }
+
+    /// The counters telemetry carries.
+    #[must_use]
+    pub fn counters(&self) -> LinkCounters {
+        LinkCounters {
+            rejected: self.rejected_total(),
+            reject_counts: self.rejects.counts(),
+            delayed: self.delayed,
+            commands_late: self.commands_late,
+            last_excess_delay_us: self.last_excess_delay_us,
+        }
     }
 
     /// The newest accepted command of the current session was dropped as late.

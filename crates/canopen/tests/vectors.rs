@@ -153,10 +153,10 @@ fn vectors() -> Vec<(u16, Vec<u8>, Message)> {
         ),
         (
             0x581,
-            vec![0x43, 0x00, 0x10, 0x00, 0x91, 0x01, 0x06, 0x00],
+            vec![0x43, 0x00, 0x10, 0x00, 0x91, 0x01, 0x0C, 0x00],
             Message::SdoResponse {
                 node: n(1),
-                resp: SdoResponse::upload_u32(0x1000, 0, 0x0006_0191, 4),
+                resp: SdoResponse::upload_u32(0x1000, 0, 0x000C_0191, 4),
             },
         ),
         (

@@ -116,7 +116,10 @@ fn main() -> ExitCode {
         Err(e) => {
             eprintln!("rcs: error: {e}");
             ExitCode::from(match e {
-                RunError::Config(_) | RunError::PlantNotBuilt(_) => 2,
+                RunError::Config(_)
+                | RunError::PlantNotBuilt(_)
+                | RunError::CanOpen { .. }
+                | RunError::CanStartup { .. } => 2,
                 _ => 1,
             })
         }

@@ -47,9 +47,28 @@ pub enum RunError {
     Config(#[from] crate::config::ConfigError),
     /// A plant that this build does not have.
     #[error(
-        "plant.kind = \"{0}\" is not built in this version (the SocketCAN driver comes with the hardware issue); use plant.kind = \"emulated\""
+        "plant.kind = \"{0}\" is not built for this platform (SocketCAN needs Linux); use plant.kind = \"emulated\""
     )]
     PlantNotBuilt(&'static str),
+    /// The CAN interface could not be opened.
+    #[error(
+        "CAN interface {interface}: {source} (bring it up first: `ip link set can0 up type can bitrate 1000000`, or for the emulator `ip link add vcan0 type vcan && ip link set vcan0 up`; README: \"Wiring a real arm\")"
+    )]
+    CanOpen {
+        /// The interface.
+        interface: String,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The CAN bus start-up (identity check, configuration, start) failed.
+    #[error("CAN start-up on {interface}: {error}")]
+    CanStartup {
+        /// The interface.
+        interface: String,
+        /// What failed, in words.
+        error: crate::plant::can::StartupError,
+    },
     /// Link set-up failed.
     #[error(transparent)]
     Net(#[from] NetError),
@@ -68,7 +87,22 @@ pub enum RunError {
 pub fn plant_from_config(cfg: &RcsConfig) -> Result<Box<dyn Plant + Send>, RunError> {
     match cfg.plant {
         PlantConfig::Emulated(e) => Ok(Box::new(EmulatedPlant::new(&cfg.arm, e))),
-        PlantConfig::SocketCan => Err(RunError::PlantNotBuilt("socketcan")),
+        #[cfg(target_os = "linux")]
+        PlantConfig::SocketCan(c) => {
+            use crate::plant::can::{CanOpenPlant, linux};
+            let interface = c.interface.to_string();
+            let bus = linux::open(&interface).map_err(|source| RunError::CanOpen {
+                interface: interface.clone(),
+                source,
+            })?;
+            let mut plant = CanOpenPlant::new(bus, linux::classify, c);
+            plant
+                .start_up(&MonotonicClock, cfg.loop_.period_ns())
+                .map_err(|error| RunError::CanStartup { interface, error })?;
+            Ok(Box::new(plant))
+        }
+        #[cfg(not(target_os = "linux"))]
+        PlantConfig::SocketCan(_) => Err(RunError::PlantNotBuilt("socketcan")),
     }
 }
 

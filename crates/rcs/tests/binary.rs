@@ -124,12 +124,22 @@ fn bad_rcs_values_name_key_and_line() {
 }
 
 #[test]
-fn socketcan_plant_is_a_clear_error() {
-    let s = Setup::new(&[("kind = \"emulated\"", "kind = \"socketcan\"")], &[]);
+fn socketcan_plant_without_its_interface_is_a_clear_error() {
+    // The interface does not exist here (the host kernel has no CAN; the real-kernel
+    // tests of scripts/hil run the plant on vcan): refused before anything is driven or
+    // logged, naming the interface and how to bring it up.
+    let s = Setup::new(
+        &[
+            ("kind = \"emulated\"", "kind = \"socketcan\""),
+            ("interface = \"vcan0\"", "interface = \"octarmnone0\""),
+        ],
+        &[],
+    );
     let out = s.output(&[]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("not built in this version"), "{err}");
+    assert!(err.contains("CAN interface octarmnone0"), "{err}");
+    assert!(err.contains("ip link"), "{err}");
     assert!(!s.logs().exists());
 }
 

@@ -15,6 +15,7 @@
 //! `config/rcs.toml` and `config/octarm-v.toml` compiled into the binary are used, so the
 //! built-in defaults are exactly the shipped files.
 
+pub mod can;
 mod error;
 #[allow(missing_docs)]
 pub mod raw;
@@ -209,13 +210,15 @@ pub struct EmulatedConfig {
     pub initial_stroke_fraction: f64,
 }
 
-/// Plant selection.
+/// Plant selection. (`Copy` on purpose: the CAN variant is larger, but the
+/// configuration is built once.)
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PlantConfig {
     /// The emulated nine-valve (3 per section) plant.
     Emulated(EmulatedConfig),
-    /// Real valves over SocketCAN (the hardware issue; not built in this version).
-    SocketCan,
+    /// Real valves: CANopen CiA 401 nodes on a CAN bus (SocketCAN on Linux).
+    SocketCan(can::SocketCanConfig),
 }
 
 /// Per-actuator PI gains.
@@ -731,7 +734,13 @@ fn validate(
         None => PlantConfig::Emulated(emulated),
         Some(kind) => match kind.get_ref().as_str() {
             "emulated" => PlantConfig::Emulated(emulated),
-            "socketcan" => PlantConfig::SocketCan,
+            "socketcan" => PlantConfig::SocketCan(can::validate(
+                ctx,
+                &p.socketcan,
+                arm.section_count(),
+                loop_.rate_hz,
+                kind.span(),
+            )?),
             other => {
                 return Err(ctx.at(
                     "plant.kind",

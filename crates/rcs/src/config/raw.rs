@@ -73,6 +73,8 @@ pub struct RawPlant {
     pub kind: Option<Spanned<String>>,
     #[serde(default)]
     pub emulated: RawEmulated,
+    #[serde(default)]
+    pub socketcan: RawSocketCan,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -165,4 +167,34 @@ pub struct RawSection {
     pub length_max_m: Spanned<f64>,
     pub curvature_cap_per_m: Option<Spanned<f64>>,
     pub full_stroke_pressure_kpa: Spanned<f64>,
+}
+
+/// `[plant.socketcan]`: the CANopen valve bus (see `docs/can-protocol.md`).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSocketCan {
+    pub interface: Option<Spanned<String>>,
+    pub bitrate: Option<Spanned<i64>>,
+    pub node_ids: Option<Spanned<Vec<i64>>>,
+    pub manager_id: Option<Spanned<i64>>,
+    pub sync_divisor: Option<Spanned<i64>>,
+    pub heartbeat_ms: Option<Spanned<i64>>,
+    pub heartbeat_timeout_ms: Option<Spanned<i64>>,
+    pub tpdo_timeout_ms: Option<Spanned<i64>>,
+    pub frozen_tpdo_ms: Option<Spanned<i64>>,
+    pub node_command_timeout_ms: Option<Spanned<i64>>,
+    pub on_communication_loss: Option<Spanned<String>>,
+    pub max_bus_load: Option<Spanned<f64>>,
+    pub startup_timeout_ms: Option<Spanned<i64>>,
+    pub sdo_timeout_ms: Option<Spanned<i64>>,
+    pub vendor_id: Option<Spanned<i64>>,
+    pub product_code: Option<Spanned<i64>>,
+    pub valve_full_scale: Option<Spanned<i64>>,
+    pub pressure_kpa_per_count: Option<Spanned<f64>>,
+    pub length_m_per_count: Option<Spanned<f64>>,
+    pub rpdo1: Option<Spanned<Vec<i64>>>,
+    pub rpdo2: Option<Spanned<Vec<i64>>>,
+    pub tpdo1: Option<Spanned<Vec<i64>>>,
+    pub tpdo2: Option<Spanned<Vec<i64>>>,
+    pub tpdo3: Option<Spanned<Vec<i64>>>,
 }

@@ -95,6 +95,11 @@ impl EmulatedPlant {
         self.actuators.iter().map(|a| a.length_m)
     }
 
+    /// The valve commands in force (0..1), for the CAN valve node built on this model.
+    pub fn commands(&self) -> impl Iterator<Item = f64> + '_ {
+        self.actuators.iter().map(|a| a.command)
+    }
+
     /// True pressures (kPa).
     pub fn true_pressures_kpa(&self) -> impl Iterator<Item = f64> + '_ {
         self.actuators.iter().map(|a| a.pressure_kpa)

@@ -6,6 +6,7 @@
 //! ([`emulated::EmulatedPlant`]), the fault injector ([`faulty::FaultyPlant`]) and, in
 //! the hardware issue, the SocketCAN driver are interchangeable.
 
+pub mod can;
 pub mod emulated;
 pub mod faulty;
 pub mod rng;
@@ -47,6 +48,44 @@ pub enum PlantFault {
     Supply,
     /// The loop handed the plant a slice of the wrong length.
     SliceLength,
+    /// CAN node `node` sent no heartbeat within its timeout.
+    NodeSilent {
+        /// Node id.
+        node: u8,
+    },
+    /// CAN node `node` sent no sensor PDO within its timeout.
+    NodeSensorTimeout {
+        /// Node id.
+        node: u8,
+    },
+    /// The sensor PDOs of CAN node `node` stopped changing (frozen sensors).
+    NodeSensorFrozen {
+        /// Node id.
+        node: u8,
+    },
+    /// CAN node `node` is not operational (rebooted, stopped, pre-operational, or being
+    /// configured); `state` is its last heartbeat byte (0xFF: none yet).
+    NodeNotOperational {
+        /// Node id.
+        node: u8,
+        /// Last heartbeat state byte.
+        state: u8,
+    },
+    /// CAN node `node` reported an emergency that has not been reset.
+    NodeEmergency {
+        /// Node id.
+        node: u8,
+        /// Emergency error code (CiA 301).
+        code: u16,
+    },
+    /// The CAN controller went bus-off.
+    BusOff,
+    /// The CAN controller is error-passive.
+    BusErrorPassive,
+    /// The CAN transmit queue is full (frames of this tick not sent).
+    TxQueueFull,
+    /// The CAN interface reported another error.
+    BusError,
 }
 
 impl fmt::Display for PlantFault {
@@ -56,6 +95,32 @@ impl fmt::Display for PlantFault {
             Self::SensorDropout => "sensor readings missing",
             Self::Supply => "supply pressure fault",
             Self::SliceLength => "wrong number of actuators",
+            Self::NodeSilent { node } => {
+                return write!(f, "CAN node {node}: no heartbeat within its timeout");
+            }
+            Self::NodeSensorTimeout { node } => {
+                return write!(f, "CAN node {node}: no sensor PDO within its timeout");
+            }
+            Self::NodeSensorFrozen { node } => {
+                return write!(f, "CAN node {node}: sensor PDOs frozen (unchanged)");
+            }
+            Self::NodeNotOperational { node, state } => {
+                return match canopen::NmtState::from_code(*state) {
+                    Some(s) => write!(f, "CAN node {node}: not operational (heartbeat says {s})"),
+                    None => write!(f, "CAN node {node}: not operational (no heartbeat yet)"),
+                };
+            }
+            Self::NodeEmergency { node, code } => {
+                return write!(
+                    f,
+                    "CAN node {node}: emergency 0x{code:04X} ({})",
+                    canopen::emcy_code_text(*code)
+                );
+            }
+            Self::BusOff => "CAN controller bus-off",
+            Self::BusErrorPassive => "CAN controller error-passive",
+            Self::TxQueueFull => "CAN transmit queue full",
+            Self::BusError => "CAN interface error",
         })
     }
 }

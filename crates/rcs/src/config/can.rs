@@ -1,0 +1,789 @@
+//! `[plant.socketcan]`: the CANopen valve bus, validated into [`SocketCanConfig`].
+//!
+//! Every value is checked with the same `file:line:col: key: message` errors as the rest
+//! of the file, and the whole bus is checked too: node ids distinct and one per section,
+//! the PDO mappings carrying every valve set-point (6411h sub 1..3) and every pressure
+//! and length (6401h sub 1..6) exactly once, and the worst-case bus load of the
+//! configuration (loop rate / SYNC divisor, node count, mapping, heartbeats) within
+//! `max_bus_load` of the bit rate; a configuration over the limit is refused with the
+//! figures and what would fit.
+
+use canopen::busload::BusBudget;
+use canopen::od;
+use canopen::pdo::{self, MapEntry};
+use toml::Spanned;
+
+use super::error::Ctx;
+use super::raw::RawSocketCan;
+use super::{ConfigError, MAX_SECTIONS};
+
+/// A network interface name (Linux: at most 15 bytes), stored inline so that the plant
+/// configuration stays `Copy`.
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub struct InterfaceName {
+    bytes: [u8; 15],
+    len: u8,
+}
+
+impl InterfaceName {
+    /// A name of 1..=15 bytes without `/`, whitespace or NUL; `None` otherwise.
+    #[must_use]
+    pub fn new(s: &str) -> Option<Self> {
+        let b = s.as_bytes();
+        if b.is_empty()
+            || b.len() > 15
+            || b.iter()
+                .any(|&c| c == b'/' || c == 0 || c.is_ascii_whitespace())
+        {
+            return None;
+        }
+        let mut bytes = [0u8; 15];
+        bytes[..b.len()].copy_from_slice(b);
+        Some(Self {
+            bytes,
+            len: b.len() as u8,
+        })
+    }
+
+    /// The name.
+    #[must_use]
+    pub fn as_str(&self) -> &str {
+        // Built from a &str, cut at a char boundary by construction.
+        core::str::from_utf8(&self.bytes[..self.len as usize]).unwrap_or("")
+    }
+}
+
+impl core::fmt::Debug for InterfaceName {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{:?}", self.as_str())
+    }
+}
+
+impl core::fmt::Display for InterfaceName {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A PDO mapping of up to 8 entries, inline (`len == 0`: the PDO is not used).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PdoMap {
+    entries: [MapEntry; 8],
+    len: u8,
+}
+
+impl PdoMap {
+    /// The unused PDO.
+    pub const EMPTY: Self = Self {
+        entries: [MapEntry::new(0, 0, 0); 8],
+        len: 0,
+    };
+
+    /// A mapping of `entries` (at most 8; more are cut off).
+    #[must_use]
+    pub fn new(entries: &[MapEntry]) -> Self {
+        let mut m = Self::EMPTY;
+        for (d, s) in m.entries.iter_mut().zip(entries) {
+            *d = *s;
+        }
+        m.len = entries.len().min(8) as u8;
+        m
+    }
+
+    /// The entries.
+    #[must_use]
+    pub fn entries(&self) -> &[MapEntry] {
+        &self.entries[..self.len as usize]
+    }
+
+    /// Data bytes of the PDO (0 = unused).
+    #[must_use]
+    pub fn byte_len(&self) -> u8 {
+        pdo::mapped_len(self.entries()).unwrap_or(0) as u8
+    }
+}
+
+/// What a node does with its valve outputs when it loses the manager (its heartbeat
+/// consumer 1016h times out): 6443h error mode and 6444h error value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CommunicationLossAction {
+    /// 6443h = 0: keep the last set-point (the arm holds its shape while there is supply).
+    Hold,
+    /// 6443h = 1, 6444h = 0: vent every valve (the arm relaxes to its rest shape).
+    Vent,
+}
+
+/// The validated `[plant.socketcan]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SocketCanConfig {
+    /// CAN interface (`can0`, `vcan0`).
+    pub interface: InterfaceName,
+    /// Bit rate of the bus (bit/s), for the bus-load check (the interface itself is set
+    /// up with `ip link set can0 type can bitrate ...`).
+    pub bitrate: u32,
+    node_ids: [u8; MAX_SECTIONS],
+    node_count: u8,
+    /// Node id of the manager (the RCS) in its heartbeat and in the nodes' 1016h.
+    pub manager_id: u8,
+    /// SYNC (and the RPDOs) on every n-th loop tick.
+    pub sync_divisor: u32,
+    /// Producer heartbeat time (ms) of the nodes (written to their 1017h) and of the
+    /// manager.
+    pub heartbeat_ms: u16,
+    /// A node without heartbeat for this long is lost (plant fault).
+    pub heartbeat_timeout_ms: u32,
+    /// A node without a TPDO for this long: its sensors are lost (plant fault).
+    pub tpdo_timeout_ms: u32,
+    /// A node whose TPDO bytes do not change for this long: frozen sensors (plant fault);
+    /// 0 = not checked.
+    pub frozen_tpdo_ms: u32,
+    /// The nodes' own command timeout: their heartbeat consumer time for the manager
+    /// (1016h), after which they apply `on_communication_loss`.
+    pub node_command_timeout_ms: u16,
+    /// The nodes' action on losing the manager (6443h / 6444h).
+    pub on_communication_loss: CommunicationLossAction,
+    /// Largest worst-case bus load accepted at start-up (fraction).
+    pub max_bus_load: f64,
+    /// Start-up (identity check, configuration, start) must finish within this (ms).
+    pub startup_timeout_ms: u32,
+    /// One SDO request is answered within this (ms), else retried (3 tries).
+    pub sdo_timeout_ms: u32,
+    /// Expected 1018h sub 1 (vendor id); `None` = any.
+    pub vendor_id: Option<u32>,
+    /// Expected 1018h sub 2 (product code); `None` = any.
+    pub product_code: Option<u32>,
+    /// 6411h counts of valve command 1.0 (0.0 = 0 counts).
+    pub valve_full_scale: i16,
+    /// kPa per count of the pressure inputs.
+    pub pressure_kpa_per_count: f64,
+    /// Metres per count of the length inputs.
+    pub length_m_per_count: f64,
+    /// RPDO1..2 mappings (manager → node).
+    pub rpdo: [PdoMap; 2],
+    /// TPDO1..3 mappings (node → manager).
+    pub tpdo: [PdoMap; 3],
+}
+
+/// The default mappings: RPDO1 = 6411h sub 1..3, TPDO1 = 6401h sub 1..3 (pressures),
+/// TPDO2 = 6401h sub 4..6 (lengths), all 16-bit.
+pub const DEFAULT_RPDO1: [u32; 3] = [0x6411_0110, 0x6411_0210, 0x6411_0310];
+/// Default TPDO1 mapping (pressures of actuators 1..3).
+pub const DEFAULT_TPDO1: [u32; 3] = [0x6401_0110, 0x6401_0210, 0x6401_0310];
+/// Default TPDO2 mapping (lengths of actuators 1..3).
+pub const DEFAULT_TPDO2: [u32; 3] = [0x6401_0410, 0x6401_0510, 0x6401_0610];
+
+impl SocketCanConfig {
+    /// Node ids, one per section, base first.
+    #[must_use]
+    pub fn node_ids(&self) -> &[u8] {
+        &self.node_ids[..self.node_count as usize]
+    }
+
+    /// The defaults for `sections` sections (nodes 1..=sections on `vcan0`, 1 Mbit/s).
+    #[must_use]
+    pub fn default_for(sections: usize) -> Self {
+        let mut node_ids = [0u8; MAX_SECTIONS];
+        let n = sections.min(MAX_SECTIONS);
+        for (i, id) in node_ids.iter_mut().enumerate().take(n) {
+            *id = i as u8 + 1;
+        }
+        let m =
+            |v: &[u32]| PdoMap::new(&v.iter().map(|&x| MapEntry::from_u32(x)).collect::<Vec<_>>());
+        Self {
+            interface: InterfaceName::new("vcan0").unwrap_or(InterfaceName {
+                bytes: [0; 15],
+                len: 0,
+            }),
+            bitrate: 1_000_000,
+            node_ids,
+            node_count: n as u8,
+            manager_id: 127,
+            sync_divisor: 1,
+            heartbeat_ms: 50,
+            heartbeat_timeout_ms: 150,
+            tpdo_timeout_ms: 20,
+            frozen_tpdo_ms: 500,
+            node_command_timeout_ms: 150,
+            on_communication_loss: CommunicationLossAction::Hold,
+            max_bus_load: 0.7,
+            startup_timeout_ms: 2000,
+            sdo_timeout_ms: 50,
+            vendor_id: None,
+            product_code: None,
+            valve_full_scale: 32767,
+            pressure_kpa_per_count: 0.1,
+            length_m_per_count: 0.0001,
+            rpdo: [m(&DEFAULT_RPDO1), PdoMap::EMPTY],
+            tpdo: [m(&DEFAULT_TPDO1), m(&DEFAULT_TPDO2), PdoMap::EMPTY],
+        }
+    }
+
+    /// The worst-case budget of this bus at a loop rate of `loop_hz`.
+    #[must_use]
+    pub fn budget(&self, loop_hz: f64) -> BusBudget {
+        let hb_hz = if self.heartbeat_ms == 0 {
+            0.0
+        } else {
+            1000.0 / f64::from(self.heartbeat_ms)
+        };
+        BusBudget {
+            nodes: u32::from(self.node_count),
+            sync_hz: loop_hz / f64::from(self.sync_divisor),
+            sync_bytes: 0,
+            rpdo_bytes: [self.rpdo[0].byte_len(), self.rpdo[1].byte_len(), 0, 0],
+            tpdo_bytes: [
+                self.tpdo[0].byte_len(),
+                self.tpdo[1].byte_len(),
+                self.tpdo[2].byte_len(),
+                0,
+            ],
+            node_heartbeat_hz: hb_hz,
+            manager_heartbeat_hz: hb_hz,
+        }
+    }
+}
+
+fn int<T: TryFrom<i64>>(
+    ctx: Ctx<'_>,
+    key: &str,
+    v: Option<&Spanned<i64>>,
+    default: T,
+    lo: i64,
+    hi: i64,
+) -> Result<T, ConfigError> {
+    let Some(v) = v else { return Ok(default) };
+    let x = *v.get_ref();
+    if (lo..=hi).contains(&x)
+        && let Ok(t) = T::try_from(x)
+    {
+        return Ok(t);
+    }
+    Err(ctx.at(
+        key,
+        v.span(),
+        format!("must be an integer within [{lo}, {hi}], got {x}"),
+    ))
+}
+
+fn real(
+    ctx: Ctx<'_>,
+    key: &str,
+    v: Option<&Spanned<f64>>,
+    default: f64,
+    lo: f64,
+    hi: f64,
+) -> Result<f64, ConfigError> {
+    let Some(v) = v else { return Ok(default) };
+    let x = *v.get_ref();
+    if x.is_finite() && x >= lo && x <= hi {
+        Ok(x)
+    } else {
+        Err(ctx.at(
+            key,
+            v.span(),
+            format!("must be within [{lo}, {hi}], got {x}"),
+        ))
+    }
+}
+
+/// Validates `[plant.socketcan]` for an arm of `sections` sections driven at `loop_hz`.
+/// `kind_span` (of `plant.kind`) is where a whole-bus error (bus load) points when no
+/// single key is to blame.
+pub(crate) fn validate(
+    ctx: Ctx<'_>,
+    r: &RawSocketCan,
+    sections: usize,
+    loop_hz: f64,
+    kind_span: core::ops::Range<usize>,
+) -> Result<SocketCanConfig, ConfigError> {
+    let k = |f: &str| format!("plant.socketcan.{f}");
+    let mut c = SocketCanConfig::default_for(sections);
+    if let Some(i) = &r.interface {
+        c.interface = InterfaceName::new(i.get_ref()).ok_or_else(|| {
+            ctx.at(
+                &k("interface"),
+                i.span(),
+                format!(
+                    "not an interface name (1..=15 bytes, no '/' or spaces): \"{}\"",
+                    i.get_ref()
+                ),
+            )
+        })?;
+    }
+    c.bitrate = int(
+        ctx,
+        &k("bitrate"),
+        r.bitrate.as_ref(),
+        c.bitrate,
+        10_000,
+        1_000_000,
+    )?;
+    c.manager_id = int(
+        ctx,
+        &k("manager_id"),
+        r.manager_id.as_ref(),
+        c.manager_id,
+        1,
+        127,
+    )?;
+    if let Some(ids) = &r.node_ids {
+        let list = ids.get_ref();
+        if list.len() != sections {
+            return Err(ctx.at(
+                &k("node_ids"),
+                ids.span(),
+                format!(
+                    "need one node id per section ({sections}), found {}",
+                    list.len()
+                ),
+            ));
+        }
+        for (i, &id) in list.iter().enumerate() {
+            if !(1..=127).contains(&id) {
+                return Err(ctx.at(
+                    &k("node_ids"),
+                    ids.span(),
+                    format!("node id {id} (entry {i}) is outside 1..=127"),
+                ));
+            }
+            c.node_ids[i] = id as u8;
+        }
+    }
+    let ids = c.node_ids();
+    for (i, a) in ids.iter().enumerate() {
+        if ids[..i].contains(a) || *a == c.manager_id {
+            let span = r
+                .node_ids
+                .as_ref()
+                .map(Spanned::span)
+                .or_else(|| r.manager_id.as_ref().map(Spanned::span))
+                .unwrap_or(kind_span.clone());
+            return Err(ctx.at(
+                &k("node_ids"),
+                span,
+                format!(
+                    "node id {a} is used twice (node ids and manager_id {} must be distinct)",
+                    c.manager_id
+                ),
+            ));
+        }
+    }
+    c.sync_divisor = int(ctx, &k("sync_divisor"), r.sync_divisor.as_ref(), 1, 1, 1000)?;
+    c.heartbeat_ms = int(
+        ctx,
+        &k("heartbeat_ms"),
+        r.heartbeat_ms.as_ref(),
+        c.heartbeat_ms,
+        1,
+        10_000,
+    )?;
+    c.heartbeat_timeout_ms = int(
+        ctx,
+        &k("heartbeat_timeout_ms"),
+        r.heartbeat_timeout_ms.as_ref(),
+        c.heartbeat_timeout_ms,
+        1,
+        60_000,
+    )?;
+    if c.heartbeat_timeout_ms <= u32::from(c.heartbeat_ms) {
+        let span = r
+            .heartbeat_timeout_ms
+            .as_ref()
+            .or(r.heartbeat_ms.as_ref())
+            .map_or(kind_span.clone(), Spanned::span);
+        return Err(ctx.at(
+            &k("heartbeat_timeout_ms"),
+            span,
+            format!(
+                "{} ms must exceed heartbeat_ms ({} ms), e.g. 3 heartbeats",
+                c.heartbeat_timeout_ms, c.heartbeat_ms
+            ),
+        ));
+    }
+    c.tpdo_timeout_ms = int(
+        ctx,
+        &k("tpdo_timeout_ms"),
+        r.tpdo_timeout_ms.as_ref(),
+        c.tpdo_timeout_ms,
+        1,
+        60_000,
+    )?;
+    let sync_period_ms = 1000.0 * f64::from(c.sync_divisor) / loop_hz;
+    if f64::from(c.tpdo_timeout_ms) < 2.0 * sync_period_ms {
+        let span = r
+            .tpdo_timeout_ms
+            .as_ref()
+            .or(r.sync_divisor.as_ref())
+            .map_or(kind_span.clone(), Spanned::span);
+        return Err(ctx.at(
+            &k("tpdo_timeout_ms"),
+            span,
+            format!(
+                "{} ms is less than two SYNC periods ({sync_period_ms:.1} ms each): every TPDO would time out",
+                c.tpdo_timeout_ms
+            ),
+        ));
+    }
+    c.frozen_tpdo_ms = int(
+        ctx,
+        &k("frozen_tpdo_ms"),
+        r.frozen_tpdo_ms.as_ref(),
+        c.frozen_tpdo_ms,
+        0,
+        600_000,
+    )?;
+    c.node_command_timeout_ms = int(
+        ctx,
+        &k("node_command_timeout_ms"),
+        r.node_command_timeout_ms.as_ref(),
+        c.node_command_timeout_ms,
+        1,
+        60_000,
+    )?;
+    if c.node_command_timeout_ms <= c.heartbeat_ms {
+        let span = r
+            .node_command_timeout_ms
+            .as_ref()
+            .map_or(kind_span.clone(), Spanned::span);
+        return Err(ctx.at(
+            &k("node_command_timeout_ms"),
+            span,
+            format!(
+                "{} ms must exceed the manager's heartbeat_ms ({} ms)",
+                c.node_command_timeout_ms, c.heartbeat_ms
+            ),
+        ));
+    }
+    if let Some(a) = &r.on_communication_loss {
+        c.on_communication_loss = match a.get_ref().as_str() {
+            "hold" => CommunicationLossAction::Hold,
+            "vent" => CommunicationLossAction::Vent,
+            other => {
+                return Err(ctx.at(
+                    &k("on_communication_loss"),
+                    a.span(),
+                    format!("must be \"hold\" or \"vent\", got \"{other}\""),
+                ));
+            }
+        };
+    }
+    c.max_bus_load = real(
+        ctx,
+        &k("max_bus_load"),
+        r.max_bus_load.as_ref(),
+        c.max_bus_load,
+        0.01,
+        1.0,
+    )?;
+    c.startup_timeout_ms = int(
+        ctx,
+        &k("startup_timeout_ms"),
+        r.startup_timeout_ms.as_ref(),
+        c.startup_timeout_ms,
+        10,
+        600_000,
+    )?;
+    c.sdo_timeout_ms = int(
+        ctx,
+        &k("sdo_timeout_ms"),
+        r.sdo_timeout_ms.as_ref(),
+        c.sdo_timeout_ms,
+        1,
+        10_000,
+    )?;
+    if let Some(v) = &r.vendor_id {
+        c.vendor_id = Some(int(
+            ctx,
+            &k("vendor_id"),
+            Some(v),
+            0u32,
+            0,
+            i64::from(u32::MAX),
+        )?);
+    }
+    if let Some(v) = &r.product_code {
+        c.product_code = Some(int(
+            ctx,
+            &k("product_code"),
+            Some(v),
+            0u32,
+            0,
+            i64::from(u32::MAX),
+        )?);
+    }
+    c.valve_full_scale = int(
+        ctx,
+        &k("valve_full_scale"),
+        r.valve_full_scale.as_ref(),
+        c.valve_full_scale,
+        1,
+        32767,
+    )?;
+    c.pressure_kpa_per_count = real(
+        ctx,
+        &k("pressure_kpa_per_count"),
+        r.pressure_kpa_per_count.as_ref(),
+        c.pressure_kpa_per_count,
+        1e-6,
+        1e3,
+    )?;
+    c.length_m_per_count = real(
+        ctx,
+        &k("length_m_per_count"),
+        r.length_m_per_count.as_ref(),
+        c.length_m_per_count,
+        1e-9,
+        1.0,
+    )?;
+    mappings(ctx, r, &mut c)?;
+
+    let budget = c.budget(loop_hz);
+    let load = budget.load(c.bitrate);
+    if load > c.max_bus_load {
+        let span = r
+            .sync_divisor
+            .as_ref()
+            .map(Spanned::span)
+            .or_else(|| r.bitrate.as_ref().map(Spanned::span))
+            .unwrap_or(kind_span);
+        let mut fit = c.sync_divisor;
+        while fit < 1000 && {
+            let mut t = c;
+            t.sync_divisor = fit;
+            t.budget(loop_hz).load(c.bitrate) > c.max_bus_load
+        } {
+            fit += 1;
+        }
+        return Err(ctx.at(
+            &k("sync_divisor"),
+            span,
+            format!(
+                "worst-case bus load {:.1} % exceeds max_bus_load {:.1} % at {} bit/s ({} nodes, SYNC {:.1} Hz = loop {loop_hz} Hz / sync_divisor {}, {} bits per SYNC round, heartbeats every {} ms); sync_divisor = {fit} would fit",
+                100.0 * load,
+                100.0 * c.max_bus_load,
+                c.bitrate,
+                c.node_count,
+                budget.sync_hz,
+                c.sync_divisor,
+                budget.bits_per_cycle(),
+                c.heartbeat_ms,
+            ),
+        ));
+    }
+    Ok(c)
+}
+
+/// The PDO mappings: every 6411h sub 1..3 in an RPDO and every 6401h sub 1..6 in a
+/// TPDO, exactly once, 16 bits each, nothing else.
+fn mappings(ctx: Ctx<'_>, r: &RawSocketCan, c: &mut SocketCanConfig) -> Result<(), ConfigError> {
+    let rp = [("rpdo1", &r.rpdo1), ("rpdo2", &r.rpdo2)];
+    let tp = [
+        ("tpdo1", &r.tpdo1),
+        ("tpdo2", &r.tpdo2),
+        ("tpdo3", &r.tpdo3),
+    ];
+    let any_r = rp.iter().any(|(_, v)| v.is_some());
+    let any_t = tp.iter().any(|(_, v)| v.is_some());
+    let parse = |name: &str,
+                 v: &Spanned<Vec<i64>>,
+                 index: u16,
+                 subs: u8|
+     -> Result<PdoMap, ConfigError> {
+        let key = format!("plant.socketcan.{name}");
+        let list = v.get_ref();
+        let mut e = Vec::with_capacity(list.len());
+        for &x in list {
+            let m = u32::try_from(x).map(MapEntry::from_u32).ok();
+            match m {
+                Some(m) if m.index == index && (1..=subs).contains(&m.sub) && m.bits == 16 => {
+                    e.push(m)
+                }
+                _ => {
+                    return Err(ctx.at(
+                        &key,
+                        v.span(),
+                        format!(
+                            "entry 0x{x:08X} is not a 16-bit mapping of {index:04X}h sub 1..={subs} (e.g. 0x{index:04X}0110)"
+                        ),
+                    ));
+                }
+            }
+        }
+        if e.len() > 4 {
+            return Err(ctx.at(
+                &key,
+                v.span(),
+                format!("{} entries of 16 bits exceed a PDO's 8 bytes", e.len()),
+            ));
+        }
+        Ok(PdoMap::new(&e))
+    };
+    if any_r {
+        let mut seen = [false; 3];
+        for (i, (name, v)) in rp.iter().enumerate() {
+            c.rpdo[i] = PdoMap::EMPTY;
+            if let Some(v) = v {
+                let m = parse(name, v, od::ANALOG_OUTPUT_16, 3)?;
+                for e in m.entries() {
+                    let s = &mut seen[usize::from(e.sub - 1)];
+                    if *s {
+                        return Err(ctx.at(
+                            &format!("plant.socketcan.{name}"),
+                            v.span(),
+                            format!("6411h sub {} is mapped twice", e.sub),
+                        ));
+                    }
+                    *s = true;
+                }
+                c.rpdo[i] = m;
+            }
+        }
+        if let Some(missing) = seen.iter().position(|s| !s) {
+            let span = rp
+                .iter()
+                .find_map(|(_, v)| v.as_ref().map(Spanned::span))
+                .unwrap_or(0..0);
+            return Err(ctx.at(
+                "plant.socketcan.rpdo1",
+                span,
+                format!(
+                    "6411h sub {} (valve {}) is not mapped to any RPDO",
+                    missing + 1,
+                    missing + 1
+                ),
+            ));
+        }
+    }
+    if any_t {
+        let mut seen = [false; 6];
+        for (i, (name, v)) in tp.iter().enumerate() {
+            c.tpdo[i] = PdoMap::EMPTY;
+            if let Some(v) = v {
+                let m = parse(name, v, od::ANALOG_INPUT_16, 6)?;
+                for e in m.entries() {
+                    let s = &mut seen[usize::from(e.sub - 1)];
+                    if *s {
+                        return Err(ctx.at(
+                            &format!("plant.socketcan.{name}"),
+                            v.span(),
+                            format!("6401h sub {} is mapped twice", e.sub),
+                        ));
+                    }
+                    *s = true;
+                }
+                c.tpdo[i] = m;
+            }
+        }
+        if let Some(missing) = seen.iter().position(|s| !s) {
+            let span = tp
+                .iter()
+                .find_map(|(_, v)| v.as_ref().map(Spanned::span))
+                .unwrap_or(0..0);
+            return Err(ctx.at(
+                "plant.socketcan.tpdo1",
+                span,
+                format!(
+                    "6401h sub {} is not mapped to any TPDO (subs 1..3 pressures, 4..6 lengths)",
+                    missing + 1
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{BUILTIN_ARM_TOML, PlantConfig, RcsConfig};
+
+    fn load(extra: &str) -> Result<RcsConfig, ConfigError> {
+        let src = format!("arm = \"x.toml\"\n[plant]\nkind = \"socketcan\"\n{extra}");
+        RcsConfig::from_strs(&src, BUILTIN_ARM_TOML)
+    }
+
+    fn err(extra: &str) -> ConfigError {
+        load(extra).expect_err("must be refused")
+    }
+
+    #[test]
+    fn defaults_are_the_documented_ones() {
+        let PlantConfig::SocketCan(c) = load("").expect("valid").plant else {
+            panic!("socketcan")
+        };
+        assert_eq!(c, SocketCanConfig::default_for(3));
+        assert_eq!(c.node_ids(), &[1, 2, 3]);
+        assert_eq!(c.interface.as_str(), "vcan0");
+        assert_eq!(c.rpdo[0].byte_len(), 6);
+        // 3 nodes at the default 500 Hz on 1 Mbit/s: 55 % worst case.
+        let l = c.budget(500.0).load(c.bitrate);
+        assert!((l - 0.55).abs() < 0.005, "{l}");
+    }
+
+    #[test]
+    fn bus_load_over_the_limit_is_refused_with_the_figures() {
+        let e = err("[plant.socketcan]\nbitrate = 500000\n");
+        assert_eq!(
+            (e.key(), e.line()),
+            (Some("plant.socketcan.sync_divisor"), Some(5))
+        );
+        let t = e.to_string();
+        assert!(
+            t.contains("110.0 %") && t.contains("sync_divisor = 2 would fit"),
+            "{t}"
+        );
+        load("[plant.socketcan]\nbitrate = 500000\nsync_divisor = 2\ntpdo_timeout_ms = 20\n")
+            .expect("fits at 250 Hz");
+    }
+
+    #[test]
+    fn every_key_error_names_its_line() {
+        let cases = [
+            ("interface = \"a/b\"", "plant.socketcan.interface"),
+            ("node_ids = [1, 2]", "plant.socketcan.node_ids"),
+            ("node_ids = [1, 2, 2]", "plant.socketcan.node_ids"),
+            ("node_ids = [1, 2, 200]", "plant.socketcan.node_ids"),
+            ("manager_id = 2", "plant.socketcan.node_ids"),
+            (
+                "heartbeat_timeout_ms = 40",
+                "plant.socketcan.heartbeat_timeout_ms",
+            ),
+            ("tpdo_timeout_ms = 3", "plant.socketcan.tpdo_timeout_ms"),
+            (
+                "node_command_timeout_ms = 10",
+                "plant.socketcan.node_command_timeout_ms",
+            ),
+            (
+                "on_communication_loss = \"explode\"",
+                "plant.socketcan.on_communication_loss",
+            ),
+            ("rpdo1 = [0x64110110, 0x64110210]", "plant.socketcan.rpdo1"),
+            (
+                "rpdo1 = [0x64110110, 0x64110210, 0x64010310]",
+                "plant.socketcan.rpdo1",
+            ),
+            ("tpdo1 = [0x64010110, 0x64010110]", "plant.socketcan.tpdo1"),
+            ("max_bus_load = 2.0", "plant.socketcan.max_bus_load"),
+            ("typo = 1", "plant.socketcan.typo"),
+        ];
+        for (line, key) in cases {
+            let e = err(&format!("[plant.socketcan]\n{line}\n"));
+            assert_eq!((e.key(), e.line()), (Some(key), Some(5)), "{line}: {e}");
+        }
+    }
+
+    #[test]
+    fn a_mapping_may_move_signals_between_pdos() {
+        let PlantConfig::SocketCan(c) = load(
+            "[plant.socketcan]\ntpdo1 = [0x64010110, 0x64010410, 0x64010210, 0x64010510]\ntpdo2 = [0x64010310, 0x64010610]\n",
+        )
+        .expect("valid")
+        .plant
+        else {
+            panic!("socketcan")
+        };
+        assert_eq!(c.tpdo[0].byte_len(), 8);
+        assert_eq!(c.tpdo[1].byte_len(), 4);
+        assert!(c.tpdo[2].entries().is_empty());
+    }
+}

@@ -15,7 +15,7 @@ use toml::Spanned;
 
 use super::error::Ctx;
 use super::raw::RawSocketCan;
-use super::{ConfigError, MAX_SECTIONS};
+use super::{ConfigError, EmulatedConfig, MAX_SECTIONS};
 
 /// A network interface name (Linux: at most 15 bytes), stored inline so that the plant
 /// configuration stays `Copy`.
@@ -162,6 +162,9 @@ pub struct SocketCanConfig {
     pub rpdo: [PdoMap; 2],
     /// TPDO1..3 mappings (node → manager).
     pub tpdo: [PdoMap; 3],
+    /// The valve/actuator model of the emulated valve nodes (`valve-node`): the
+    /// `[plant.emulated]` parameters of the same file.
+    pub node_model: EmulatedConfig,
 }
 
 /// The default mappings: RPDO1 = 6411h sub 1..3, TPDO1 = 6401h sub 1..3 (pressures),
@@ -179,9 +182,10 @@ impl SocketCanConfig {
         &self.node_ids[..self.node_count as usize]
     }
 
-    /// The defaults for `sections` sections (nodes 1..=sections on `vcan0`, 1 Mbit/s).
+    /// The defaults for `sections` sections (nodes 1..=sections on `vcan0`, 1 Mbit/s),
+    /// with `node_model` for emulated nodes.
     #[must_use]
-    pub fn default_for(sections: usize) -> Self {
+    pub fn default_for(sections: usize, node_model: EmulatedConfig) -> Self {
         let mut node_ids = [0u8; MAX_SECTIONS];
         let n = sections.min(MAX_SECTIONS);
         for (i, id) in node_ids.iter_mut().enumerate().take(n) {
@@ -215,6 +219,7 @@ impl SocketCanConfig {
             length_m_per_count: 0.0001,
             rpdo: [m(&DEFAULT_RPDO1), PdoMap::EMPTY],
             tpdo: [m(&DEFAULT_TPDO1), m(&DEFAULT_TPDO2), PdoMap::EMPTY],
+            node_model,
         }
     }
 
@@ -295,9 +300,10 @@ pub(crate) fn validate(
     sections: usize,
     loop_hz: f64,
     kind_span: core::ops::Range<usize>,
+    node_model: EmulatedConfig,
 ) -> Result<SocketCanConfig, ConfigError> {
     let k = |f: &str| format!("plant.socketcan.{f}");
-    let mut c = SocketCanConfig::default_for(sections);
+    let mut c = SocketCanConfig::default_for(sections, node_model);
     if let Some(i) = &r.interface {
         c.interface = InterfaceName::new(i.get_ref()).ok_or_else(|| {
             ctx.at(
@@ -711,7 +717,10 @@ mod tests {
         let PlantConfig::SocketCan(c) = load("").expect("valid").plant else {
             panic!("socketcan")
         };
-        assert_eq!(c, SocketCanConfig::default_for(3));
+        let PlantConfig::Emulated(e) = RcsConfig::builtin().expect("valid").plant else {
+            panic!("emulated")
+        };
+        assert_eq!(c, SocketCanConfig::default_for(3, e));
         assert_eq!(c.node_ids(), &[1, 2, 3]);
         assert_eq!(c.interface.as_str(), "vcan0");
         assert_eq!(c.rpdo[0].byte_len(), 6);

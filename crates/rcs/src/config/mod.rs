@@ -740,6 +740,7 @@ fn validate(
                 arm.section_count(),
                 loop_.rate_hz,
                 kind.span(),
+                emulated,
             )?),
             other => {
                 return Err(ctx.at(

@@ -175,6 +175,13 @@ impl ValveNode {
         self.outputs
     }
 
+    /// The sensor values of the last sample (6401h counts: sub 1..3 pressures, 4..6
+    /// lengths).
+    #[must_use]
+    pub fn inputs(&self) -> [i16; 6] {
+        self.inputs
+    }
+
     /// The emulated valves and actuators.
     #[must_use]
     pub fn plant(&self) -> &EmulatedPlant {

@@ -66,6 +66,9 @@ mod linux {
         step_us: u64,
     }
 
+    /// Frames waiting for the socket beyond this are dropped (and counted).
+    const MAX_PENDING: usize = 1024;
+
     #[derive(Debug, Clone, Copy)]
     struct Switch {
         at_s: f64,
@@ -170,6 +173,7 @@ mod linux {
         let mut next = start + step;
         let mut last_states: Vec<_> = nodes.iter().map(ValveNode::state).collect();
         let mut lost_tx = 0u64;
+        let mut pending: std::collections::VecDeque<CanFrame> = std::collections::VecDeque::new();
         let now_us = |t: Instant| t.duration_since(start).as_micros() as u64;
         loop {
             let now = Instant::now();
@@ -186,7 +190,11 @@ mod linux {
                 .div_ceil(1000) as i32;
             let mut pfd = libc::pollfd {
                 fd: sock.as_raw_fd(),
-                events: libc::POLLIN,
+                events: if pending.is_empty() {
+                    libc::POLLIN
+                } else {
+                    libc::POLLIN | libc::POLLOUT
+                },
                 revents: 0,
             };
             // SAFETY: one valid pollfd, for the duration of the call.
@@ -249,12 +257,10 @@ mod linux {
                             n.outputs()
                         );
                     }
-                    let frame = embedded_can::StandardId::new(f.id())
-                        .and_then(|sid| CanFrame::new(sid, f.data()));
-                    if let Some(frame) = frame
-                        && sock.transmit(&frame).is_err()
+                    if let Some(frame) = embedded_can::StandardId::new(f.id())
+                        .and_then(|sid| CanFrame::new(sid, f.data()))
                     {
-                        lost_tx += 1;
+                        pending.push_back(frame);
                     }
                 }
                 if n.state() != last_states[i] {
@@ -266,6 +272,29 @@ mod linux {
                     );
                     last_states[i] = n.state();
                 }
+            }
+            // Send in order; what the socket cannot take now waits (like a controller's
+            // transmit queue) instead of being lost, up to a bound.
+            while let Some(f) = pending.front() {
+                match sock.transmit(f) {
+                    Ok(_) => {
+                        pending.pop_front();
+                    }
+                    Err(nb::Error::WouldBlock) => break,
+                    Err(nb::Error::Other(socketcan::Error::Io(e)))
+                        if e.raw_os_error() == Some(libc::ENOBUFS) =>
+                    {
+                        break;
+                    }
+                    Err(nb::Error::Other(_)) => {
+                        pending.pop_front();
+                        lost_tx += 1;
+                    }
+                }
+            }
+            while pending.len() > MAX_PENDING {
+                pending.pop_front();
+                lost_tx += 1;
             }
         }
         println!("valve-node: done, {lost_tx} frame(s) not sent");

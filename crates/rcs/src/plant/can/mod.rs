@@ -498,9 +498,9 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
     /// Start-up, blocking (before the loop runs): puts every node in pre-operational,
     /// runs the SDO script (identity, 6443h/6444h, 1017h, 1016h) on each, starts them
     /// and waits until every node is operational with fresh sensor PDOs, producing the
-    /// manager heartbeat and SYNC every `period_ns` meanwhile. Fails after
-    /// `startup_timeout_ms` or at the first identity mismatch or SDO abort, saying which
-    /// node and why.
+    /// manager heartbeat and SYNC every `period_ns` meanwhile. A node that does not
+    /// answer is asked again (it may still be booting) until `startup_timeout_ms`; an
+    /// identity mismatch or an SDO abort fails at once. Errors say which node and why.
     pub fn start_up<C: Clock>(&mut self, clock: &C, period_ns: u64) -> Result<(), StartupError> {
         let period_ns = period_ns.max(100_000);
         for i in 0..self.slots.len() {
@@ -517,6 +517,7 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
         let mut next = last;
         let n = self.slots.len();
         let zeros = vec![f64::NAN; 3 * n];
+        let mut last_sdo_timeout = None;
         loop {
             next = next.plus_nanos(period_ns);
             clock.sleep_until(next);
@@ -524,15 +525,34 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
             let dt = now.saturating_since(last).as_secs_f64();
             last = now;
             self.advance(dt);
-            for s in &self.slots {
-                if let Phase::Failed { error, .. } = s.phase {
-                    return Err(error);
+            if let Some(e) = self.slots.iter().find_map(|s| match s.phase {
+                Phase::Failed {
+                    error: e @ StartupError::SdoTimeout { .. },
+                    ..
+                } => Some(e),
+                _ => None,
+            }) {
+                last_sdo_timeout = Some(e);
+            }
+            for s in &mut self.slots {
+                match s.phase {
+                    // A node that does not answer yet may still be booting: try again
+                    // until the start-up time runs out.
+                    Phase::Failed {
+                        error: StartupError::SdoTimeout { .. },
+                        ..
+                    } => s.restart_script(),
+                    Phase::Failed { error, .. } => return Err(error),
+                    _ => {}
                 }
             }
             if self.fault().is_none() && self.all_sensors_seen() {
                 return Ok(());
             }
             if self.now_us >= deadline_us {
+                if let Some(e) = last_sdo_timeout {
+                    return Err(e);
+                }
                 let fault = self.fault().unwrap_or(PlantFault::Communication);
                 let node = self
                     .slots

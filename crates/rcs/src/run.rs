@@ -759,6 +759,9 @@ pub fn run_loop<P: Plant, C: Clock>(
         }
         if tick % status_every == 0 {
             let w = stats.close_window();
+            if let Some(c) = core.plant().counters() {
+                tracing::info!("plant: {c}");
+            }
             log.send(
                 CH_TIMING,
                 now,

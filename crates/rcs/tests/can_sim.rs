@@ -353,6 +353,14 @@ fn silent_node_faults_within_the_tpdo_then_the_heartbeat_timeout() {
     );
     let c: Vec<_> = sim.core.plant().node_counters().collect();
     assert_eq!((c[1].1.tpdo_timeouts, c[1].1.heartbeat_timeouts), (1, 1));
+    // The status line shows them (through the boxed trait object as the loop holds it).
+    let boxed: Box<dyn Plant> = Box::new(plant_on(&cfg, 1).1);
+    assert!(boxed.counters().is_some_and(|l| l.contains("node 2: rx 0")));
+    let line = sim.core.plant().counters().expect("counters");
+    assert!(
+        line.contains("node 2:") && line.contains("hb-timeouts 1 pdo-timeouts 1"),
+        "{line}"
+    );
     assert_eq!((c[0].1.tpdo_timeouts, c[0].1.heartbeat_timeouts), (0, 0));
 }
 

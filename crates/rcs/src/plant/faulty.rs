@@ -111,6 +111,10 @@ impl<P: Plant> Plant for FaultyPlant<P> {
     fn describe(&self) -> String {
         format!("fault-injecting wrapper over {}", self.inner.describe())
     }
+
+    fn counters(&self) -> Option<String> {
+        self.inner.counters()
+    }
 }
 
 #[cfg(test)]

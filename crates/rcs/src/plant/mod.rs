@@ -143,6 +143,12 @@ pub trait Plant {
     fn fault(&self) -> Option<PlantFault>;
     /// A short human description for the banner.
     fn describe(&self) -> String;
+    /// The plant's own counters in one line, for the status line (e.g. per CAN node:
+    /// frames, timeouts, errors); `None` for a plant without any. Called at the status
+    /// interval, not every tick.
+    fn counters(&self) -> Option<String> {
+        None
+    }
 }
 
 impl<P: Plant + ?Sized> Plant for Box<P> {
@@ -163,5 +169,8 @@ impl<P: Plant + ?Sized> Plant for Box<P> {
     }
     fn describe(&self) -> String {
         (**self).describe()
+    }
+    fn counters(&self) -> Option<String> {
+        (**self).counters()
     }
 }

@@ -1090,4 +1090,8 @@ impl<B: embedded_can::nb::Can> Plant for CanOpenPlant<B> {
     fn describe(&self) -> String {
         self.describe.clone()
     }
+
+    fn counters(&self) -> Option<String> {
+        Some(self.counters_line())
+    }
 }

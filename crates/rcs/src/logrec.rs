@@ -93,8 +93,10 @@ pub struct StateRec {
     pub to: &'static str,
     /// Fault reason.
     pub fault: &'static str,
-    /// The plant's cause in words, for plant and valve-write faults ("" otherwise).
-    pub cause: &'static str,
+    /// The plant's cause, for plant and valve-write faults (written in words, by the
+    /// writer thread).
+    #[serde(serialize_with = "ser_cause")]
+    pub cause: Option<crate::plant::PlantFault>,
     /// The fault an e-stop superseded ("none" otherwise).
     pub earlier_fault: &'static str,
     /// Tick number.
@@ -180,6 +182,16 @@ pub enum LogRecord {
     Frames(SceneRec),
     /// `/arm/scene`.
     Scene(SceneRec),
+}
+
+fn ser_cause<S: serde::Serializer>(
+    c: &Option<crate::plant::PlantFault>,
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    match c {
+        Some(c) => s.collect_str(c),
+        None => s.serialize_str(""),
+    }
 }
 
 fn ser_addr<S: serde::Serializer>(a: &SocketAddr, s: S) -> Result<S::Ok, S::Error> {

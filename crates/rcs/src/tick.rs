@@ -277,6 +277,10 @@ impl<P: Plant> LoopTick<P> {
         let status = tick % self.status_every == 0;
         if status {
             let w = self.stats.close_window();
+            // Only plants with counters of their own (SocketCAN) format a line here.
+            if let Some(c) = core.plant().counters() {
+                tracing::info!("plant: {c}");
+            }
             let rec = timing_record("window", w, log, &self.net, core);
             log.send(CH_TIMING, now, LogRecord::Timing(rec));
             events(Event::Status {

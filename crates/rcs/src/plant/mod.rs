@@ -6,6 +6,7 @@
 //! ([`emulated::EmulatedPlant`]), the fault injector ([`faulty::FaultyPlant`]) and, in
 //! the hardware issue, the SocketCAN driver are interchangeable.
 
+pub mod can;
 pub mod emulated;
 pub mod faulty;
 pub mod rng;
@@ -47,24 +48,80 @@ pub enum PlantFault {
     Supply,
     /// The loop handed the plant a slice of the wrong length.
     SliceLength,
-}
-
-impl PlantFault {
-    /// The cause in words (for logs, status lines and the operator).
-    #[must_use]
-    pub const fn text(self) -> &'static str {
-        match self {
-            Self::Communication => "lost contact with valves or sensors",
-            Self::SensorDropout => "sensor readings missing",
-            Self::Supply => "supply pressure fault",
-            Self::SliceLength => "wrong number of actuators",
-        }
-    }
+    /// CAN node `node` sent no heartbeat within its timeout.
+    NodeSilent {
+        /// Node id.
+        node: u8,
+    },
+    /// CAN node `node` sent no sensor PDO within its timeout.
+    NodeSensorTimeout {
+        /// Node id.
+        node: u8,
+    },
+    /// The sensor PDOs of CAN node `node` stopped changing (frozen sensors).
+    NodeSensorFrozen {
+        /// Node id.
+        node: u8,
+    },
+    /// CAN node `node` is not operational (rebooted, stopped, pre-operational, or being
+    /// configured); `state` is its last heartbeat byte (0xFF: none yet).
+    NodeNotOperational {
+        /// Node id.
+        node: u8,
+        /// Last heartbeat state byte.
+        state: u8,
+    },
+    /// CAN node `node` reported an emergency that has not been reset.
+    NodeEmergency {
+        /// Node id.
+        node: u8,
+        /// Emergency error code (CiA 301).
+        code: u16,
+    },
+    /// The CAN controller went bus-off.
+    BusOff,
+    /// The CAN controller is error-passive.
+    BusErrorPassive,
+    /// The CAN transmit queue is full (frames of this tick not sent).
+    TxQueueFull,
+    /// The CAN interface reported another error.
+    BusError,
 }
 
 impl fmt::Display for PlantFault {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.text())
+        f.write_str(match self {
+            Self::Communication => "lost contact with valves or sensors",
+            Self::SensorDropout => "sensor readings missing",
+            Self::Supply => "supply pressure fault",
+            Self::SliceLength => "wrong number of actuators",
+            Self::NodeSilent { node } => {
+                return write!(f, "CAN node {node}: no heartbeat within its timeout");
+            }
+            Self::NodeSensorTimeout { node } => {
+                return write!(f, "CAN node {node}: no sensor PDO within its timeout");
+            }
+            Self::NodeSensorFrozen { node } => {
+                return write!(f, "CAN node {node}: sensor PDOs frozen (unchanged)");
+            }
+            Self::NodeNotOperational { node, state } => {
+                return match canopen::NmtState::from_code(*state) {
+                    Some(s) => write!(f, "CAN node {node}: not operational (heartbeat says {s})"),
+                    None => write!(f, "CAN node {node}: not operational (no heartbeat yet)"),
+                };
+            }
+            Self::NodeEmergency { node, code } => {
+                return write!(
+                    f,
+                    "CAN node {node}: emergency 0x{code:04X} ({})",
+                    canopen::emcy_code_text(*code)
+                );
+            }
+            Self::BusOff => "CAN controller bus-off",
+            Self::BusErrorPassive => "CAN controller error-passive",
+            Self::TxQueueFull => "CAN transmit queue full",
+            Self::BusError => "CAN interface error",
+        })
     }
 }
 
@@ -86,6 +143,12 @@ pub trait Plant {
     fn fault(&self) -> Option<PlantFault>;
     /// A short human description for the banner.
     fn describe(&self) -> String;
+    /// The plant's own counters in one line, for the status line (e.g. per CAN node:
+    /// frames, timeouts, errors); `None` for a plant without any. Called at the status
+    /// interval, not every tick.
+    fn counters(&self) -> Option<String> {
+        None
+    }
 }
 
 impl<P: Plant + ?Sized> Plant for Box<P> {
@@ -106,5 +169,8 @@ impl<P: Plant + ?Sized> Plant for Box<P> {
     }
     fn describe(&self) -> String {
         (**self).describe()
+    }
+    fn counters(&self) -> Option<String> {
+        (**self).counters()
     }
 }

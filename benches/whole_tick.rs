@@ -95,6 +95,9 @@ struct Rig {
     ocu: LoopbackOcu,
     cmd: Command,
     missed_commands: u64,
+    /// Every timed tick (ns): the per-tick median and p99 printed at the end are robust
+    /// to the preemptions that inflate criterion's per-sample means on a shared machine.
+    samples: Vec<u64>,
     _dir: tempfile::TempDir,
 }
 
@@ -129,6 +132,7 @@ impl Rig {
             ocu: LoopbackOcu::new(&key, addr).expect("ocu socket"),
             cmd: moving_command(n, false),
             missed_commands: 0,
+            samples: Vec::with_capacity(1 << 20),
             _dir: dir,
         };
         rig.ocu.send_hello([7; 16], 0).expect("hello");
@@ -175,8 +179,11 @@ impl Rig {
             }
             let now = clock.now();
             let out = self.body.step(&clock, now, &timing(now), &mut |_| {});
-            let end = clock.now();
-            total_ns += end.as_nanos() - now.as_nanos();
+            let ns = clock.now().as_nanos() - now.as_nanos();
+            total_ns += ns;
+            if self.samples.len() < self.samples.capacity() {
+                self.samples.push(ns);
+            }
             if !out.command {
                 self.missed_commands += 1;
             }
@@ -201,8 +208,18 @@ fn whole(c: &mut Criterion) {
             let ticks = rig.body.ticks();
             let dropped = rig.body.log_dropped();
             let accepted = rig.body.accepted();
+            let s = &mut rig.samples;
+            s.sort_unstable();
+            let q = |f: f64| {
+                s.get(((s.len() as f64 * f) as usize).min(s.len().saturating_sub(1)))
+                    .map_or(0.0, |&v| v as f64 / 1000.0)
+            };
             notes.push(format!(
-                "whole/{name}/{n}: {ticks} ticks, {accepted} commands accepted, {} ticks without a command, {dropped} log records dropped, {} telemetry datagrams received",
+                "whole/{name}/{n}: per-tick median {:.2} us, p90 {:.2} us, p99 {:.2} us over {} timed ticks; {ticks} ticks, {accepted} commands accepted, {} ticks without a command, {dropped} log records dropped, {} telemetry datagrams received",
+                q(0.5),
+                q(0.9),
+                q(0.99),
+                s.len(),
                 rig.missed_commands,
                 rig.ocu.telemetry_received(),
             ));
@@ -269,6 +286,7 @@ fn parts(c: &mut Criterion) {
             assert!(ocu.poll(), "no Welcome");
             let mut cmd = moving_command(n, true);
             let mut missed = 0u64;
+            let mut samples: Vec<u64> = Vec::with_capacity(1 << 20);
             group.bench_function(BenchmarkId::new("net_drain", n), |b| {
                 b.iter_custom(|iters| {
                     let mut total = 0u64;
@@ -277,15 +295,23 @@ fn parts(c: &mut Criterion) {
                         ocu.send(&mut cmd).expect("send");
                         let t0 = clock.now();
                         let got = net.drain(t0.as_nanos() / 1000, |_| {}, |_, _| {}, |_| {});
-                        total += clock.now().as_nanos() - t0.as_nanos();
+                        let ns = clock.now().as_nanos() - t0.as_nanos();
+                        total += ns;
+                        if samples.len() < samples.capacity() {
+                            samples.push(ns);
+                        }
                         missed += u64::from(got.is_none());
                     }
                     Duration::from_nanos(total)
                 })
             });
-            if missed > 0 {
-                println!("part/net_drain/{n}: {missed} drains found no command");
-            }
+            samples.sort_unstable();
+            println!(
+                "part/net_drain/{n}: per-drain median {:.2} us, p99 {:.2} us over {} timed drains; {missed} drains found no command",
+                samples[samples.len() / 2] as f64 / 1000.0,
+                samples[samples.len() * 99 / 100] as f64 / 1000.0,
+                samples.len()
+            );
 
             // telemetry_send: fill + sign + sendto to the peer of the drain above.
             let (core, _) = moving_core(&cfg);

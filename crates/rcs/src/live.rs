@@ -111,10 +111,34 @@ pub struct LiveReport {
     pub baseline: Baseline,
     /// Process CPU time (user + system) over the run (s), all threads.
     pub process_cpu_s: f64,
+    /// CPU time of the loop thread (`rcs-loop`) and the seconds it was sampled over (from
+    /// 10 % to 90 % of the run), if `/proc` could be read.
+    pub loop_cpu: Option<(f64, f64)>,
     /// Telemetry datagrams the scripted OCU received.
     pub telemetry_received: u64,
     /// Commands the scripted OCU sent.
     pub commands_sent: u64,
+}
+
+/// CPU time (user + system, s) of this process's thread named `name`, from
+/// `/proc/self/task/*/stat` (clock-tick resolution, usually 10 ms).
+fn thread_cpu_s(name: &str) -> Option<f64> {
+    // SAFETY: sysconf has no preconditions.
+    let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
+    for t in std::fs::read_dir("/proc/self/task").ok()?.flatten() {
+        let comm = std::fs::read_to_string(t.path().join("comm")).unwrap_or_default();
+        if comm.trim() != name {
+            continue;
+        }
+        let stat = std::fs::read_to_string(t.path().join("stat")).ok()?;
+        // Fields after the parenthesised name: state is field 3; utime 14, stime 15.
+        let rest = &stat[stat.rfind(')')? + 2..];
+        let f: Vec<&str> = rest.split_whitespace().collect();
+        let utime: f64 = f.get(11)?.parse().ok()?;
+        let stime: f64 = f.get(12)?.parse().ok()?;
+        return Some((utime + stime) / hz);
+    }
+    None
 }
 
 fn process_cpu_s() -> f64 {
@@ -261,6 +285,13 @@ pub fn run_live(opts: &LiveOptions) -> Result<LiveReport, RunError> {
             })
             .map_err(|e| RunError::Thread(e.to_string()))?
     };
+    // The loop thread's own CPU time, sampled inside the run.
+    let window = opts.duration.mul_f64(0.8);
+    std::thread::sleep(opts.duration.mul_f64(0.1));
+    let c0 = thread_cpu_s("rcs-loop");
+    std::thread::sleep(window);
+    let c1 = thread_cpu_s("rcs-loop");
+    let loop_cpu = c0.zip(c1).map(|(a, b)| (b - a, window.as_secs_f64()));
     let run = handle.join()?;
     let process_cpu = process_cpu_s() - cpu0;
     let baseline = baseline
@@ -281,6 +312,7 @@ pub fn run_live(opts: &LiveOptions) -> Result<LiveReport, RunError> {
         run,
         baseline,
         process_cpu_s: process_cpu,
+        loop_cpu,
         telemetry_received,
         commands_sent,
     })
@@ -353,7 +385,11 @@ impl std::fmt::Display for LiveReport {
         )?;
         writeln!(
             f,
-            "  CPU: hybrid-wait spinning {:.3} s ({:.1} % of one CPU); process (all threads: loop, log writer, OCU, baseline) {:.3} s ({:.1} % of one CPU)",
+            "  CPU: loop thread {}; time spent spinning (wall) {:.3} s ({:.1} % of the run); process (all threads: loop, log writer, OCU, baseline) {:.3} s ({:.1} % of one CPU)",
+            self.loop_cpu.map_or_else(
+                || "-".to_string(),
+                |(c, w)| format!("{:.1} % of one CPU", 100.0 * c / w)
+            ),
             r.wait_spun_ns as f64 * 1e-9,
             100.0 * r.wait_spun_ns as f64 * 1e-9 / secs,
             self.process_cpu_s,
@@ -361,11 +397,13 @@ impl std::fmt::Display for LiveReport {
         )?;
         write!(
             f,
-            "  link: {} commands sent, {} accepted, {} rejected; {} telemetry received; final state {:?} (fault {:?}); log {}",
+            "  link: {} commands sent, {} accepted, {} rejected; {} telemetry received; watchdog holds {}, faults {}; final state {:?} (fault {:?}); log {}",
             self.commands_sent,
             r.accepted,
             r.rejected_total,
             self.telemetry_received,
+            r.holds,
+            r.faults,
             r.final_state,
             r.final_fault,
             r.log.as_ref().map_or_else(

@@ -103,8 +103,9 @@ pub fn moving_command(n: usize, enable: bool) -> Command {
     }
 }
 
-/// The text of an arm file of `n` sections (tapering like `config/octarm-v.toml`, whose
-/// three sections it reproduces for `n = 3` up to the names).
+/// The text of an arm file of `n` sections, tapering from base to tip like
+/// `config/octarm-v.toml` (for `n = 3`: the same radii and length limits; curvature caps
+/// and full-stroke pressures interpolated linearly between its base and tip values).
 #[must_use]
 pub fn synthetic_arm_toml(n: usize) -> String {
     let mut s = format!("name = \"synthetic {n}-section arm\"\nsupply_pressure_kpa = 450.0\n");

@@ -371,6 +371,10 @@ pub struct RunSummary {
     pub wait_spun_ns: u64,
     /// Ticks that finished after the next deadline (wake latency + work > period).
     pub late_finishes: u64,
+    /// Entries into Holding (no fresh command for `watchdog.stale_ms`).
+    pub holds: u64,
+    /// Entries into Fault.
+    pub faults: u64,
     /// Whole-run wake latency histogram.
     pub wake: Histogram,
     /// Whole-run period histogram.
@@ -642,6 +646,7 @@ pub fn run_loop<P: Plant, C: Clock>(
     }
     let wait_spun_ns = body.spun_ns();
     let late_finishes = body.late_finishes();
+    let (holds, faults) = body.holds_and_faults();
 
     let LoopTick {
         mut core,
@@ -692,6 +697,8 @@ pub fn run_loop<P: Plant, C: Clock>(
         log_path,
         wait_spun_ns,
         late_finishes,
+        holds,
+        faults,
         wake,
         period,
     })

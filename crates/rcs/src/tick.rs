@@ -29,6 +29,7 @@ use crate::run::{
     CH_ARM, CH_COMMAND, CH_REJECT, CH_SCENE, CH_STATE, CH_TF, CH_TIMING, Event, Log, Prepared,
     arm_record, command_record, fault_name, fill_telemetry, scene_record, state_name,
 };
+use crate::state::State;
 use crate::timing::{Clock, LoopStats, StatsSnapshot, TickTiming, Timestamp, Waited};
 
 /// What one [`LoopTick::step`] did, beyond the core's own outcome.
@@ -64,6 +65,8 @@ pub struct LoopTick<P> {
     period_ns: u64,
     late_finishes: u64,
     spun_ns: u64,
+    holds: u64,
+    faults: u64,
 }
 
 /// Every `rate / hz` ticks, at least every tick.
@@ -113,6 +116,8 @@ impl<P: Plant> LoopTick<P> {
             period_ns: cfg.loop_.period_ns(),
             late_finishes: 0,
             spun_ns: 0,
+            holds: 0,
+            faults: 0,
         }
     }
 
@@ -131,6 +136,12 @@ impl<P: Plant> LoopTick<P> {
     #[must_use]
     pub fn late_finishes(&self) -> u64 {
         self.late_finishes
+    }
+
+    /// Entries into Holding (the watchdog's stale-command hold) and into Fault so far.
+    #[must_use]
+    pub fn holds_and_faults(&self) -> (u64, u64) {
+        (self.holds, self.faults)
     }
 
     /// Sets the bare-loop baseline reported beside the status line, and logs it.
@@ -232,6 +243,11 @@ impl<P: Plant> LoopTick<P> {
         let core = &mut self.core;
         let out = core.tick(now, t.period_ns as f64 * 1e-9, t.dt_s(), cmd.as_ref());
         if let Some(prev) = out.decision.changed_from {
+            match out.decision.state {
+                State::Holding => self.holds += 1,
+                State::Fault => self.faults += 1,
+                _ => {}
+            }
             log.send(
                 CH_STATE,
                 now,

@@ -105,7 +105,7 @@ fn bad_rcs_values_name_key_and_line() {
             ("estop_action = \"hold\"", "estop_action = \"panic\""),
             "safety.estop_action",
         ),
-        (("rate_hz = 500", "rate_hz = 0"), "loop.rate_hz"),
+        (("rate_hz = 1000", "rate_hz = 0"), "loop.rate_hz"),
         (
             ("kp_per_m = 20.0", "kp_per_m = 20.0\nkp_typo = 1"),
             "controller.kp_typo",

@@ -38,9 +38,10 @@ struct Args {
     /// Wait mode (default: loop.wait of the configuration).
     #[arg(long, value_enum)]
     wait: Option<Wait>,
-    /// Spin time of the hybrid wait (µs).
-    #[arg(long, value_name = "US", default_value_t = 200.0)]
-    spin_us: f64,
+    /// Spin time of the hybrid wait (µs) (default: loop.spin_us's default, 200 µs capped
+    /// at half a period).
+    #[arg(long, value_name = "US")]
+    spin_us: Option<f64>,
     /// SCHED_FIFO priority (1..=99) for the loop and baseline threads.
     #[arg(long, value_name = "PRIO")]
     fifo: Option<i32>,
@@ -99,8 +100,12 @@ fn main() -> ExitCode {
     if a.sections.is_some_and(|n| !(1..=16).contains(&n)) {
         return bad("--sections must be within [1, 16]");
     }
-    if !(a.spin_us.is_finite() && a.spin_us >= 0.0) {
-        return bad("--spin-us must be >= 0");
+    let rate = a.rate_hz.unwrap_or(config.loop_.rate_hz);
+    let spin_us = a
+        .spin_us
+        .unwrap_or(rcs::config::DEFAULT_SPIN_US.min(0.5e6 / rate));
+    if !(spin_us.is_finite() && spin_us >= 0.0 && spin_us <= 1e6 / rate) {
+        return bad("--spin-us must be within [0, one period]");
     }
     let opts = LiveOptions {
         config,
@@ -110,7 +115,7 @@ fn main() -> ExitCode {
         wait: a.wait.map(|w| match w {
             Wait::Sleep => WaitMode::Sleep,
             Wait::Hybrid => WaitMode::Hybrid {
-                spin_ns: (a.spin_us * 1000.0) as u64,
+                spin_ns: (spin_us * 1000.0) as u64,
             },
         }),
         fifo_priority: a.fifo,

@@ -574,7 +574,7 @@ fn validate(
         ctx,
         "loop.rate_hz",
         l.rate_hz.as_ref(),
-        500.0,
+        1000.0,
         1.0,
         10_000.0,
     )?;

@@ -1,6 +1,6 @@
 //! The live-loop measurement (`rcs-live-loop`, `scripts/live-loop`): the real RCS loop
-//! ([`Prepared::spawn`]: the `rcs-loop` thread, its wait, [`crate::tick::LoopTick`], the
-//! run log on) at a chosen rate and duration, driven by a scripted OCU on loopback, with a
+//! ([`crate::run::Prepared::spawn`]: the `rcs-loop` thread, its wait,
+//! [`crate::tick::LoopTick`], the run log on) at a chosen rate and duration, driven by a scripted OCU on loopback, with a
 //! bare sleep-until baseline measured **at the same time, on a second thread**.
 //!
 //! Why a second thread rather than alternating: the loop must run without pauses (a pause

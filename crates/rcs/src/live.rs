@@ -1,7 +1,8 @@
 //! The live-loop measurement (`rcs-live-loop`, `scripts/live-loop`): the real RCS loop
 //! ([`crate::run::Prepared::spawn`]: the `rcs-loop` thread, its wait,
-//! [`crate::tick::LoopTick`], the run log on) at a chosen rate and duration, driven by a scripted OCU on loopback, with a
-//! bare sleep-until baseline measured **at the same time, on a second thread**.
+//! [`crate::tick::LoopTick`], the run log on) at a chosen rate and duration, driven by a
+//! scripted OCU on loopback, with a bare sleep-until baseline measured **at the same time,
+//! on a second thread**.
 //!
 //! Why a second thread rather than alternating: the loop must run without pauses (a pause
 //! of more than `watchdog.stale_ms` would trip the watchdog and change what is measured),

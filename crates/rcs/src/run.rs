@@ -499,6 +499,10 @@ pub struct RunSummary {
     pub wait_spun_ns: u64,
     /// Ticks that finished after the next deadline (wake latency + work > period).
     pub late_finishes: u64,
+    /// Entries into Holding (no fresh command for `watchdog.stale_ms`).
+    pub holds: u64,
+    /// Entries into Fault.
+    pub faults: u64,
     /// Whole-run wake latency histogram.
     pub wake: Histogram,
     /// Whole-run period histogram.
@@ -802,6 +806,7 @@ pub fn run_loop<P: Plant, C: Clock>(
     }
     let wait_spun_ns = body.spun_ns();
     let late_finishes = body.late_finishes();
+    let (holds, faults) = body.holds_and_faults();
 
     let LoopTick {
         mut core,
@@ -847,6 +852,8 @@ pub fn run_loop<P: Plant, C: Clock>(
         log_path,
         wait_spun_ns,
         late_finishes,
+        holds,
+        faults,
         wake,
         period,
     })

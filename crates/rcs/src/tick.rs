@@ -66,6 +66,8 @@ pub struct LoopTick<P> {
     period_ns: u64,
     late_finishes: u64,
     spun_ns: u64,
+    holds: u64,
+    faults: u64,
 }
 
 /// Every `rate / hz` ticks, at least every tick.
@@ -115,6 +117,8 @@ impl<P: Plant> LoopTick<P> {
             period_ns: cfg.loop_.period_ns(),
             late_finishes: 0,
             spun_ns: 0,
+            holds: 0,
+            faults: 0,
         }
     }
 
@@ -133,6 +137,12 @@ impl<P: Plant> LoopTick<P> {
     #[must_use]
     pub fn late_finishes(&self) -> u64 {
         self.late_finishes
+    }
+
+    /// Entries into Holding (the watchdog's stale-command hold) and into Fault so far.
+    #[must_use]
+    pub fn holds_and_faults(&self) -> (u64, u64) {
+        (self.holds, self.faults)
     }
 
     /// Sets the bare-loop baseline reported beside the status line, and logs it.
@@ -236,6 +246,11 @@ impl<P: Plant> LoopTick<P> {
         let d = out.decision;
         if d.changed_from.is_some() || d.fault_changed {
             let prev = d.changed_from.unwrap_or(d.state);
+            match d.state {
+                State::Holding if d.changed_from.is_some() => self.holds += 1,
+                State::Fault if d.changed_from.is_some() => self.faults += 1,
+                _ => {}
+            }
             log.send(
                 CH_STATE,
                 now,

@@ -161,16 +161,19 @@ fn booted_nodes(config: Option<&PathBuf>, faults: &[&str]) -> (Proc, Monitor) {
 }
 
 /// The shipped configuration on the CAN plant at a 100 Hz loop (SYNC) with the
-/// sensor-PDO timeout raised from 20 to 60 ms (six SYNC periods): under TCG emulation one
+/// sensor-PDO timeout raised from 20 to 100 ms (ten SYNC periods, as at 500 Hz) and the
+/// heartbeat timeout from 150 to 300 ms: under TCG emulation one
 /// vCPU carries the loop, the nodes and the monitor, and at 500 Hz the frame traffic
-/// (about 15 000 socket calls a second) saturated it, with scheduling stalls of 20-30 ms.
+/// (about 15 000 socket calls a second) saturated it, and with the host busy (other builds
+/// on its two cores) stalls of 60 ms were seen.
 /// The exact timeouts at 500 Hz are checked under the mock clock in `can_sim.rs`; here
 /// the behaviour on the real kernel stack.
 fn hil_rcs_toml() -> String {
     BUILTIN_RCS_TOML
         .replace("kind = \"emulated\"", "kind = \"socketcan\"")
         .replace("rate_hz = 500", "rate_hz = 100")
-        .replace("tpdo_timeout_ms = 20", "tpdo_timeout_ms = 60")
+        .replace("tpdo_timeout_ms = 20", "tpdo_timeout_ms = 100")
+        .replace("heartbeat_timeout_ms = 150", "heartbeat_timeout_ms = 300")
 }
 
 fn default_bus() -> (RcsConfig, SocketCanConfig) {
@@ -401,7 +404,7 @@ fn silent_node_faults_the_rcs_within_its_timeout() {
         c.tpdo_timeout_ms
     );
     assert!(
-        ms > f64::from(c.tpdo_timeout_ms) - 1.0 && ms < f64::from(c.tpdo_timeout_ms) + 40.0,
+        ms > f64::from(c.tpdo_timeout_ms) - 1.0 && ms < f64::from(c.tpdo_timeout_ms) + 60.0,
         "{ms}"
     );
     // The RCS's state machine latches it.
@@ -418,6 +421,8 @@ fn silent_node_faults_the_rcs_within_its_timeout() {
 #[ignore = "needs a kernel with vcan: run by scripts/hil"]
 fn killed_rcs_binary_leaves_the_nodes_to_vent_by_their_own_timeout() {
     let dir = tempfile::tempdir().expect("tempdir");
+    // The real `rcs` binary at the shipped settings (500 Hz, 20 ms TPDO timeout): only
+    // the nodes' own timeout is measured here.
     let rcs_toml = BUILTIN_RCS_TOML
         .replace("kind = \"emulated\"", "kind = \"socketcan\"")
         .replace(
@@ -475,7 +480,7 @@ fn killed_rcs_binary_leaves_the_nodes_to_vent_by_their_own_timeout() {
             "node {n}: heartbeat-consumer timeout {ms:.1} ms after the last manager heartbeat (1016h = 150 ms)"
         );
         // 150 ms after the last heartbeat, plus the node's 1 ms step and the VM's jitter.
-        assert!(ms > 145.0 && ms < 200.0, "{ms}");
+        assert!(ms > 145.0 && ms < 250.0, "{ms}");
         // Its outputs are vented (6444h = 0), read back over SDO.
         let id = NodeId::new(n).expect("id");
         for sub in 1..=3u8 {

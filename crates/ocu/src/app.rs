@@ -291,13 +291,14 @@ pub fn run(
                 break;
             }
         }
-        if let Some(limit) = opts.connect_timeout {
-            if !link.has_session() && elapsed >= limit {
-                return Err(AppError::NoRcs {
-                    addr: cfg.rcs_address,
-                    secs: limit.as_secs_f64(),
-                });
-            }
+        if let Some(limit) = opts.connect_timeout
+            && !link.has_session()
+            && elapsed >= limit
+        {
+            return Err(AppError::NoRcs {
+                addr: cfg.rcs_address,
+                secs: limit.as_secs_f64(),
+            });
         }
 
         // 1. Input.
@@ -489,10 +490,11 @@ pub fn run(
         pace(cfg.command_period.min(Duration::from_millis(20)));
     }
     drop(tui);
-    if let Some(t) = latest.as_ref() {
-        if t.state == link::RcsState::Fault && t.fault != link::FaultReason::EStop {
-            rcs_fault.get_or_insert(t.fault);
-        }
+    if let Some(t) = latest.as_ref()
+        && t.state == link::RcsState::Fault
+        && t.fault != link::FaultReason::EStop
+    {
+        rcs_fault.get_or_insert(t.fault);
     }
     let stats = link.monitor.stats;
     let log_dropped = match log {

@@ -318,10 +318,10 @@ fn key_at(src: &str, offset: usize) -> String {
         if t.starts_with('[') {
             table = t.trim_matches(|c| c == '[' || c == ']').trim().to_string();
             key.clear();
-        } else if i + 1 == line_no {
-            if let Some((k, _)) = t.split_once('=') {
-                key = k.trim().to_string();
-            }
+        } else if i + 1 == line_no
+            && let Some((k, _)) = t.split_once('=')
+        {
+            key = k.trim().to_string();
         }
     }
     match (table.is_empty(), key.is_empty()) {

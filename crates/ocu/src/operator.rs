@@ -535,10 +535,10 @@ impl OperatorState {
     #[must_use]
     pub fn tick(&self, cfg: &OperatorConfig, now: MonoTime) -> Self {
         let mut s = *self;
-        if let Some(until) = s.rearm_until {
-            if now >= until {
-                s.rearm_until = None;
-            }
+        if let Some(until) = s.rearm_until
+            && now >= until
+        {
+            s.rearm_until = None;
         }
         if let Some(timeout) = cfg.inactivity_timeout {
             let off_centre = s.stick_x != 0.0 || s.stick_y != 0.0;

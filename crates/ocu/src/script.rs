@@ -313,14 +313,14 @@ impl Script {
                         kind: ScriptErrorKind::UnknownMode,
                         text: args[0].to_string(),
                     })?;
-                    if let Some((at, for_mode)) = unused_speeds.take() {
-                        if for_mode != Some(m) {
-                            warnings.push(format!(
+                    if let Some((at, for_mode)) = unused_speeds.take()
+                        && for_mode != Some(m)
+                    {
+                        warnings.push(format!(
                                 "line {at}: `speeds` set the speeds of {} only, and line {line} changes the mode before the stick moves: write `speeds {} C L` to set that mode's",
                                 for_mode.map_or("the mode then in force", crate::operator::mode_name),
                                 crate::operator::mode_name(m),
                             ));
-                        }
                     }
                     mode_in_force = Some(m);
                     events.push((t, set(Setting::Mode(m))));

@@ -228,7 +228,7 @@ pub fn run_live(opts: &LiveOptions) -> Result<LiveReport, RunError> {
                     let now = clock.now();
                     sched.on_wake(now);
                     if !ocu.poll() {
-                        if hello_at % 25 == 0 {
+                        if hello_at.is_multiple_of(25) {
                             let _ = ocu.send_hello([(hello_at / 25) as u8 + 1; 16], 0);
                         }
                         hello_at += 1;

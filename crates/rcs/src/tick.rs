@@ -271,14 +271,14 @@ impl<P: Plant> LoopTick<P> {
             });
         }
         log.send(CH_ARM, now, LogRecord::Arm(arm_record(core, tick, t)));
-        let scene = tick % self.scene_every == 0;
+        let scene = tick.is_multiple_of(self.scene_every);
         if scene {
             let rec = scene_record(core, log.unix_ns(now));
             log.send(CH_TF, now, LogRecord::Frames(rec));
             log.send(CH_SCENE, now, LogRecord::Scene(rec));
         }
         let mut telemetry_sent = false;
-        if tick % self.telemetry_every == 0 {
+        if tick.is_multiple_of(self.telemetry_every) {
             let now_us = now.as_nanos() / 1000;
             fill_telemetry(
                 &mut self.telemetry,
@@ -289,7 +289,7 @@ impl<P: Plant> LoopTick<P> {
             );
             telemetry_sent = self.net.send_telemetry(&mut self.telemetry);
         }
-        let status = tick % self.status_every == 0;
+        let status = tick.is_multiple_of(self.status_every);
         if status {
             let w = self.stats.close_window();
             // Only plants with counters of their own (SocketCAN) format a line here.

@@ -176,13 +176,13 @@ fn scripted_ocu(key: &Key, rcs: std::net::SocketAddr, stop: &AtomicBool) {
             continue;
         }
         k += 1;
-        cmd.flags.enable = (k / 300) % 4 != 0;
+        cmd.flags.enable = !(k / 300).is_multiple_of(4);
         cmd.sent_at_us = clock.now().as_nanos() / 1000;
         let _ = ocu.send(&mut cmd);
-        if k % 100 == 0 {
+        if k.is_multiple_of(100) {
             let _ = ocu.send_bytes(b"not a datagram of the link");
         }
-        if k % 1000 == 0 {
+        if k.is_multiple_of(1000) {
             nonce = nonce.wrapping_add(1);
             let _ = ocu.send_hello([nonce; 16], cmd.sent_at_us);
         }

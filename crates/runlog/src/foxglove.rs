@@ -637,15 +637,15 @@ mod tests {
         if !ok {
             return Err(format!("{at}: {v} is not {ty:?}"));
         }
-        if let Some(min) = schema.get("minimum").and_then(Value::as_f64) {
-            if v.as_f64().is_some_and(|x| x < min) {
-                return Err(format!("{at}: {v} below minimum"));
-            }
+        if let Some(min) = schema.get("minimum").and_then(Value::as_f64)
+            && v.as_f64().is_some_and(|x| x < min)
+        {
+            return Err(format!("{at}: {v} below minimum"));
         }
-        if let Some(max) = schema.get("maximum").and_then(Value::as_f64) {
-            if v.as_f64().is_some_and(|x| x > max) {
-                return Err(format!("{at}: {v} above maximum"));
-            }
+        if let Some(max) = schema.get("maximum").and_then(Value::as_f64)
+            && v.as_f64().is_some_and(|x| x > max)
+        {
+            return Err(format!("{at}: {v} above maximum"));
         }
         if let (Some(obj), Some(props)) = (v.as_object(), schema.get("properties")) {
             for (k, child) in obj {

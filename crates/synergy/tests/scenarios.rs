@@ -189,10 +189,10 @@ fn curl_scenario(n: usize) {
     rig.hold_with(-1.0, 0.0, full * n as f64 + 1.0, |shapes, act| {
         assert_eq!(act, Activity::Curl(Side::Left));
         assert_curl_order(&probe, shapes, Side::Left);
-        if let Some(i) = (0..n).find(|&i| shapes[i].signed_curvature_per_m != 0.0) {
-            if order.last() != Some(&i) {
-                order.push(i);
-            }
+        if let Some(i) = (0..n).find(|&i| shapes[i].signed_curvature_per_m != 0.0)
+            && order.last() != Some(&i)
+        {
+            order.push(i);
         }
     });
     assert_eq!(

@@ -971,7 +971,7 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
     /// `rpdos`) then SYNC; the manager heartbeat when due.
     fn produce(&mut self, valve_commands: &[f64], rpdos: bool) -> Result<(), PlantFault> {
         let now = self.now_us;
-        let sync_tick = self.ticks % u64::from(self.cfg.sync_divisor) == 0;
+        let sync_tick = self.ticks.is_multiple_of(u64::from(self.cfg.sync_divisor));
         self.ticks += 1;
         let mut first_err = None;
         let hb_due = self

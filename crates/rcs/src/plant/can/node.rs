@@ -439,7 +439,7 @@ impl ValveNode {
             self.sample();
         }
         self.sync_count += 1;
-        if self.faults.bus_errors && self.sync_count % 2 == 0 {
+        if self.faults.bus_errors && self.sync_count.is_multiple_of(2) {
             return;
         }
         let maps = self.bus.tpdo;

@@ -29,11 +29,15 @@
 //! | 111 | 4 | last_excess_delay_us | u32, µs, lateness of the newest authentic command |
 //! | 115 | 4 | valve_write_failures | u32, valve writes the plant refused so far |
 //! | 119 | 4 | sensor_read_failures | u32, sensor reads the plant refused so far |
-//! | 123 | 68 | reject_counts | 17 × u32, per [`RejectReason`] in index order |
-//! | 191 | 12 | tip_m | 3 × f32, m, base frame |
-//! | 203 | 1 | section_count n | u8, 1..=16 |
-//! | 204 | 44·n | sections | n × [`SectionTelemetry`], base first |
-//! | 204+44n | 16 | tag | |
+//! | 123 | 4 | bus_rx_frames | u32, frames the plant received from its bus (0: no bus) |
+//! | 127 | 4 | bus_tx_frames | u32, frames the plant sent |
+//! | 131 | 4 | bus_timeouts | u32, node timeouts on the bus |
+//! | 135 | 4 | bus_errors | u32, node and bus errors |
+//! | 139 | 68 | reject_counts | 17 × u32, per [`RejectReason`] in index order |
+//! | 207 | 12 | tip_m | 3 × f32, m, base frame |
+//! | 219 | 1 | section_count n | u8, 1..=16 |
+//! | 220 | 44·n | sections | n × [`SectionTelemetry`], base first |
+//! | 220+44n | 16 | tag | |
 //!
 //! A section record (44 bytes, 11 × f32): `length_m`, `signed_curvature_per_m`,
 //! `actuator_lengths_m[0..3]`, `pressures_kpa[0..3]`, `valve_commands[0..3]`.
@@ -246,6 +250,14 @@ pub struct PlantIo {
     pub valve_write_failures: u32,
     /// Sensor reads the plant refused so far.
     pub sensor_read_failures: u32,
+    /// Frames the plant received from its bus so far (0 for a plant without one).
+    pub bus_rx_frames: u32,
+    /// Frames the plant sent on its bus so far.
+    pub bus_tx_frames: u32,
+    /// Node timeouts on the bus so far (heartbeat or sensor data missing).
+    pub bus_timeouts: u32,
+    /// Node and bus errors so far (emergencies, restarts, bus-off, error-passive, …).
+    pub bus_errors: u32,
 }
 
 /// Bit of `link_flags`: [`LinkStatus::commands_late`].
@@ -365,6 +377,10 @@ impl Telemetry {
             w.u32(l.last_excess_delay_us);
             w.u32(self.plant_io.valve_write_failures);
             w.u32(self.plant_io.sensor_read_failures);
+            w.u32(self.plant_io.bus_rx_frames);
+            w.u32(self.plant_io.bus_tx_frames);
+            w.u32(self.plant_io.bus_timeouts);
+            w.u32(self.plant_io.bus_errors);
             for c in self.reject_counts {
                 w.u32(c);
             }
@@ -428,6 +444,10 @@ impl Telemetry {
             plant_io: PlantIo {
                 valve_write_failures: r.u32()?,
                 sensor_read_failures: r.u32()?,
+                bus_rx_frames: r.u32()?,
+                bus_tx_frames: r.u32()?,
+                bus_timeouts: r.u32()?,
+                bus_errors: r.u32()?,
             },
             reject_counts: {
                 let mut c = [0u32; RejectReason::COUNT];

@@ -39,7 +39,7 @@ pub const WELCOME_LEN: usize = HEADER_LEN + 16 + 16 + 1 + TAG_LEN;
 /// Length of a `Command` datagram.
 pub const COMMAND_LEN: usize = HEADER_LEN + 67 + TAG_LEN;
 /// Offset of the section count byte in a `Telemetry` datagram.
-pub const TELEMETRY_SECTION_COUNT_OFFSET: usize = 203;
+pub const TELEMETRY_SECTION_COUNT_OFFSET: usize = 219;
 /// Length of the fixed part of a `Telemetry` datagram (everything but section records).
 pub const TELEMETRY_FIXED_LEN: usize = TELEMETRY_SECTION_COUNT_OFFSET + 1 + TAG_LEN;
 /// Length of a `Telemetry` datagram carrying `section_count` sections.
@@ -333,9 +333,9 @@ mod tests {
         assert_eq!(HELLO_LEN, 46);
         assert_eq!(WELCOME_LEN, 55);
         assert_eq!(COMMAND_LEN, 89);
-        assert_eq!(TELEMETRY_FIXED_LEN, 220);
-        assert_eq!(telemetry_len(3), 352);
-        assert_eq!(MAX_DATAGRAM_LEN, 924);
+        assert_eq!(TELEMETRY_FIXED_LEN, 236);
+        assert_eq!(telemetry_len(3), 368);
+        assert_eq!(MAX_DATAGRAM_LEN, 940);
     }
 
     #[test]

@@ -286,11 +286,11 @@ fn telemetry_enum_codes_and_section_count_are_checked() {
     );
     // A section count that does not match the length is a length error.
     assert_eq!(
-        Telemetry::parse(&patched(203, 3), &a),
+        Telemetry::parse(&patched(219, 3), &a),
         Err(RejectReason::BadLength)
     );
     assert_eq!(
-        Telemetry::parse(&patched(203, 0), &a),
+        Telemetry::parse(&patched(219, 0), &a),
         Err(RejectReason::BadLength)
     );
     // Emitting an invalid count is refused.
@@ -395,7 +395,7 @@ proptest! {
                 d[55] = small[1];
                 d[56] = small[2] % 5;
                 d[106] = small[3] % 4;
-                d[203] = n;
+                d[219] = n;
             }
             _ => {}
         }

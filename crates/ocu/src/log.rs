@@ -139,6 +139,11 @@ struct TelemetryView<'a> {
     last_excess_delay_us: u32,
     valve_write_failures: u32,
     sensor_read_failures: u32,
+    bus_rx_frames: u32,
+    bus_tx_frames: u32,
+    bus_timeouts: u32,
+    bus_errors: u32,
+    sweep_right: bool,
     reject_counts: Vec<(&'static str, u32)>,
     tip_m: [f32; 3],
     sections: Vec<SectionView>,
@@ -199,6 +204,11 @@ impl Record for OcuRecord {
                     last_excess_delay_us: t.link_status.last_excess_delay_us,
                     valve_write_failures: t.plant_io.valve_write_failures,
                     sensor_read_failures: t.plant_io.sensor_read_failures,
+                    bus_rx_frames: t.plant_io.bus_rx_frames,
+                    bus_tx_frames: t.plant_io.bus_tx_frames,
+                    bus_timeouts: t.plant_io.bus_timeouts,
+                    bus_errors: t.plant_io.bus_errors,
+                    sweep_right: t.sweep_right,
                     reject_counts: link::RejectReason::ALL
                         .iter()
                         .map(|r| (r.name(), t.reject_counts[r.index()]))

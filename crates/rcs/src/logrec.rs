@@ -151,6 +151,11 @@ pub struct TimingRec {
     pub valve_write_failures: u64,
     /// Sensor reads the plant refused so far.
     pub sensor_read_failures: u64,
+    /// The plant's bus totals (zero for a plant without a bus).
+    pub bus: crate::plant::IoTotals,
+    /// Per-node counters; entries with node id 0 (not a bus node id) are unused.
+    #[serde(serialize_with = "ser_nodes")]
+    pub nodes: [crate::plant::NodeIo; crate::plant::MAX_NODES],
 }
 
 /// The measured shape, for the Foxglove topics.
@@ -182,6 +187,14 @@ pub enum LogRecord {
     Frames(SceneRec),
     /// `/arm/scene`.
     Scene(SceneRec),
+}
+
+fn ser_nodes<S: serde::Serializer>(
+    n: &[crate::plant::NodeIo; crate::plant::MAX_NODES],
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    // Entries with node 0 (not a CANopen node id) are the unused tail.
+    s.collect_seq(n.iter().filter(|x| x.node != 0))
 }
 
 fn ser_cause<S: serde::Serializer>(
@@ -417,4 +430,6 @@ const ARM_SCHEMA: &str = r#"{"type":"object","description":"Per-tick arm state; 
 "wake_latency_us":{"type":"integer"},"period_us":{"type":"integer"},"dt_us":{"type":"integer"},"missed":{"type":"integer"}}}"#;
 const TIMING_SCHEMA: &str = r#"{"type":"object","description":"Loop statistics (us) of a window, the whole run, or the start-up baseline","properties":{
 "kind":{"type":"string"},"stats":{"type":"object"},"log_dropped":{"type":"integer"},"rejected":{"type":"integer"},
-"delayed":{"type":"integer"},"valve_write_failures":{"type":"integer"},"sensor_read_failures":{"type":"integer"}}}"#;
+"delayed":{"type":"integer"},"valve_write_failures":{"type":"integer"},"sensor_read_failures":{"type":"integer"},
+"bus":{"type":"object","description":"plant bus totals: rx_frames, tx_frames, timeouts, errors"},
+"nodes":{"type":"array","items":{"type":"object","description":"per bus node: node, rx_frames, tx_frames, timeouts, errors"}}}}"#;

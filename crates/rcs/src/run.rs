@@ -595,6 +595,8 @@ pub(crate) fn timing_record<P: Plant>(
     core: &Core<P>,
 ) -> TimingRec {
     let p = core.plant_counters();
+    let mut nodes = [crate::plant::NodeIo::default(); crate::plant::MAX_NODES];
+    core.plant().node_io(&mut nodes);
     TimingRec {
         kind,
         stats,
@@ -603,6 +605,8 @@ pub(crate) fn timing_record<P: Plant>(
         delayed: net.delayed(),
         valve_write_failures: p.write_failures,
         sensor_read_failures: p.read_failures,
+        bus: core.plant().io_totals(),
+        nodes,
     }
 }
 
@@ -626,9 +630,14 @@ pub fn fill_telemetry<P: Plant>(
     };
     t.reject_counts = link.reject_counts;
     let p = core.plant_counters();
+    let bus = core.plant().io_totals();
     t.plant_io = link::PlantIo {
         valve_write_failures: sat_u32(p.write_failures),
         sensor_read_failures: sat_u32(p.read_failures),
+        bus_rx_frames: sat_u32(bus.rx_frames),
+        bus_tx_frames: sat_u32(bus.tx_frames),
+        bus_timeouts: sat_u32(bus.timeouts),
+        bus_errors: sat_u32(bus.errors),
     };
     t.state = wire_state(core.state());
     t.fault = wire_fault(core.fault());

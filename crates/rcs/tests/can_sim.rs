@@ -309,6 +309,29 @@ fn loop_over_the_bus_reaches_and_holds_the_setpoint() {
     }
     let c = sim.core.plant().bus_counters();
     assert_eq!((c.tx_full, c.errors), (0, 0));
+    // The totals telemetry and the log carry, and the per-node counters of the log.
+    use rcs::plant::Plant;
+    let t = sim.core.plant().io_totals();
+    assert_eq!((t.rx_frames, t.tx_frames), (c.rx_frames, c.tx_frames));
+    assert!(t.rx_frames > 2000 && t.tx_frames > 2000, "{t:?}");
+    assert_eq!((t.timeouts, t.errors), (0, 0));
+    let mut nodes = [rcs::plant::NodeIo::default(); rcs::plant::MAX_NODES];
+    assert_eq!(sim.core.plant().node_io(&mut nodes), 3);
+    assert_eq!(nodes.map(|n| n.node)[..3], [1, 2, 3]);
+    assert!(
+        nodes[..3]
+            .iter()
+            .all(|n| n.rx_frames > 600 && n.tx_frames > 0)
+    );
+    let mut tel = link::Telemetry::default();
+    rcs::run::fill_telemetry(
+        &mut tel,
+        &sim.core,
+        1,
+        &rcs::timing::StatsSnapshot::default(),
+        &rcs::net::LinkCounters::default(),
+    );
+    assert_eq!(u64::from(tel.plant_io.bus_rx_frames), t.rx_frames);
 }
 
 #[test]
@@ -361,6 +384,14 @@ fn silent_node_faults_within_the_tpdo_then_the_heartbeat_timeout() {
         "{line}"
     );
     assert_eq!((c[0].1.tpdo_timeouts, c[0].1.heartbeat_timeouts), (0, 0));
+    // Telemetry's bus totals and the log's per-node counters see both timeouts.
+    assert_eq!(sim.core.plant().io_totals().timeouts, 2);
+    let mut nodes = [rcs::plant::NodeIo::default(); rcs::plant::MAX_NODES];
+    sim.core.plant().node_io(&mut nodes);
+    assert_eq!(
+        (nodes[1].node, nodes[1].timeouts, nodes[0].timeouts),
+        (2, 2, 0)
+    );
 }
 
 #[test]

@@ -103,7 +103,7 @@ pub fn telemetry_with(
         (f.clone(), f.clone(), f.clone()),
         (
             any::<bool>(),
-            any::<[u32; 4]>(),
+            any::<[u32; 8]>(),
             any::<[u32; RejectReason::COUNT]>(),
         ),
     );
@@ -151,6 +151,10 @@ pub fn telemetry_with(
             plant_io: PlantIo {
                 valve_write_failures: io[2],
                 sensor_read_failures: io[3],
+                bus_rx_frames: io[4],
+                bus_tx_frames: io[5],
+                bus_timeouts: io[6],
+                bus_errors: io[7],
             },
             reject_counts,
             sweep_right: commands_late ^ (io[0] % 2 == 1),

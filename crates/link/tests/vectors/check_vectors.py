@@ -57,7 +57,7 @@ def telemetry(seq, t, last, echo, state, fault, mode, direct, masks, alpha, kdot
     body += struct.pack("<III", *masks)
     body += struct.pack("<fff", alpha, kdot, ldot)
     body += struct.pack("<IIIII", *stats) + struct.pack("<I", rejected)
-    body += struct.pack("<BII", *link) + struct.pack("<II", *io)
+    body += struct.pack("<BII", *link) + struct.pack("<IIIIII", *io)
     assert len(rejects) == N_REJECT_REASONS
     body += struct.pack(f"<{N_REJECT_REASONS}I", *rejects)
     body += struct.pack("<fff", *tip)
@@ -90,11 +90,11 @@ vectors = {
     # state 2 = Moving, fault 0 = None
     "v5_telemetry": telemetry(7, 5_000_000, 1, 1_020_000, 2, 0, 1, 2, (0b111, 0b100, 0b110),
                               1.5, 2.0, 0.0625, (2000, 2150, 4800, 3, 90), 12,
-                              (0, 2, 1_500), (4, 1), V5_REJECTS,
+                              (0, 2, 1_500), (4, 1, 60_000, 45_000, 2, 3), V5_REJECTS,
                               (0.125, -0.5, 0.75), v5_sections),
     # state 4 = Fault, fault 3 = EStop; link_flags 3 = commands_late + sweep_right; NaN = n/a
     "v6_telemetry": telemetry(8, 5_600_000, 2, 1_040_000, 4, 3, 0, 0, (1, 0, 0),
-                              0.0, 0.5, 0.0, (0, 0, 0, 0, 0), 0, (3, 7, 150_000), (0, 0),
+                              0.0, 0.5, 0.0, (0, 0, 0, 0, 0), 0, (3, 7, 150_000), (0, 0, 0, 0, 0, 0),
                               V6_REJECTS, (0.0, 0.0, 0.2),
                               [[0.2, nan, 0.2, 0.2, 0.2, nan, nan, nan, 0.0, 0.0, 0.0]]),
 }
@@ -200,6 +200,8 @@ def tel_values(seq, t, last, echo, state, fault, mode, direct, masks, alpha, kdo
             "overruns": stats[3], "wake_latency_p99_us": stats[4], "rejected": rejected,
             "link_flags": link[0], "delayed": link[1], "last_excess_delay_us": link[2],
             "valve_write_failures": io[0], "sensor_read_failures": io[1],
+            "bus_rx_frames": io[2], "bus_tx_frames": io[3], "bus_timeouts": io[4],
+            "bus_errors": io[5],
             "reject_counts": rejects, "tip_m": tip, "section_count": n}
 
 
@@ -210,15 +212,15 @@ from_doc = {
     "v4_command": build_from_doc(3, "### 4.3 Command", cmd_values(2, 1_040_000, 0, 14, 15, -1.0, 1.0, 0x8001, 0, 0, 0.0, 0.5, 0.0)),
     "v5_telemetry": build_from_doc(4, "### 4.4 Telemetry", tel_values(
         7, 5_000_000, 1, 1_020_000, 2, 0, 1, 2, (7, 4, 6), 1.5, 2.0, 0.0625,
-        (2000, 2150, 4800, 3, 90), 12, (0, 2, 1_500), (4, 1), V5_REJECTS,
+        (2000, 2150, 4800, 3, 90), 12, (0, 2, 1_500), (4, 1, 60_000, 45_000, 2, 3), V5_REJECTS,
         (0.125, -0.5, 0.75), 3), [sec(s) for s in v5_sections]),
     "v6_telemetry": build_from_doc(4, "### 4.4 Telemetry", tel_values(
         8, 5_600_000, 2, 1_040_000, 4, 3, 0, 0, (1, 0, 0), 0.0, 0.5, 0.0, (0, 0, 0, 0, 0), 0,
-        (3, 7, 150_000), (0, 0), V6_REJECTS,
+        (3, 7, 150_000), (0, 0, 0, 0, 0, 0), V6_REJECTS,
         (0.0, 0.0, 0.2), 1), [sec([0.2, nan, 0.2, 0.2, 0.2, nan, nan, nan, 0.0, 0.0, 0.0])]),
 }
 lengths = {"v1_hello": 46, "v2_welcome": 55, "v3_command": 89, "v4_command": 89,
-           "v5_telemetry": 220 + 44 * 3, "v6_telemetry": 220 + 44}
+           "v5_telemetry": 236 + 44 * 3, "v6_telemetry": 236 + 44}
 for name, d in from_doc.items():
     check(f"{name} rebuilt from the section 4 tables", d == vectors[name],
           f"doc tables give {d.hex()}")

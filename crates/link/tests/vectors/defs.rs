@@ -118,6 +118,10 @@ pub fn v5_telemetry() -> Telemetry {
         plant_io: PlantIo {
             valve_write_failures: 4,
             sensor_read_failures: 1,
+            bus_rx_frames: 60_000,
+            bus_tx_frames: 45_000,
+            bus_timeouts: 2,
+            bus_errors: 3,
         },
         // 10 bad tags + 2 replays = rejected.
         reject_counts: {

@@ -129,6 +129,14 @@ impl<P: Plant> Plant for FaultyPlant<P> {
     fn counters(&self) -> Option<String> {
         self.inner.counters()
     }
+
+    fn io_totals(&self) -> super::IoTotals {
+        self.inner.io_totals()
+    }
+
+    fn node_io(&self, out: &mut [super::NodeIo; super::MAX_NODES]) -> usize {
+        self.inner.node_io(out)
+    }
 }
 
 #[cfg(test)]

@@ -127,6 +127,38 @@ impl fmt::Display for PlantFault {
 
 impl core::error::Error for PlantFault {}
 
+/// One bus node's input/output counters ([`Plant::node_io`]), e.g. a CANopen valve node.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub struct NodeIo {
+    /// Node id on its bus.
+    pub node: u8,
+    /// Frames received from the node.
+    pub rx_frames: u64,
+    /// Frames sent to the node.
+    pub tx_frames: u64,
+    /// Timeouts (heartbeat or sensor data missing), as edges.
+    pub timeouts: u64,
+    /// Errors the node caused or reported (emergencies, malformed data, restarts).
+    pub errors: u64,
+}
+
+/// Most nodes a plant reports ([`Plant::node_io`]): one per section.
+pub const MAX_NODES: usize = 16;
+
+/// The plant's input/output totals over all its nodes and its bus ([`Plant::io_totals`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub struct IoTotals {
+    /// Frames received.
+    pub rx_frames: u64,
+    /// Frames sent.
+    pub tx_frames: u64,
+    /// Timeouts of every node.
+    pub timeouts: u64,
+    /// Errors: the nodes' and the bus's (bus-off, error-passive, full transmit queue,
+    /// overruns, interface errors).
+    pub errors: u64,
+}
+
 /// The plant: valves and sensors of `actuator_count()` actuators, ordered section by
 /// section from the base (actuator `3*i + j` is actuator `j` of section `i`).
 pub trait Plant {
@@ -148,6 +180,17 @@ pub trait Plant {
     /// interval, not every tick.
     fn counters(&self) -> Option<String> {
         None
+    }
+    /// Input/output totals for telemetry and the log (zero for a plant without a bus).
+    /// Cheap: called on telemetry ticks.
+    fn io_totals(&self) -> IoTotals {
+        IoTotals::default()
+    }
+    /// Per-node counters into `out` (at most [`MAX_NODES`]); returns how many were written
+    /// (0 for a plant without nodes). Called at the status interval.
+    fn node_io(&self, out: &mut [NodeIo; MAX_NODES]) -> usize {
+        let _ = out;
+        0
     }
 }
 
@@ -172,5 +215,11 @@ impl<P: Plant + ?Sized> Plant for Box<P> {
     }
     fn counters(&self) -> Option<String> {
         (**self).counters()
+    }
+    fn io_totals(&self) -> IoTotals {
+        (**self).io_totals()
+    }
+    fn node_io(&self, out: &mut [NodeIo; MAX_NODES]) -> usize {
+        (**self).node_io(out)
     }
 }

@@ -1094,4 +1094,49 @@ impl<B: embedded_can::nb::Can> Plant for CanOpenPlant<B> {
     fn counters(&self) -> Option<String> {
         Some(self.counters_line())
     }
+
+    fn io_totals(&self) -> crate::plant::IoTotals {
+        let b = self.counters;
+        let mut t = crate::plant::IoTotals {
+            rx_frames: b.rx_frames,
+            tx_frames: b.tx_frames,
+            timeouts: 0,
+            errors: b
+                .errors
+                .saturating_add(b.bus_off)
+                .saturating_add(b.error_passive)
+                .saturating_add(b.tx_full)
+                .saturating_add(b.overruns),
+        };
+        for (_, c) in self.node_counters() {
+            t.timeouts = t
+                .timeouts
+                .saturating_add(c.heartbeat_timeouts)
+                .saturating_add(c.tpdo_timeouts);
+            t.errors = t
+                .errors
+                .saturating_add(c.emergencies)
+                .saturating_add(c.bad_pdos)
+                .saturating_add(c.restarts);
+        }
+        t
+    }
+
+    fn node_io(&self, out: &mut [crate::plant::NodeIo; crate::plant::MAX_NODES]) -> usize {
+        let mut n = 0;
+        for ((id, c), slot) in self.node_counters().zip(out.iter_mut()) {
+            *slot = crate::plant::NodeIo {
+                node: id,
+                rx_frames: c.rx_frames,
+                tx_frames: c.tx_frames,
+                timeouts: c.heartbeat_timeouts.saturating_add(c.tpdo_timeouts),
+                errors: c
+                    .emergencies
+                    .saturating_add(c.bad_pdos)
+                    .saturating_add(c.restarts),
+            };
+            n += 1;
+        }
+        n
+    }
 }

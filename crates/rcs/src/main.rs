@@ -96,11 +96,17 @@ fn load(args: &Args) -> Result<RcsConfig, RunError> {
 
 fn run(args: &Args) -> Result<(), RunError> {
     let cfg = load(args)?;
-    let plant = plant_from_config(&cfg)?;
     if args.check {
+        // Only a plant without hardware is built for the check: opening the CAN bus
+        // would start the valve nodes.
+        let plant = match cfg.plant {
+            rcs::config::PlantConfig::Emulated(_) => Some(plant_from_config(&cfg)?),
+            _ => None,
+        };
         println!("{}", rcs::run::check(&cfg, plant)?);
         return Ok(());
     }
+    let plant = plant_from_config(&cfg)?;
     let prepared = prepare(cfg, plant)?;
     tracing::info!("{}", prepared.banner());
     let stop = Arc::new(AtomicBool::new(false));

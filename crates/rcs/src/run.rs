@@ -127,9 +127,24 @@ pub struct Prepared<P> {
 /// What `rcs --check` found: the configuration is valid, the arm fits the plant, the key
 /// and the address are usable, and what a run would create. Writes nothing: no key, no
 /// log, no folder.
-pub fn check<P: Plant>(cfg: &RcsConfig, plant: P) -> Result<String, RunError> {
-    let plant_description = plant.describe();
-    Core::new(cfg, plant)?;
+///
+/// A plant that talks to hardware is not opened: `plant` is `None` then, and the report
+/// says the bus was left alone (opening it would start the valve nodes).
+pub fn check<P: Plant>(cfg: &RcsConfig, plant: Option<P>) -> Result<String, RunError> {
+    let plant_description = match plant {
+        Some(plant) => {
+            let d = plant.describe();
+            Core::new(cfg, plant)?;
+            d
+        }
+        None => match &cfg.plant {
+            PlantConfig::SocketCan(c) => format!(
+                "SocketCAN on {} (not opened by --check: the bus and its valve nodes are left alone)",
+                c.interface
+            ),
+            PlantConfig::Emulated(_) => "emulated (not built)".to_string(),
+        },
+    };
     let key_path = match cfg.link.key_file.clone() {
         Some(p) => p,
         None => link::keyfile::default_path().map_err(NetError::Key)?,

@@ -141,6 +141,19 @@ fn socketcan_plant_without_its_interface_is_a_clear_error() {
     assert!(err.contains("CAN interface octarmnone0"), "{err}");
     assert!(err.contains("ip link"), "{err}");
     assert!(!s.logs().exists());
+    // `--check` leaves the bus alone (opening it would start the valve nodes): the same
+    // configuration checks fine and says so.
+    let out = s.output(&["--check"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        text.contains("SocketCAN on octarmnone0 (not opened by --check"),
+        "{text}"
+    );
 }
 
 fn only_log(dir: &Path) -> PathBuf {

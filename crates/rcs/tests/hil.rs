@@ -421,9 +421,15 @@ fn silent_node_faults_the_rcs_within_its_timeout() {
 #[ignore = "needs a kernel with vcan: run by scripts/hil"]
 fn killed_rcs_binary_leaves_the_nodes_to_vent_by_their_own_timeout() {
     let dir = tempfile::tempdir().expect("tempdir");
-    // The real `rcs` binary at the shipped settings (500 Hz, 20 ms TPDO timeout): only
-    // the nodes' own timeout is measured here.
+    // The real `rcs` binary; only the nodes' own timeout (1016h = 150 ms after the last
+    // manager heartbeat, heartbeats every 50 ms: the shipped values) is measured here. The
+    // RCS's own loop rate and timeouts are relaxed as in the other VM tests: at 500 Hz the
+    // frame traffic of three processes saturates the VM's single emulated CPU and the
+    // RCS's start-up can miss the nodes' first heartbeats.
     let rcs_toml = BUILTIN_RCS_TOML
+        .replace("rate_hz = 500", "rate_hz = 100")
+        .replace("tpdo_timeout_ms = 20", "tpdo_timeout_ms = 100")
+        .replace("heartbeat_timeout_ms = 150", "heartbeat_timeout_ms = 300")
         .replace("kind = \"emulated\"", "kind = \"socketcan\"")
         .replace(
             "on_communication_loss = \"hold\"",

@@ -270,27 +270,6 @@ fn int<T: TryFrom<i64>>(
     ))
 }
 
-fn real(
-    ctx: Ctx<'_>,
-    key: &str,
-    v: Option<&Spanned<f64>>,
-    default: f64,
-    lo: f64,
-    hi: f64,
-) -> Result<f64, ConfigError> {
-    let Some(v) = v else { return Ok(default) };
-    let x = *v.get_ref();
-    if x.is_finite() && x >= lo && x <= hi {
-        Ok(x)
-    } else {
-        Err(ctx.at(
-            key,
-            v.span(),
-            format!("must be within [{lo}, {hi}], got {x}"),
-        ))
-    }
-}
-
 /// Validates `[plant.socketcan]` for an arm of `sections` sections driven at `loop_hz`.
 /// `kind_span` (of `plant.kind`) is where a whole-bus error (bus load) points when no
 /// single key is to blame.
@@ -473,7 +452,7 @@ pub(crate) fn validate(
             }
         };
     }
-    c.max_bus_load = real(
+    c.max_bus_load = super::opt_in(
         ctx,
         &k("max_bus_load"),
         r.max_bus_load.as_ref(),
@@ -525,7 +504,7 @@ pub(crate) fn validate(
         1,
         32767,
     )?;
-    c.pressure_kpa_per_count = real(
+    c.pressure_kpa_per_count = super::opt_in(
         ctx,
         &k("pressure_kpa_per_count"),
         r.pressure_kpa_per_count.as_ref(),
@@ -533,7 +512,7 @@ pub(crate) fn validate(
         1e-6,
         1e3,
     )?;
-    c.length_m_per_count = real(
+    c.length_m_per_count = super::opt_in(
         ctx,
         &k("length_m_per_count"),
         r.length_m_per_count.as_ref(),

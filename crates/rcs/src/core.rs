@@ -71,6 +71,44 @@ impl<'a> Arrivals<'a> {
     }
 }
 
+/// What the link delivered in one tick, owned: the per-tick log record carries it, so a
+/// run can be replayed through [`Core::tick_arrivals`] from its log.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct TickInput {
+    /// The newest fresh authentic command, if one arrived.
+    pub command: Option<Command>,
+    /// See [`Arrivals::late`].
+    pub late: bool,
+    /// See [`Arrivals::estop`].
+    pub estop: bool,
+    /// See [`Arrivals::new_session`].
+    pub new_session: bool,
+}
+
+impl TickInput {
+    /// A copy of `a`.
+    #[must_use]
+    pub fn of(a: &Arrivals<'_>) -> Self {
+        Self {
+            command: a.command.copied(),
+            late: a.late,
+            estop: a.estop,
+            new_session: a.new_session,
+        }
+    }
+
+    /// The arrivals this input stands for.
+    #[must_use]
+    pub fn arrivals(&self) -> Arrivals<'_> {
+        Arrivals {
+            command: self.command.as_ref(),
+            late: self.late,
+            estop: self.estop,
+            new_session: self.new_session,
+        }
+    }
+}
+
 /// Plant I/O failure counters.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct PlantCounters {

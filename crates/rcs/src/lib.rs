@@ -10,6 +10,8 @@
 //!   the loop runs, also driven by the whole-tick benchmark and the allocation test).
 //! - [`live`]: the live-loop measurement against a same-run bare baseline
 //!   (`rcs-live-loop`); [`loopback`]: a scripted OCU on loopback and synthetic arms.
+//! - [`replay`]: a run re-run from its own log, bit for bit, or on another configuration
+//!   (what-if), with the first difference or a side-by-side summary.
 //! - [`net`]: non-blocking UDP, the link crate's acceptor, reject counters, telemetry.
 //! - [`logrec`]: the MCAP records (per-tick arm state, commands, rejects, states, timing,
 //!   Foxglove transforms and scene), encoded in the runlog writer thread.
@@ -46,6 +48,7 @@ pub mod logrec;
 pub mod loopback;
 pub mod net;
 pub mod plant;
+pub mod replay;
 pub mod rt;
 pub mod run;
 pub mod state;

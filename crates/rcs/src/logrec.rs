@@ -132,6 +132,14 @@ pub struct ArmRec {
     pub dt_us: u32,
     /// Deadlines skipped before this tick.
     pub missed: u32,
+    /// The tick's time as the core saw it (ns, monotonic clock of the RCS).
+    pub now_ns: u64,
+    /// Time since the previous tick (ns): the plant's step.
+    pub period_ns: u64,
+    /// The control step (ns): `period_ns` bounded by the scheduler.
+    pub dt_ns: u64,
+    /// What the link delivered to this tick (replay feeds it back).
+    pub input: crate::core::TickInput,
 }
 
 /// Timing statistics.
@@ -225,6 +233,49 @@ struct ArmJson<'a> {
     period_us: u32,
     dt_us: u32,
     missed: u32,
+    now_ns: u64,
+    period_ns: u64,
+    dt_ns: u64,
+    late: bool,
+    estop: bool,
+    new_session: bool,
+    command: Option<CommandUsedJson>,
+}
+
+/// The command a tick applied, as the core uses it (f32 fields exactly as received).
+#[derive(Serialize)]
+struct CommandUsedJson {
+    sequence: u64,
+    mode: u8,
+    flags: u8,
+    direct_section: u8,
+    stick_x: f32,
+    stick_y: f32,
+    active_sections: u32,
+    tuned_sections: u32,
+    wrapping_sections: u32,
+    alpha: f32,
+    max_curvature_rate_per_m_s: f32,
+    max_length_rate_m_s: f32,
+}
+
+impl CommandUsedJson {
+    fn of(c: &link::Command) -> Self {
+        Self {
+            sequence: c.sequence,
+            mode: c.mode.code(),
+            flags: c.flags.bits(),
+            direct_section: c.direct_section,
+            stick_x: c.stick_x,
+            stick_y: c.stick_y,
+            active_sections: c.active_sections,
+            tuned_sections: c.tuned_sections,
+            wrapping_sections: c.wrapping_sections,
+            alpha: c.alpha,
+            max_curvature_rate_per_m_s: c.max_curvature_rate_per_m_s,
+            max_length_rate_m_s: c.max_length_rate_m_s,
+        }
+    }
 }
 
 impl SceneRec {
@@ -302,6 +353,13 @@ impl runlog::Record for LogRecord {
                         period_us: r.period_us,
                         dt_us: r.dt_us,
                         missed: r.missed,
+                        now_ns: r.now_ns,
+                        period_ns: r.period_ns,
+                        dt_ns: r.dt_ns,
+                        late: r.input.late,
+                        estop: r.input.estop,
+                        new_session: r.input.new_session,
+                        command: r.input.command.as_ref().map(CommandUsedJson::of),
                     },
                 )
             }
@@ -427,7 +485,10 @@ const ARM_SCHEMA: &str = r#"{"type":"object","description":"Per-tick arm state; 
 "measured":{"type":"array","items":{"type":"array","items":{"type":"number"}}},
 "length_setpoints_m":{"type":"array","items":{"type":"number"}},"lengths_m":{"type":"array","items":{"type":"number"}},
 "pressures_kpa":{"type":"array","items":{"type":"number"}},"valve_commands":{"type":"array","items":{"type":"number"}},
-"wake_latency_us":{"type":"integer"},"period_us":{"type":"integer"},"dt_us":{"type":"integer"},"missed":{"type":"integer"}}}"#;
+"wake_latency_us":{"type":"integer"},"period_us":{"type":"integer"},"dt_us":{"type":"integer"},"missed":{"type":"integer"},
+"now_ns":{"type":"integer","description":"the tick's monotonic time as the core saw it"},"period_ns":{"type":"integer","description":"plant step"},
+"dt_ns":{"type":"integer","description":"control step"},"late":{"type":"boolean"},"estop":{"type":"boolean"},"new_session":{"type":"boolean"},
+"command":{"type":["object","null"],"description":"the command this tick applied: sequence, mode code, flag bits, direct_section, stick_x, stick_y, the three masks, alpha, max_curvature_rate_per_m_s, max_length_rate_m_s"}}}"#;
 const TIMING_SCHEMA: &str = r#"{"type":"object","description":"Loop statistics (us) of a window, the whole run, or the start-up baseline","properties":{
 "kind":{"type":"string"},"stats":{"type":"object"},"log_dropped":{"type":"integer"},"rejected":{"type":"integer"},
 "delayed":{"type":"integer"},"valve_write_failures":{"type":"integer"},"sensor_read_failures":{"type":"integer"},

@@ -13,8 +13,11 @@ use rcs::run::{RunError, RunOptions, plant_from_config, prepare};
 /// octarm robot control system: drives the arm (emulated by default) from authenticated
 /// operator commands at a fixed rate, with watchdog, limits and an MCAP log of every run.
 #[derive(Debug, Parser)]
-#[command(version, about)]
+#[command(version, about, args_conflicts_with_subcommands = true)]
 struct Args {
+    /// Something other than running the loop.
+    #[command(subcommand)]
+    command: Option<Cmd>,
     /// RCS config file. Default: config/rcs.toml if it exists, else the built-in copy
     /// of it (with config/octarm-v.toml).
     #[arg(short, long, value_name = "FILE")]
@@ -46,6 +49,32 @@ struct Args {
 }
 
 /// Largest `--duration-s` accepted (s).
+#[derive(Debug, clap::Subcommand)]
+enum Cmd {
+    /// Re-run a recorded run from its log through the same core on the emulated plant and
+    /// report the first tick whose setpoints, measured shapes, valve commands or state
+    /// differ (exit 1), or that none does (exit 0). With --config or --arm: a what-if
+    /// replay of the same operator commands on another configuration, written to a new log
+    /// and summarised beside the original.
+    Replay {
+        /// The RCS log (`logs/rcs-*.mcap`), finished or cut short.
+        log: PathBuf,
+        /// What-if: this RCS config instead of the logged one (its `arm` file too, unless
+        /// --arm is given).
+        #[arg(short, long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// What-if: this arm file (same section count) instead of the logged one.
+        #[arg(long, value_name = "FILE")]
+        arm: Option<PathBuf>,
+        /// Where the what-if log goes (default: the config's log.dir).
+        #[arg(long, value_name = "DIR")]
+        log_dir: Option<PathBuf>,
+        /// Write no what-if log.
+        #[arg(long)]
+        no_log: bool,
+    },
+}
+
 const MAX_DURATION_S: f64 = 1e9;
 
 /// `--duration-s`: a positive, finite number of seconds up to [`MAX_DURATION_S`]; clap
@@ -94,6 +123,108 @@ fn load(args: &Args) -> Result<RcsConfig, RunError> {
     Ok(cfg)
 }
 
+/// `rcs replay`: exit 0 identical (or what-if done), 1 a difference, 2 bad input.
+fn replay(
+    log: &std::path::Path,
+    config: Option<&std::path::Path>,
+    arm: Option<&std::path::Path>,
+    log_dir: Option<&std::path::Path>,
+    no_log: bool,
+) -> ExitCode {
+    use rcs::replay::{RunSummary, verify, what_if_logged};
+    let rec = match rcs::replay::Recording::read(log) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("rcs replay: error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let replayable = rec.replayable().len();
+    let extent = match (rec.first_gap, rec.complete) {
+        (Some(g), _) => format!(
+            "the log lacks tick {g} (records dropped): ticks 1..={} can be replayed",
+            g - 1
+        ),
+        (None, true) => format!("finished log, {replayable} ticks"),
+        (None, false) => format!(
+            "log cut short (not finished): {replayable} ticks up to its last flush"
+        ),
+    };
+    println!("{}: {extent}", log.display());
+    if config.is_none() && arm.is_none() {
+        return match verify(&rec) {
+            Ok(v) => match v.divergence {
+                None => {
+                    println!(
+                        "replayed {} ticks: identical bit for bit (state, setpoints, measured \
+                         shapes, valve commands)",
+                        v.ticks
+                    );
+                    ExitCode::SUCCESS
+                }
+                Some(d) => {
+                    println!("replay differs from the log; first difference: {d}");
+                    ExitCode::from(1)
+                }
+            },
+            Err(e) => {
+                eprintln!("rcs replay: error: {e}");
+                ExitCode::from(2)
+            }
+        };
+    }
+    let other = (|| -> Result<RcsConfig, String> {
+        let mut cfg = match config {
+            Some(p) => RcsConfig::load(p).map_err(|e| e.to_string())?,
+            None => rcs::replay::rerun::logged_config(&rec).map_err(|e| e.to_string())?,
+        };
+        if let Some(a) = arm {
+            cfg.arm = rcs::config::ArmConfig::load(a).map_err(|e| e.to_string())?;
+            cfg.arm_source = a.to_path_buf();
+        }
+        if let Some(d) = log_dir {
+            cfg.log.dir = d.to_path_buf();
+        }
+        if no_log {
+            cfg.log.enabled = false;
+        }
+        Ok(cfg)
+    })();
+    let other = match other {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("rcs replay: error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match what_if_logged(&rec, &other) {
+        Ok(run) => {
+            let name = config.or(arm).map_or_else(String::new, |p| p.display().to_string());
+            println!(
+                "what-if: the logged operator commands on {name} (open loop: the operator \
+                 watched the original arm)\n"
+            );
+            print!(
+                "{}",
+                RunSummary::side_by_side(
+                    &run.what_if.logged,
+                    "logged run",
+                    &run.what_if.replayed,
+                    &format!("what-if ({name})"),
+                )
+            );
+            if let Some(p) = run.log_path {
+                println!("\nwhat-if log written: {}", p.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("rcs replay: error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
 fn run(args: &Args) -> Result<(), RunError> {
     let cfg = load(args)?;
     if args.check {
@@ -140,6 +271,22 @@ fn main() -> ExitCode {
         .with_target(false)
         .init();
     let args = Args::parse();
+    if let Some(Cmd::Replay {
+        log,
+        config,
+        arm,
+        log_dir,
+        no_log,
+    }) = &args.command
+    {
+        return replay(
+            log,
+            config.as_deref(),
+            arm.as_deref(),
+            log_dir.as_deref(),
+            *no_log,
+        );
+    }
     match run(&args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

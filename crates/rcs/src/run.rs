@@ -201,6 +201,27 @@ pub fn check<P: Plant>(cfg: &RcsConfig, plant: Option<P>) -> Result<String, RunE
     ))
 }
 
+/// A run log `<log.dir>/<prefix>-<UTC>.mcap` with every RCS channel registered and the
+/// configuration record written first (encoded here, once, never in the loop).
+pub(crate) fn open_log(
+    cfg: &RcsConfig,
+    plant_description: &str,
+    prefix: &str,
+) -> Result<(RunLog<LogRecord>, [ChannelId; CHANNEL_COUNT]), RunError> {
+    let mut b = RunLogBuilder::<LogRecord>::create(&cfg.log.dir, prefix)?
+        .capacity(cfg.log.channel_capacity);
+    let mut ids = [None; CHANNEL_COUNT];
+    for (i, (topic, schema, text)) in logrec::CHANNELS.iter().enumerate() {
+        ids[i] = Some(b.register_json(topic, schema, text)?);
+    }
+    let ids = ids.map(|x| x.unwrap_or_else(|| unreachable!("every channel registered above")));
+    let log = b.start()?;
+    let config = logrec::config_json(cfg, plant_description);
+    log.sender()
+        .send_bytes(ids[CH_CONFIG], runlog::unix_time_ns(), config);
+    Ok((log, ids))
+}
+
 /// Sets up the plant, the key, the socket and the run log (in this order; nothing is
 /// sent to the plant before the loop runs).
 pub fn prepare<P: Plant>(cfg: RcsConfig, plant: P) -> Result<Prepared<P>, RunError> {
@@ -216,19 +237,7 @@ pub fn prepare<P: Plant>(cfg: RcsConfig, plant: P) -> Result<Prepared<P>, RunErr
     )?;
     let local_addr = net.local_addr().unwrap_or(cfg.link.bind);
     let log = if cfg.log.enabled {
-        let mut b = RunLogBuilder::<LogRecord>::create(&cfg.log.dir, "rcs")?
-            .capacity(cfg.log.channel_capacity);
-        let mut ids = [None; CHANNEL_COUNT];
-        for (i, (topic, schema, text)) in logrec::CHANNELS.iter().enumerate() {
-            ids[i] = Some(b.register_json(topic, schema, text)?);
-        }
-        let ids = ids.map(|x| x.unwrap_or_else(|| unreachable!("every channel registered above")));
-        let log = b.start()?;
-        // The configuration goes in first (encoded here, once, never in the loop).
-        let config = logrec::config_json(&cfg, &plant_description);
-        log.sender()
-            .send_bytes(ids[CH_CONFIG], runlog::unix_time_ns(), config);
-        Some((log, ids))
+        Some(open_log(&cfg, &plant_description, "rcs")?)
     } else {
         None
     };
@@ -699,7 +708,13 @@ pub fn fill_telemetry<P: Plant>(
 }
 
 /// The per-tick arm record of the run log (no allocation).
-pub fn arm_record<P: Plant>(core: &Core<P>, tick: u64, t: &crate::timing::TickTiming) -> ArmRec {
+pub fn arm_record<P: Plant>(
+    core: &Core<P>,
+    tick: u64,
+    now: Timestamp,
+    t: &crate::timing::TickTiming,
+    input: crate::core::TickInput,
+) -> ArmRec {
     let mut rec = ArmRec {
         tick,
         state: State::name(core.state()),
@@ -714,6 +729,10 @@ pub fn arm_record<P: Plant>(core: &Core<P>, tick: u64, t: &crate::timing::TickTi
         period_us: sat_u32(t.period_ns / 1000),
         dt_us: sat_u32(t.dt_ns / 1000),
         missed: sat_u32(t.missed),
+        now_ns: now.as_nanos(),
+        period_ns: t.period_ns,
+        dt_ns: t.dt_ns,
+        input,
     };
     for (d, s) in rec.setpoint.iter_mut().zip(core.setpoint()) {
         *d = [s.length_m, s.signed_curvature_per_m];

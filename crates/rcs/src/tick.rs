@@ -22,7 +22,7 @@ use link::Telemetry;
 use runlog::{ChannelId, LogSender, RunLog};
 
 use crate::config::RcsConfig;
-use crate::core::{Arrivals, Core, TickOutcome};
+use crate::core::{Arrivals, Core, TickInput, TickOutcome};
 use crate::logrec::{LogRecord, RejectRec, StateRec};
 use crate::net::{Net, RejectKind};
 use crate::plant::Plant;
@@ -270,7 +270,11 @@ impl<P: Plant> LoopTick<P> {
                 earlier_fault: d.earlier_fault,
             });
         }
-        log.send(CH_ARM, now, LogRecord::Arm(arm_record(core, tick, t)));
+        log.send(
+            CH_ARM,
+            now,
+            LogRecord::Arm(arm_record(core, tick, now, t, TickInput::of(&arrivals))),
+        );
         let scene = tick.is_multiple_of(self.scene_every);
         if scene {
             let rec = scene_record(core, log.unix_ns(now));

@@ -567,6 +567,19 @@ impl<R: Record> LogSender<R> {
         }
     }
 
+    /// Queues `record`, waiting for room when the queue is full: for offline writers (a
+    /// replay) that run faster than the writer thread and must lose nothing — never on a
+    /// control loop. Returns `false` only when the writer thread has gone.
+    pub fn send_waiting(&self, channel: ChannelId, log_time_ns: u64, record: R) -> bool {
+        let item = Item::Message(Message {
+            channel,
+            log_time_ns,
+            publish_time_ns: log_time_ns,
+            payload: Payload::Record(record),
+        });
+        self.tx.send(item).is_ok()
+    }
+
     /// Messages dropped so far by all senders of this log.
     #[must_use]
     pub fn dropped(&self) -> u64 {

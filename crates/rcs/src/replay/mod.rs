@@ -1,0 +1,115 @@
+//! Deterministic replay of a recorded run, and what-if replays on another configuration.
+//!
+//! A run's log holds everything the control path consumed: the configuration text (the
+//! `/rcs/config` record, which includes the emulated plant's seed) and, in every per-tick
+//! `/rcs/arm` record, the tick's time, its plant and control steps and what the link
+//! delivered to it ([`crate::core::TickInput`]). Nothing else reaches [`crate::core::Core`],
+//! so feeding those inputs back through a fresh core on a fresh emulated plant must give
+//! the same setpoints, valve commands and measured shapes, bit for bit, for the same build.
+//!
+//! Layers:
+//! - [`recording`]: the log → a [`Recording`] (plain data; the only module that knows the
+//!   log's encoding);
+//! - [`rerun`]: a [`Recording`] through a core → per-tick outputs, compared with the log
+//!   ([`verify`]: the first [`Divergence`], if any);
+//! - [`summary`]: what a run did, as the what-if comparison prints it (tracking error,
+//!   time at limits, final shape), for the logged run and the replayed one alike.
+//!
+//! `rcs replay LOG.mcap` verifies; `rcs replay LOG.mcap --config OTHER.toml` runs the same
+//! operator commands on another configuration, writes its log and prints both summaries
+//! side by side. A what-if replay is open loop: the operator's commands were made watching
+//! the original arm, so it answers "what would this controller have done with that input",
+//! not "what would the operator have done".
+
+pub mod recording;
+pub mod rerun;
+pub mod summary;
+
+pub use recording::{ReadError, RecordedTick, Recording};
+pub use rerun::{Divergence, Quantity, ReplayError, Verified, WhatIf, verify, what_if};
+pub use summary::RunSummary;
+
+use std::path::PathBuf;
+
+use crate::config::RcsConfig;
+use crate::logrec::{LogRecord, StateRec};
+use crate::run::{CH_ARM, CH_STATE, RunError, arm_record, open_log};
+use crate::state::{Fault, State};
+use crate::timing::{TickTiming, Timestamp};
+
+/// A what-if replay that also wrote its own run log.
+#[derive(Debug)]
+pub struct WhatIfRun {
+    /// Both summaries.
+    pub what_if: WhatIf,
+    /// The new log (None when `other.log.enabled` is false).
+    pub log_path: Option<PathBuf>,
+}
+
+/// Why a what-if replay with its log failed.
+#[derive(Debug, thiserror::Error)]
+pub enum WhatIfError {
+    /// The replay itself.
+    #[error(transparent)]
+    Replay(#[from] ReplayError),
+    /// The new log.
+    #[error(transparent)]
+    Log(#[from] RunError),
+}
+
+/// [`what_if`], writing the replayed run to a log `<other.log.dir>/replay-<UTC>.mcap` with
+/// the same records as a live run's (configuration, per-tick arm state, state changes), its
+/// times those of the original ticks.
+pub fn what_if_logged(rec: &Recording, other: &RcsConfig) -> Result<WhatIfRun, WhatIfError> {
+    let log = if other.log.enabled {
+        let plant = format!("what-if replay of {}", rec.path.display());
+        Some(open_log(other, &plant, "replay")?)
+    } else {
+        None
+    };
+    let unix0 = runlog::unix_time_ns();
+    let mono0 = rec.ticks.first().map_or(0, |t| t.now_ns);
+    let at = |now_ns: u64| unix0.saturating_add(now_ns.saturating_sub(mono0));
+    let mut state = State::Idle;
+    let sender = log.as_ref().map(|(l, ids)| (l.sender(), *ids));
+    let what_if = what_if(rec, other, |r| {
+        let Some((tx, ids)) = &sender else { return };
+        let t = r.logged;
+        let now = Timestamp::from_nanos(t.now_ns);
+        let core = r.core;
+        if core.state() != state {
+            tx.send_waiting(
+                ids[CH_STATE],
+                at(t.now_ns),
+                LogRecord::State(StateRec {
+                    from: state.name(),
+                    to: core.state().name(),
+                    fault: Fault::name(core.fault()),
+                    cause: None,
+                    earlier_fault: Fault::name(core.earlier_fault()),
+                    tick: t.tick,
+                }),
+            );
+            state = core.state();
+        }
+        let timing = TickTiming {
+            deadline: now,
+            wake_latency_ns: 0,
+            period_ns: t.period_ns,
+            missed: 0,
+            dt_ns: t.dt_ns,
+        };
+        let arm = arm_record(core, t.tick, now, &timing, t.input);
+        tx.send_waiting(ids[CH_ARM], at(t.now_ns), LogRecord::Arm(arm));
+    })?;
+    drop(sender);
+    let log_path = match log {
+        Some((l, _)) => {
+            let path = l.path().to_path_buf();
+            l.finish().map_err(RunError::from)?;
+            Some(path)
+        }
+        None => None,
+    };
+    Ok(WhatIfRun { what_if, log_path })
+}

@@ -1,0 +1,316 @@
+//! A recording's inputs through a fresh core and emulated plant, tick by tick.
+
+use octarm_kin::PlanarShape;
+
+use crate::config::{ConfigError, PlantConfig, RcsConfig};
+use crate::core::{Core, CoreError};
+use crate::plant::emulated::EmulatedPlant;
+use crate::replay::recording::{RecordedTick, Recording};
+use crate::replay::summary::{RunSummary, Sample};
+use crate::timing::Timestamp;
+
+/// What differed first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Quantity {
+    /// The state after the tick.
+    State,
+    /// A section's setpoint length.
+    SetpointLength,
+    /// A section's setpoint curvature.
+    SetpointCurvature,
+    /// A section's measured length.
+    MeasuredLength,
+    /// A section's measured curvature.
+    MeasuredCurvature,
+    /// An actuator's valve command.
+    ValveCommand,
+    /// The number of sections or actuators.
+    Count,
+}
+
+/// The first tick where the replay and the log differ.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Divergence {
+    /// Tick number.
+    pub tick: u64,
+    /// What differed.
+    pub quantity: Quantity,
+    /// Section (shapes) or actuator (valves) index.
+    pub index: usize,
+    /// The logged value (for [`Quantity::State`], NaN).
+    pub logged: f64,
+    /// The replayed value.
+    pub replayed: f64,
+    /// For [`Quantity::State`]: logged and replayed state names.
+    pub states: Option<(String, &'static str)>,
+}
+
+impl std::fmt::Display for Divergence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match (&self.quantity, &self.states) {
+            (Quantity::State, Some((l, r))) => {
+                write!(f, "tick {}: state logged {l}, replayed {r}", self.tick)
+            }
+            (q, _) => write!(
+                f,
+                "tick {}: {q:?} [{}] logged {:e}, replayed {:e} (difference {:e})",
+                self.tick,
+                self.index,
+                self.logged,
+                self.replayed,
+                self.replayed - self.logged
+            ),
+        }
+    }
+}
+
+/// Why a replay could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// The logged or the what-if configuration does not load.
+    #[error("configuration: {0}")]
+    Config(#[from] ConfigError),
+    /// The core refused the configuration.
+    #[error("core: {0}")]
+    Core(#[from] CoreError),
+    /// Replay runs the emulated plant; the run used another.
+    #[error(
+        "this run used the plant {plant:?}; replay re-runs the emulated plant only (a \
+         what-if replay with --config naming an emulated plant works on any log)"
+    )]
+    NotEmulated {
+        /// The logged plant.
+        plant: String,
+    },
+    /// A what-if configuration must drive an arm of the same section count.
+    #[error("the log's arm has {logged} sections, the what-if arm {other}")]
+    SectionCount {
+        /// Sections in the log.
+        logged: usize,
+        /// Sections in the what-if configuration.
+        other: usize,
+    },
+    /// The log holds no tick that can be replayed.
+    #[error("the log holds no replayable tick (tick 1 is missing)")]
+    NoTicks,
+}
+
+/// The result of [`verify`].
+#[derive(Debug, Clone)]
+pub struct Verified {
+    /// Ticks replayed and compared.
+    pub ticks: usize,
+    /// The first difference (None: identical bit for bit).
+    pub divergence: Option<Divergence>,
+}
+
+/// The result of [`what_if`]: both runs summarised over the same ticks.
+#[derive(Debug, Clone)]
+pub struct WhatIf {
+    /// The logged run.
+    pub logged: RunSummary,
+    /// The same inputs on the other configuration.
+    pub replayed: RunSummary,
+}
+
+/// The configuration the recording ran with, rebuilt from the texts in its log.
+pub fn logged_config(rec: &Recording) -> Result<RcsConfig, ReplayError> {
+    let mut cfg = RcsConfig::from_strs(&rec.rcs_toml, &rec.arm_toml)?;
+    cfg.source = rec.rcs_source.clone().into();
+    cfg.arm_source = rec.arm_source.clone().into();
+    Ok(cfg)
+}
+
+/// One replayed tick's outputs, borrowed from the core.
+#[derive(Debug)]
+pub struct Replayed<'a> {
+    /// The logged tick it replays.
+    pub logged: &'a RecordedTick,
+    /// The core after the tick.
+    pub core: &'a Core<EmulatedPlant>,
+}
+
+/// Runs the recording's replayable ticks through a fresh core on `cfg` (which must name an
+/// emulated plant), calling `each` after every tick; stops early when `each` says false.
+pub fn run_ticks(
+    rec: &Recording,
+    cfg: &RcsConfig,
+    mut each: impl FnMut(Replayed<'_>) -> bool,
+) -> Result<usize, ReplayError> {
+    let PlantConfig::Emulated(e) = cfg.plant else {
+        return Err(ReplayError::NotEmulated {
+            plant: rec.plant.clone(),
+        });
+    };
+    let ticks = rec.replayable();
+    if ticks.is_empty() {
+        return Err(ReplayError::NoTicks);
+    }
+    let mut core = Core::new(cfg, EmulatedPlant::new(&cfg.arm, e))?;
+    let mut n = 0;
+    for t in ticks {
+        // The same expressions as the loop's (crate::tick), so the same f64 bits.
+        core.tick_arrivals(
+            Timestamp::from_nanos(t.now_ns),
+            t.period_ns as f64 * 1e-9,
+            t.dt_ns as f64 * 1e-9,
+            t.input.arrivals(),
+        );
+        n += 1;
+        if !each(Replayed {
+            logged: t,
+            core: &core,
+        }) {
+            break;
+        }
+    }
+    Ok(n)
+}
+
+fn shape_divergence(
+    tick: u64,
+    logged: &[PlanarShape],
+    replayed: &[PlanarShape],
+    quantities: (Quantity, Quantity),
+) -> Option<Divergence> {
+    if logged.len() != replayed.len() {
+        return Some(count_divergence(tick, logged.len(), replayed.len()));
+    }
+    logged
+        .iter()
+        .zip(replayed)
+        .enumerate()
+        .find_map(|(i, (l, r))| {
+            let d = |quantity, logged: f64, replayed: f64| {
+                (logged.to_bits() != replayed.to_bits()).then_some(Divergence {
+                    tick,
+                    quantity,
+                    index: i,
+                    logged,
+                    replayed,
+                    states: None,
+                })
+            };
+            d(quantities.0, l.length_m, r.length_m).or_else(|| {
+                d(
+                    quantities.1,
+                    l.signed_curvature_per_m,
+                    r.signed_curvature_per_m,
+                )
+            })
+        })
+}
+
+fn count_divergence(tick: u64, logged: usize, replayed: usize) -> Divergence {
+    Divergence {
+        tick,
+        quantity: Quantity::Count,
+        index: 0,
+        logged: logged as f64,
+        replayed: replayed as f64,
+        states: None,
+    }
+}
+
+/// The first difference between a replayed tick and its log record.
+#[must_use]
+pub fn compare(r: &Replayed<'_>) -> Option<Divergence> {
+    let (l, core) = (r.logged, r.core);
+    let state = crate::state::State::name(core.state());
+    if l.state != state {
+        return Some(Divergence {
+            tick: l.tick,
+            quantity: Quantity::State,
+            index: 0,
+            logged: f64::NAN,
+            replayed: f64::NAN,
+            states: Some((l.state.clone(), state)),
+        });
+    }
+    shape_divergence(
+        l.tick,
+        &l.setpoint,
+        core.setpoint(),
+        (Quantity::SetpointLength, Quantity::SetpointCurvature),
+    )
+    .or_else(|| {
+        shape_divergence(
+            l.tick,
+            &l.measured,
+            core.measured(),
+            (Quantity::MeasuredLength, Quantity::MeasuredCurvature),
+        )
+    })
+    .or_else(|| {
+        if l.valve_commands.len() != core.valves().len() {
+            return Some(count_divergence(
+                l.tick,
+                l.valve_commands.len(),
+                core.valves().len(),
+            ));
+        }
+        l.valve_commands
+            .iter()
+            .zip(core.valves())
+            .enumerate()
+            .find(|(_, (a, b))| a.to_bits() != b.to_bits())
+            .map(|(i, (a, b))| Divergence {
+                tick: l.tick,
+                quantity: Quantity::ValveCommand,
+                index: i,
+                logged: *a,
+                replayed: *b,
+                states: None,
+            })
+    })
+}
+
+/// Replays the recording on its own configuration and reports the first difference.
+pub fn verify(rec: &Recording) -> Result<Verified, ReplayError> {
+    let cfg = logged_config(rec)?;
+    let mut divergence = None;
+    let ticks = run_ticks(rec, &cfg, |r| {
+        divergence = compare(&r);
+        divergence.is_none()
+    })?;
+    Ok(Verified { ticks, divergence })
+}
+
+/// Replays the recording's inputs on `other` and summarises both runs; `on_tick` sees every
+/// replayed tick (to log it).
+pub fn what_if(
+    rec: &Recording,
+    other: &RcsConfig,
+    mut on_tick: impl FnMut(&Replayed<'_>),
+) -> Result<WhatIf, ReplayError> {
+    let logged_cfg = logged_config(rec)?;
+    let (a, b) = (logged_cfg.arm.section_count(), other.arm.section_count());
+    if a != b {
+        return Err(ReplayError::SectionCount {
+            logged: a,
+            other: b,
+        });
+    }
+    let mut logged = RunSummary::new(&logged_cfg);
+    let mut replayed = RunSummary::new(other);
+    run_ticks(rec, other, |r| {
+        on_tick(&r);
+        let l = r.logged;
+        logged.add(&Sample {
+            dt_ns: l.dt_ns,
+            moving: l.state == "moving",
+            setpoint: &l.setpoint,
+            measured: &l.measured,
+            valves: &l.valve_commands,
+        });
+        replayed.add(&Sample {
+            dt_ns: l.dt_ns,
+            moving: r.core.state() == crate::state::State::Moving,
+            setpoint: r.core.setpoint(),
+            measured: r.core.measured(),
+            valves: r.core.valves(),
+        });
+        true
+    })?;
+    Ok(WhatIf { logged, replayed })
+}

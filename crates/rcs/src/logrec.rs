@@ -396,7 +396,8 @@ const CONFIG_SCHEMA: &str = r#"{"type":"object","description":"The configuration
 "actuator_radius_m":{"type":"number"},"actuator_angles_rad":{"type":"array","items":{"type":"number"}},
 "length_min_m":{"type":"number"},"length_max_m":{"type":"number"},"curvature_cap_per_m":{"type":["number","null"]},
 "max_curvature_per_m_at_mid_length":{"type":"number"},"full_stroke_pressure_kpa":{"type":"number"}}}}}},
-"loop_rate_hz":{"type":"number"},"plant":{"type":"string"}}}"#;
+"loop_rate_hz":{"type":"number"},"plant":{"type":"string"},
+"control_path_matches_text":{"type":"boolean","description":"false: the run's control settings were edited in code after the files were read, so the texts above do not reproduce them (replay cannot be exact)"}}}"#;
 
 #[derive(Serialize)]
 struct SectionLimits<'a> {
@@ -426,6 +427,7 @@ struct ConfigJson<'a> {
     arm: ArmLimits<'a>,
     loop_rate_hz: f64,
     plant: &'a str,
+    control_path_matches_text: bool,
 }
 
 /// The `/rcs/config` record (JSON), made once before the loop starts.
@@ -465,6 +467,7 @@ pub fn config_json(cfg: &crate::config::RcsConfig, plant_description: &str) -> V
         },
         loop_rate_hz: cfg.loop_.rate_hz,
         plant: plant_description,
+        control_path_matches_text: cfg.control_path_matches_text(),
     };
     serde_json::to_vec(&rec).unwrap_or_default()
 }

@@ -146,11 +146,17 @@ fn replay(
             g - 1
         ),
         (None, true) => format!("finished log, {replayable} ticks"),
-        (None, false) => format!(
-            "log cut short (not finished): {replayable} ticks up to its last flush"
-        ),
+        (None, false) => {
+            format!("log cut short (not finished): {replayable} ticks up to its last flush")
+        }
     };
     println!("{}: {extent}", log.display());
+    if !rec.config_matches_text {
+        println!(
+            "warning: the run's control settings were edited in code after its files were \
+             read; replay uses the file texts in the log, so it may differ"
+        );
+    }
     if config.is_none() && arm.is_none() {
         return match verify(&rec) {
             Ok(v) => match v.divergence {
@@ -199,7 +205,9 @@ fn replay(
     };
     match what_if_logged(&rec, &other) {
         Ok(run) => {
-            let name = config.or(arm).map_or_else(String::new, |p| p.display().to_string());
+            let name = config
+                .or(arm)
+                .map_or_else(String::new, |p| p.display().to_string());
             println!(
                 "what-if: the logged operator commands on {name} (open loop: the operator \
                  watched the original arm)\n"

@@ -209,6 +209,36 @@ fn sigkilled_run_is_readable_up_to_its_last_flush() {
         assert!(back.count(topic) > 0, "{topic}: {:?}", back.channels);
     }
     assert_eq!(only_log(&s.logs()), path);
+
+    // `rcs replay` re-runs it up to its last flush, bit for bit.
+    let out = Command::new(env!("CARGO_BIN_EXE_rcs"))
+        .arg("replay")
+        .arg(&path)
+        .output()
+        .expect("rcs replay");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("log cut short"), "{text}");
+    assert!(text.contains("identical bit for bit"), "{text}");
+}
+
+#[test]
+fn replay_of_a_file_that_is_not_a_log_is_a_clear_error() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let bogus = dir.path().join("not-a-log.mcap");
+    std::fs::write(&bogus, b"hello").expect("write");
+    let out = Command::new(env!("CARGO_BIN_EXE_rcs"))
+        .arg("replay")
+        .arg(&bogus)
+        .output()
+        .expect("rcs replay");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("not-a-log.mcap"), "{err}");
 }
 
 #[test]

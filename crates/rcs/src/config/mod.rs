@@ -344,6 +344,22 @@ impl RcsConfig {
         Self::from_strs(BUILTIN_RCS_TOML, BUILTIN_ARM_TOML)
     }
 
+    /// Whether the settings the control path uses (arm, watchdog, safety, plant,
+    /// controller, synergy) are exactly what the two file texts say. The run log stores
+    /// the texts, so only then can a replay rebuild this configuration from the log (a
+    /// config edited in code after loading, as tests do, cannot be).
+    #[must_use]
+    pub fn control_path_matches_text(&self) -> bool {
+        Self::from_strs(&self.source_text, &self.arm.source_text).is_ok_and(|t| {
+            t.arm == self.arm
+                && t.watchdog == self.watchdog
+                && t.safety == self.safety
+                && t.plant == self.plant
+                && t.controller == self.controller
+                && t.synergy == self.synergy
+        })
+    }
+
     /// Parses an RCS file and an arm file given as text (the arm file name in the RCS
     /// text is ignored). Sources are reported as `<built-in>` / `<built-in arm>`.
     pub fn from_strs(rcs_toml: &str, arm_toml: &str) -> Result<Self, ConfigError> {

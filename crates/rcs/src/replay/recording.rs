@@ -50,6 +50,9 @@ pub struct Recording {
     pub arm_source: String,
     /// The plant's description.
     pub plant: String,
+    /// The texts reproduce the run's control settings (false: edited in code after
+    /// loading; a replay from the texts cannot be exact).
+    pub config_matches_text: bool,
     /// Every tick logged, in order.
     pub ticks: Vec<RecordedTick>,
     /// The file was finished (false: cut short, e.g. by SIGKILL; read up to its last flush).
@@ -101,6 +104,7 @@ struct ConfigIn {
     rcs_toml: String,
     arm_toml: String,
     plant: String,
+    control_path_matches_text: bool,
 }
 
 #[derive(Deserialize)]
@@ -241,6 +245,7 @@ impl Recording {
             arm_toml: c.arm_toml,
             arm_source: c.arm_source,
             plant: c.plant,
+            config_matches_text: c.control_path_matches_text,
             ticks,
             complete: back.complete,
             first_gap,

@@ -90,6 +90,13 @@ pub enum ReplayError {
         /// Sections in the what-if configuration.
         other: usize,
     },
+    /// A what-if configuration edited in code after loading: its log could not be
+    /// replayed from the texts it stores.
+    #[error(
+        "the what-if configuration's control settings differ from its file texts (edited \
+         after loading); load it from files so its log can be replayed"
+    )]
+    NotFromText,
     /// The log holds no tick that can be replayed.
     #[error("the log holds no replayable tick (tick 1 is missing)")]
     NoTicks,
@@ -283,6 +290,9 @@ pub fn what_if(
     other: &RcsConfig,
     mut on_tick: impl FnMut(&Replayed<'_>),
 ) -> Result<WhatIf, ReplayError> {
+    if !other.control_path_matches_text() {
+        return Err(ReplayError::NotFromText);
+    }
     let logged_cfg = logged_config(rec)?;
     let (a, b) = (logged_cfg.arm.section_count(), other.arm.section_count());
     if a != b {

@@ -55,7 +55,9 @@ fn at_limit(g: &SectionGeometry, s: &PlanarShape) -> bool {
         return true;
     }
     g.planar_curvature_range_per_m(s.length_m)
-        .is_ok_and(|(lo, hi)| near(s.signed_curvature_per_m, lo) || near(s.signed_curvature_per_m, hi))
+        .is_ok_and(|(lo, hi)| {
+            near(s.signed_curvature_per_m, lo) || near(s.signed_curvature_per_m, hi)
+        })
 }
 
 impl RunSummary {
@@ -91,7 +93,12 @@ impl RunSummary {
             self.sum_sq_length += el * el;
             self.max_curvature_error_per_m = self.max_curvature_error_per_m.max(ek.abs());
         }
-        if self.geometry.iter().zip(s.setpoint).any(|(g, p)| at_limit(g, p)) {
+        if self
+            .geometry
+            .iter()
+            .zip(s.setpoint)
+            .any(|(g, p)| at_limit(g, p))
+        {
             self.at_limits_s += dt;
         }
         if s.valves.iter().any(|&v| v <= 0.0 || v >= 1.0) {
@@ -157,12 +164,15 @@ impl RunSummary {
         });
         let n = a.final_shape.len().max(b.final_shape.len());
         for i in 0..n {
-            row(&format!("final section {i}: length (m), curvature (1/m)"), &|x| {
-                x.final_shape.get(i).map_or_else(
-                    || "-".into(),
-                    |p| format!("{:.4}, {:.3}", p.length_m, p.signed_curvature_per_m),
-                )
-            });
+            row(
+                &format!("final section {i}: length (m), curvature (1/m)"),
+                &|x| {
+                    x.final_shape.get(i).map_or_else(
+                        || "-".into(),
+                        |p| format!("{:.4}, {:.3}", p.length_m, p.signed_curvature_per_m),
+                    )
+                },
+            );
         }
         s
     }

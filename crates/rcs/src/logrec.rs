@@ -397,6 +397,8 @@ const CONFIG_SCHEMA: &str = r#"{"type":"object","description":"The configuration
 "length_min_m":{"type":"number"},"length_max_m":{"type":"number"},"curvature_cap_per_m":{"type":["number","null"]},
 "max_curvature_per_m_at_mid_length":{"type":"number"},"full_stroke_pressure_kpa":{"type":"number"}}}}}},
 "loop_rate_hz":{"type":"number"},"plant":{"type":"string"},
+"initial_lengths_m":{"type":"array","items":{"type":["number","null"]},"description":"the plant's reading before tick 1, null where missing"},
+"initial_pressures_kpa":{"type":"array","items":{"type":["number","null"]}},
 "control_path_matches_text":{"type":"boolean","description":"false: the run's control settings were edited in code after the files were read, so the texts above do not reproduce them (replay cannot be exact)"}}}"#;
 
 #[derive(Serialize)]
@@ -428,11 +430,24 @@ struct ConfigJson<'a> {
     loop_rate_hz: f64,
     plant: &'a str,
     control_path_matches_text: bool,
+    initial_lengths_m: Vec<Option<f64>>,
+    initial_pressures_kpa: Vec<Option<f64>>,
+}
+
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
 }
 
 /// The `/rcs/config` record (JSON), made once before the loop starts.
 #[must_use]
-pub fn config_json(cfg: &crate::config::RcsConfig, plant_description: &str) -> Vec<u8> {
+///
+/// `initial` is the plant's first reading, taken when the core was built (before tick 1):
+/// with the per-tick readings it lets a replay feed a run's sensors back in order.
+pub fn config_json(
+    cfg: &crate::config::RcsConfig,
+    plant_description: &str,
+    initial: &[crate::plant::Reading],
+) -> Vec<u8> {
     let sections = cfg
         .arm
         .sections
@@ -468,6 +483,8 @@ pub fn config_json(cfg: &crate::config::RcsConfig, plant_description: &str) -> V
         loop_rate_hz: cfg.loop_.rate_hz,
         plant: plant_description,
         control_path_matches_text: cfg.control_path_matches_text(),
+        initial_lengths_m: initial.iter().map(|r| finite(r.length_m)).collect(),
+        initial_pressures_kpa: initial.iter().map(|r| finite(r.pressure_kpa)).collect(),
     };
     serde_json::to_vec(&rec).unwrap_or_default()
 }

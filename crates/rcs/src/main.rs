@@ -72,6 +72,10 @@ enum Cmd {
         /// Write no what-if log.
         #[arg(long)]
         no_log: bool,
+        /// Feed the logged sensor readings back instead of re-running the emulated plant
+        /// (the default for runs on real hardware): checks the control path only.
+        #[arg(long, conflicts_with_all = ["config", "arm"])]
+        from_sensors: bool,
     },
 }
 
@@ -130,8 +134,9 @@ fn replay(
     arm: Option<&std::path::Path>,
     log_dir: Option<&std::path::Path>,
     no_log: bool,
+    from_sensors: bool,
 ) -> ExitCode {
-    use rcs::replay::{RunSummary, verify, what_if_logged};
+    use rcs::replay::{ReplayPlant, RunSummary, verify, verify_from_sensors, what_if_logged};
     let rec = match rcs::replay::Recording::read(log) {
         Ok(r) => r,
         Err(e) => {
@@ -158,12 +163,21 @@ fn replay(
         );
     }
     if config.is_none() && arm.is_none() {
-        return match verify(&rec) {
+        let verified = if from_sensors {
+            verify_from_sensors(&rec)
+        } else {
+            verify(&rec)
+        };
+        return match verified {
             Ok(v) => match v.divergence {
                 None => {
+                    let on = match v.plant {
+                        ReplayPlant::Emulated => "a fresh emulated plant",
+                        ReplayPlant::RecordedSensors => "the logged sensor readings",
+                    };
                     println!(
-                        "replayed {} ticks: identical bit for bit (state, setpoints, measured \
-                         shapes, valve commands)",
+                        "replayed {} ticks on {on}: identical bit for bit (state, setpoints, \
+                         measured shapes, valve commands)",
                         v.ticks
                     );
                     ExitCode::SUCCESS
@@ -285,6 +299,7 @@ fn main() -> ExitCode {
         arm,
         log_dir,
         no_log,
+        from_sensors,
     }) = &args.command
     {
         return replay(
@@ -293,6 +308,7 @@ fn main() -> ExitCode {
             arm.as_deref(),
             log_dir.as_deref(),
             *no_log,
+            *from_sensors,
         );
     }
     match run(&args) {

@@ -207,6 +207,7 @@ pub(crate) fn open_log(
     cfg: &RcsConfig,
     plant_description: &str,
     prefix: &str,
+    initial: &[crate::plant::Reading],
 ) -> Result<(RunLog<LogRecord>, [ChannelId; CHANNEL_COUNT]), RunError> {
     let mut b = RunLogBuilder::<LogRecord>::create(&cfg.log.dir, prefix)?
         .capacity(cfg.log.channel_capacity);
@@ -216,7 +217,7 @@ pub(crate) fn open_log(
     }
     let ids = ids.map(|x| x.unwrap_or_else(|| unreachable!("every channel registered above")));
     let log = b.start()?;
-    let config = logrec::config_json(cfg, plant_description);
+    let config = logrec::config_json(cfg, plant_description, initial);
     log.sender()
         .send_bytes(ids[CH_CONFIG], runlog::unix_time_ns(), config);
     Ok((log, ids))
@@ -237,7 +238,7 @@ pub fn prepare<P: Plant>(cfg: RcsConfig, plant: P) -> Result<Prepared<P>, RunErr
     )?;
     let local_addr = net.local_addr().unwrap_or(cfg.link.bind);
     let log = if cfg.log.enabled {
-        Some(open_log(&cfg, &plant_description, "rcs")?)
+        Some(open_log(&cfg, &plant_description, "rcs", core.readings())?)
     } else {
         None
     };

@@ -9,7 +9,9 @@ use std::time::{Duration, Instant};
 use link::{Command, CommandFlags, Mode};
 use rcs::config::{BUILTIN_ARM_TOML, BUILTIN_RCS_TOML, RcsConfig};
 use rcs::loopback::{LoopbackOcu, moving_command};
-use rcs::replay::{Quantity, Recording, ReplayError, verify, what_if_logged};
+use rcs::replay::{
+    Quantity, Recording, ReplayError, ReplayPlant, verify, verify_from_sensors, what_if_logged,
+};
 use rcs::run::{RunOptions, plant_from_config, prepare};
 
 /// The shipped configuration with `edits` applied to its text (the log stores the text,
@@ -118,8 +120,15 @@ fn a_recorded_run_replays_bit_for_bit_and_a_changed_value_is_found() {
     }
 
     let v = verify(&rec).expect("replays");
+    assert_eq!(v.plant, ReplayPlant::Emulated);
     assert_eq!(v.divergence, None);
     assert_eq!(v.ticks, rec.ticks.len());
+    // On the logged sensor readings instead of the emulator (as for a hardware run).
+    let v = verify_from_sensors(&rec).expect("replays");
+    assert_eq!(v.plant, ReplayPlant::RecordedSensors);
+    assert_eq!(v.divergence, None);
+    assert_eq!(v.ticks, rec.ticks.len());
+    assert_eq!(rec.initial_readings.len(), 9);
 
     // One ULP in one logged valve command is found, at its tick.
     let k = rec.ticks.len() / 2;
@@ -134,6 +143,16 @@ fn a_recorded_run_replays_bit_for_bit_and_a_changed_value_is_found() {
         (d.tick, d.quantity, d.index),
         (changed.ticks[k].tick, Quantity::ValveCommand, 4)
     );
+
+    // A changed sensor reading changes that tick's measured shape, on the sensor replay.
+    let mut changed = rec.clone();
+    changed.ticks[k].readings[7].length_m += 1e-6;
+    let d = verify_from_sensors(&changed)
+        .expect("replays")
+        .divergence
+        .expect("found");
+    assert_eq!(d.tick, changed.ticks[k].tick, "{d}");
+    assert_eq!(d.index, 2, "{d}");
 
     // A different operator input while moving changes the setpoint from that tick on.
     let j = rec

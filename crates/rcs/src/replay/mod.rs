@@ -11,7 +11,9 @@
 //! - [`recording`]: the log → a [`Recording`] (plain data; the only module that knows the
 //!   log's encoding);
 //! - [`rerun`]: a [`Recording`] through a core → per-tick outputs, compared with the log
-//!   ([`verify`]: the first [`Divergence`], if any);
+//!   ([`verify`]: the first [`Divergence`], if any), on a fresh emulated plant (the plant
+//!   model re-run too) or on the logged sensor readings ([`recorded_plant`]: any plant,
+//!   real hardware included, the control path only);
 //! - [`summary`]: what a run did, as the what-if comparison prints it (tracking error,
 //!   time at limits, final shape), for the logged run and the replayed one alike.
 //!
@@ -21,12 +23,16 @@
 //! the original arm, so it answers "what would this controller have done with that input",
 //! not "what would the operator have done".
 
+pub mod recorded_plant;
 pub mod recording;
 pub mod rerun;
 pub mod summary;
 
 pub use recording::{ReadError, RecordedTick, Recording};
-pub use rerun::{Divergence, Quantity, ReplayError, Verified, WhatIf, verify, what_if};
+pub use rerun::{
+    Divergence, Quantity, ReplayError, ReplayPlant, Verified, WhatIf, verify, verify_from_sensors,
+    what_if,
+};
 pub use summary::RunSummary;
 
 use std::path::PathBuf;
@@ -63,7 +69,13 @@ pub enum WhatIfError {
 pub fn what_if_logged(rec: &Recording, other: &RcsConfig) -> Result<WhatIfRun, WhatIfError> {
     let log = if other.log.enabled {
         let plant = format!("what-if replay of {}", rec.path.display());
-        Some(open_log(other, &plant, "replay")?)
+        // The first reading, as the replay's core will take it (a fresh plant, same seed).
+        let mut initial = vec![crate::plant::Reading::MISSING; other.arm.actuator_count()];
+        if let crate::config::PlantConfig::Emulated(e) = other.plant {
+            use crate::plant::Plant as _;
+            let _ = crate::plant::emulated::EmulatedPlant::new(&other.arm, e).read(&mut initial);
+        }
+        Some(open_log(other, &plant, "replay", &initial)?)
     } else {
         None
     };

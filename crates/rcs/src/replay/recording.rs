@@ -9,6 +9,18 @@ use octarm_kin::PlanarShape;
 use serde::Deserialize;
 
 use crate::core::TickInput;
+use crate::plant::Reading;
+
+fn readings(lengths_m: &[Option<f64>], pressures_kpa: &[Option<f64>]) -> Vec<Reading> {
+    lengths_m
+        .iter()
+        .zip(pressures_kpa)
+        .map(|(l, p)| Reading {
+            length_m: l.unwrap_or(f64::NAN),
+            pressure_kpa: p.unwrap_or(f64::NAN),
+        })
+        .collect()
+}
 
 /// One tick as logged.
 #[derive(Debug, Clone, PartialEq)]
@@ -33,6 +45,8 @@ pub struct RecordedTick {
     pub length_setpoints_m: Vec<f64>,
     /// Valve commands written (0..1).
     pub valve_commands: Vec<f64>,
+    /// The plant's readings of the tick (missing values NaN).
+    pub readings: Vec<Reading>,
 }
 
 /// A run as its log recorded it.
@@ -53,6 +67,8 @@ pub struct Recording {
     /// The texts reproduce the run's control settings (false: edited in code after
     /// loading; a replay from the texts cannot be exact).
     pub config_matches_text: bool,
+    /// The plant's reading before tick 1 (when the core was built).
+    pub initial_readings: Vec<Reading>,
     /// Every tick logged, in order.
     pub ticks: Vec<RecordedTick>,
     /// The file was finished (false: cut short, e.g. by SIGKILL; read up to its last flush).
@@ -105,6 +121,8 @@ struct ConfigIn {
     arm_toml: String,
     plant: String,
     control_path_matches_text: bool,
+    initial_lengths_m: Vec<Option<f64>>,
+    initial_pressures_kpa: Vec<Option<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -131,6 +149,8 @@ struct ArmIn {
     measured: Vec<[f64; 2]>,
     length_setpoints_m: Vec<f64>,
     valve_commands: Vec<f64>,
+    lengths_m: Vec<Option<f64>>,
+    pressures_kpa: Vec<Option<f64>>,
     now_ns: u64,
     period_ns: u64,
     dt_ns: u64,
@@ -229,6 +249,7 @@ impl Recording {
                     measured: shapes(&a.measured),
                     length_setpoints_m: a.length_setpoints_m,
                     valve_commands: a.valve_commands,
+                    readings: readings(&a.lengths_m, &a.pressures_kpa),
                 },
             );
         }
@@ -246,6 +267,7 @@ impl Recording {
             arm_source: c.arm_source,
             plant: c.plant,
             config_matches_text: c.control_path_matches_text,
+            initial_readings: readings(&c.initial_lengths_m, &c.initial_pressures_kpa),
             ticks,
             complete: back.complete,
             first_gap,

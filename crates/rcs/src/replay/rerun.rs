@@ -4,7 +4,9 @@ use octarm_kin::PlanarShape;
 
 use crate::config::{ConfigError, PlantConfig, RcsConfig};
 use crate::core::{Core, CoreError};
+use crate::plant::Plant;
 use crate::plant::emulated::EmulatedPlant;
+use crate::replay::recorded_plant::RecordedPlant;
 use crate::replay::recording::{RecordedTick, Recording};
 use crate::replay::summary::{RunSummary, Sample};
 use crate::timing::Timestamp;
@@ -102,9 +104,21 @@ pub enum ReplayError {
     NoTicks,
 }
 
+/// What stood in for the plant in a replay.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReplayPlant {
+    /// A fresh emulated plant of the logged configuration (same seed): the plant model is
+    /// re-run too.
+    Emulated,
+    /// The logged sensor readings, in order ([`RecordedPlant`]): the control path only.
+    RecordedSensors,
+}
+
 /// The result of [`verify`].
 #[derive(Debug, Clone)]
 pub struct Verified {
+    /// What stood in for the plant.
+    pub plant: ReplayPlant,
     /// Ticks replayed and compared.
     pub ticks: usize,
     /// The first difference (None: identical bit for bit).
@@ -130,30 +144,41 @@ pub fn logged_config(rec: &Recording) -> Result<RcsConfig, ReplayError> {
 
 /// One replayed tick's outputs, borrowed from the core.
 #[derive(Debug)]
-pub struct Replayed<'a> {
+pub struct Replayed<'a, P = EmulatedPlant> {
     /// The logged tick it replays.
     pub logged: &'a RecordedTick,
     /// The core after the tick.
-    pub core: &'a Core<EmulatedPlant>,
+    pub core: &'a Core<P>,
 }
 
-/// Runs the recording's replayable ticks through a fresh core on `cfg` (which must name an
-/// emulated plant), calling `each` after every tick; stops early when `each` says false.
+/// Runs the recording's replayable ticks through a fresh core on `cfg` and a fresh
+/// emulated plant of `cfg` (which must name one), calling `each` after every tick; stops
+/// early when `each` says false.
 pub fn run_ticks(
     rec: &Recording,
     cfg: &RcsConfig,
-    mut each: impl FnMut(Replayed<'_>) -> bool,
+    each: impl FnMut(Replayed<'_>) -> bool,
 ) -> Result<usize, ReplayError> {
     let PlantConfig::Emulated(e) = cfg.plant else {
         return Err(ReplayError::NotEmulated {
             plant: rec.plant.clone(),
         });
     };
+    run_on(rec, cfg, EmulatedPlant::new(&cfg.arm, e), each)
+}
+
+/// [`run_ticks`] on any plant.
+pub fn run_on<P: Plant>(
+    rec: &Recording,
+    cfg: &RcsConfig,
+    plant: P,
+    mut each: impl FnMut(Replayed<'_, P>) -> bool,
+) -> Result<usize, ReplayError> {
     let ticks = rec.replayable();
     if ticks.is_empty() {
         return Err(ReplayError::NoTicks);
     }
-    let mut core = Core::new(cfg, EmulatedPlant::new(&cfg.arm, e))?;
+    let mut core = Core::new(cfg, plant)?;
     let mut n = 0;
     for t in ticks {
         // The same expressions as the loop's (crate::tick), so the same f64 bits.
@@ -221,7 +246,7 @@ fn count_divergence(tick: u64, logged: usize, replayed: usize) -> Divergence {
 
 /// The first difference between a replayed tick and its log record.
 #[must_use]
-pub fn compare(r: &Replayed<'_>) -> Option<Divergence> {
+pub fn compare<P: Plant>(r: &Replayed<'_, P>) -> Option<Divergence> {
     let (l, core) = (r.logged, r.core);
     let state = crate::state::State::name(core.state());
     if l.state != state {
@@ -272,15 +297,43 @@ pub fn compare(r: &Replayed<'_>) -> Option<Divergence> {
     })
 }
 
-/// Replays the recording on its own configuration and reports the first difference.
+/// Replays the recording on its own configuration and reports the first difference: on a
+/// fresh emulated plant if the run used one, else on its logged sensor readings.
 pub fn verify(rec: &Recording) -> Result<Verified, ReplayError> {
     let cfg = logged_config(rec)?;
+    match cfg.plant {
+        PlantConfig::Emulated(_) => {
+            let mut divergence = None;
+            let ticks = run_ticks(rec, &cfg, |r| {
+                divergence = compare(&r);
+                divergence.is_none()
+            })?;
+            Ok(Verified {
+                plant: ReplayPlant::Emulated,
+                ticks,
+                divergence,
+            })
+        }
+        PlantConfig::SocketCan(_) => verify_from_sensors(rec),
+    }
+}
+
+/// Replays the recording on its own configuration fed with its logged sensor readings
+/// ([`RecordedPlant`]): checks the control path for any plant. Plant faults and refused
+/// valve writes are not replayed (the log has them only as state changes), so such a run
+/// differs from the tick of its first plant fault on.
+pub fn verify_from_sensors(rec: &Recording) -> Result<Verified, ReplayError> {
+    let cfg = logged_config(rec)?;
     let mut divergence = None;
-    let ticks = run_ticks(rec, &cfg, |r| {
+    let ticks = run_on(rec, &cfg, RecordedPlant::new(rec), |r| {
         divergence = compare(&r);
         divergence.is_none()
     })?;
-    Ok(Verified { ticks, divergence })
+    Ok(Verified {
+        plant: ReplayPlant::RecordedSensors,
+        ticks,
+        divergence,
+    })
 }
 
 /// Replays the recording's inputs on `other` and summarises both runs; `on_tick` sees every

@@ -2,18 +2,35 @@
 //!
 //! Every run of either binary records what it did to `logs/<prefix>-<UTC>.mcap`
 //! (e.g. `logs/rcs-20261212T071400Z.mcap`), readable with the `mcap` crate, the Python `mcap`
-//! package, or Foxglove — whose 3D panel draws the arm from the [`foxglove`] topics.
+//! package, or Foxglove. Channels carry JSON (with a JSON schema) or protobuf (with the
+//! `FileDescriptorSet` as schema): each is self-describing, so those tools decode a log
+//! without this workspace's code.
 //!
 //! # Layers
 //! - [`RunLogBuilder`] creates the file (and its folder) and registers every channel up
 //!   front: [`register_json`](RunLogBuilder::register_json)`(topic, schema_name, json_schema)`
-//!   returns a `Copy` [`ChannelId`], so the hot path does no string work.
+//!   or [`register_protobuf`](RunLogBuilder::register_protobuf)`(topic, full_name,
+//!   descriptor_set)` returns a `Copy` [`ChannelId`], so the hot path does no string work.
 //! - [`RunLogBuilder::start`] hands the MCAP writer to a **writer thread** and returns the
 //!   [`RunLog`], which gives out cloneable [`LogSender`]s.
 //! - [`LogSender::send`] puts `(ChannelId, log_time_ns, publish_time_ns, payload)` into a
 //!   **bounded crossbeam channel with `try_send`**: it never blocks; when the queue is full the
 //!   message is dropped and counted ([`LogSender::dropped`], [`RunLog::stats`]).
-//! - [`read_back`] / [`read_topic`] read a file back (also an unfinished one), for tests.
+//! - The writer thread encodes each record ([`Record::encode`]), writes it, and hands the
+//!   bytes to an optional [`Tap`] (the RCS's live Foxglove view), so a live view sees exactly
+//!   the log's records and costs the sender nothing.
+//! - [`read_back`] / [`read_topic`] read a file back (also an unfinished one); typed readers
+//!   of the RCS's records live in the `logschema` crate.
+//!
+//! # Why the `mcap` crate and not the Foxglove SDK's writer
+//! The SDK (`foxglove` crate) also writes MCAP, but through its logging `Context`: channels
+//! logged with a lock and an `Arc` per channel, flushing on its own schedule. This writer
+//! keeps what the RCS needs and the SDK does not promise: a bounded queue the control loop
+//! `try_send`s plain `Copy` records into (no allocation, no encoding on the loop thread),
+//! encoding only on the writer thread, a flush interval bounding what a SIGKILL loses, its own
+//! drop/encode counters in the file, and JSON channels beside protobuf ones (the OCU log).
+//! The SDK is used where it is strong: its well-known message types and schemas (encoded by
+//! the binaries' [`Record::encode`]) and its WebSocket server, fed from a [`Tap`].
 //!
 //! Other readers of an unfinished (killed) file: the mcap crate's `MessageStream` yields the
 //! messages up to the torn chunk, then an error; in Python (`pip install mcap`),
@@ -21,12 +38,13 @@
 //! `mcap.stream_reader.StreamReader(f).records` do the same (with the default
 //! `log_time_order=True` it raises before yielding anything). Finished files open anywhere.
 //!
-//! # Records: plain data by value, JSON in the writer thread
+//! # Records: plain data by value, encoded in the writer thread
 //! A payload is either bytes already encoded ([`Payload::Bytes`], allocated by the sender) or
 //! a value of the log's record type `R` ([`Payload::Record`]). `R` is the binary's own type —
 //! usually an enum of fixed-size plain-data structs, one variant per topic — implementing
 //! [`Record`]; it moves through the queue by value (the bounded queue is a preallocated ring)
-//! and the writer thread turns it into JSON with serde_json into a reused buffer. So a 1 kHz
+//! and the writer thread encodes it (JSON with serde_json, or protobuf with prost or the
+//! Foxglove SDK, per channel) into a reused buffer. So a 1 kHz
 //! control tick can log its full state every tick **without heap allocation**; the cost on
 //! the tick is one copy of `R` and an atomic or two. (A typed channel per topic would need one
 //! queue per type; one enum keeps one queue and one ordering.)
@@ -44,11 +62,6 @@
 //! its own counters on [`STATS_TOPIC`] if they changed (written, dropped, encode errors).
 //! [`RunLog::finish`] — call it on SIGINT/SIGTERM; dropping the `RunLog` does the same —
 //! writes what is queued, a last stats record, the summary and the footer.
-//!
-//! # Seeing the arm in Foxglove
-//! Register `foxglove.FrameTransforms` and `foxglove.SceneUpdate` topics with
-//! [`RunLogBuilder::register_foxglove`] and build the messages with [`foxglove`]'s builders
-//! in a [`Record::encode_json`]; `cargo run -p runlog --example arm_demo` writes such a log.
 //!
 //! # Use from a binary
 //! ```no_run
@@ -75,7 +88,6 @@
 #![warn(missing_docs)]
 
 mod error;
-pub mod foxglove;
 mod read;
 mod time;
 mod writer;
@@ -86,7 +98,7 @@ pub use read::{
 };
 pub use time::{unix_time_ns, unix_time_ns_of, utc_stamp, utc_stamp_from_unix_secs};
 pub use writer::{
-    CHUNK_SIZE_BYTES, ChannelId, DEFAULT_CAPACITY, DEFAULT_FLUSH_INTERVAL, LogSender, LogStats,
-    NoRecord, POLL_INTERVAL, Payload, Record, RunLog, RunLogBuilder, STATS_SCHEMA,
-    STATS_SCHEMA_NAME, STATS_TOPIC,
+    CHUNK_SIZE_BYTES, ChannelId, DEFAULT_CAPACITY, DEFAULT_FLUSH_INTERVAL, EncodeError, LogSender,
+    LogStats, NoRecord, POLL_INTERVAL, Payload, Record, RunLog, RunLogBuilder, STATS_SCHEMA,
+    STATS_SCHEMA_NAME, STATS_TOPIC, Tap,
 };

@@ -55,12 +55,16 @@ pub const STATS_SCHEMA: &str = r#"{
   }
 }"#;
 
-/// A record type that the writer thread encodes to JSON.
+/// A record type that the writer thread encodes, in the message encoding of the channel it
+/// is sent on (JSON or protobuf: whatever the channel was registered with).
 ///
 /// The hot path sends `R` by value through the queue (no heap allocation if `R` is plain
 /// data: fixed arrays, numbers, `&'static str`); the writer thread calls
-/// [`encode_json`](Record::encode_json) with a reused buffer and writes the bytes to the
-/// channel named in the message. Usually an enum with one variant per topic:
+/// [`encode`](Record::encode) with a reused buffer and writes the bytes to the channel named
+/// in the message. Usually an enum with one variant per topic. A JSON-only record implements
+/// just [`encode_json`](Record::encode_json) (the default `encode` calls it); a record with
+/// binary channels implements `encode` (e.g. with prost's `Message::encode`, or the Foxglove
+/// SDK's `Encode`), per variant:
 ///
 /// ```
 /// #[derive(serde::Serialize)]
@@ -77,12 +81,57 @@ pub const STATS_SCHEMA: &str = r#"{
 /// }
 /// ```
 pub trait Record: Send + 'static {
-    /// Appends this record's JSON encoding to `out` (which the writer has cleared).
+    /// Appends this record's encoding to `out` (which the writer has cleared). The default
+    /// calls [`encode_json`](Record::encode_json).
     ///
     /// # Errors
-    /// Any serialisation error; the record is then skipped and counted in
+    /// Any encoding error; the record is then skipped and counted in
     /// [`LogStats::encode_errors`].
-    fn encode_json(&self, out: &mut Vec<u8>) -> Result<(), serde_json::Error>;
+    fn encode(&self, out: &mut Vec<u8>) -> Result<(), EncodeError> {
+        self.encode_json(out).map_err(EncodeError::from)
+    }
+
+    /// Appends this record's JSON encoding to `out`, for records on JSON channels. The
+    /// default refuses (a record that overrides [`encode`](Record::encode) needs no JSON).
+    ///
+    /// # Errors
+    /// Any serialisation error.
+    fn encode_json(&self, _out: &mut Vec<u8>) -> Result<(), serde_json::Error> {
+        Err(<serde_json::Error as serde::ser::Error>::custom(
+            "this record type has no JSON encoding",
+        ))
+    }
+}
+
+/// A record that could not be encoded (counted in [`LogStats::encode_errors`]; the record
+/// is skipped). Carries no allocation: the writer thread only counts it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EncodeError {
+    /// What failed, e.g. `"protobuf"` or `"JSON"`.
+    pub encoding: &'static str,
+}
+
+impl fmt::Display for EncodeError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "cannot encode a record as {}", self.encoding)
+    }
+}
+
+impl std::error::Error for EncodeError {}
+
+impl From<serde_json::Error> for EncodeError {
+    fn from(_: serde_json::Error) -> Self {
+        Self { encoding: "JSON" }
+    }
+}
+
+/// Sees every message the writer thread wrote, as written (channel, log time, encoded
+/// bytes), right after it went to the file: the hook for a live view fed from the same
+/// records as the log. Runs on the writer thread, so it must not block for long (a slow tap
+/// delays the log, never the senders: their queue drops and counts).
+pub trait Tap: Send + 'static {
+    /// One written message.
+    fn message(&mut self, channel: ChannelId, log_time_ns: u64, data: &[u8]);
 }
 
 /// The record type of a log that only ever carries pre-encoded bytes.
@@ -90,7 +139,7 @@ pub trait Record: Send + 'static {
 pub enum NoRecord {}
 
 impl Record for NoRecord {
-    fn encode_json(&self, _out: &mut Vec<u8>) -> Result<(), serde_json::Error> {
+    fn encode(&self, _out: &mut Vec<u8>) -> Result<(), EncodeError> {
         match *self {}
     }
 }
@@ -113,9 +162,9 @@ impl ChannelId {
 /// What a message carries: a record for the writer thread to encode, or bytes already encoded.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Payload<R> {
-    /// Plain data encoded to JSON by the writer thread (no allocation by the sender).
+    /// Plain data encoded by the writer thread (no allocation by the sender).
     Record(R),
-    /// Bytes already encoded as the channel's message encoding (JSON). Allocated by the sender.
+    /// Bytes already encoded in the channel's message encoding. Allocated by the sender.
     Bytes(Vec<u8>),
 }
 
@@ -183,6 +232,7 @@ pub struct RunLogBuilder<R: Record> {
     stats_channel: ChannelId,
     capacity: usize,
     flush_interval: Duration,
+    tap: Option<Box<dyn Tap>>,
     _record: PhantomData<fn() -> R>,
 }
 
@@ -290,6 +340,7 @@ impl<R: Record> RunLogBuilder<R> {
             stats_channel: ChannelId(0),
             capacity: DEFAULT_CAPACITY,
             flush_interval: DEFAULT_FLUSH_INTERVAL,
+            tap: None,
             _record: PhantomData,
         };
         builder.stats_channel =
@@ -320,9 +371,6 @@ impl<R: Record> RunLogBuilder<R> {
     /// Registers a JSON-encoded topic with its JSON schema (MCAP schema encoding
     /// `jsonschema`, message encoding `json`), returning the handle the hot path sends with.
     ///
-    /// For Foxglove's well-known types use the names and schemas in [`crate::foxglove`]
-    /// (or [`register_foxglove`](Self::register_foxglove)).
-    ///
     /// # Errors
     /// [`RunLogError::DuplicateTopic`], [`RunLogError::InvalidSchema`] (the schema text is not
     /// JSON), or [`RunLogError::Mcap`].
@@ -332,12 +380,6 @@ impl<R: Record> RunLogBuilder<R> {
         schema_name: &str,
         json_schema: &str,
     ) -> Result<ChannelId, RunLogError> {
-        if self.topics.contains(topic) {
-            return Err(RunLogError::DuplicateTopic {
-                path: self.path.clone(),
-                topic: topic.to_owned(),
-            });
-        }
         serde_json::from_str::<serde::de::IgnoredAny>(json_schema).map_err(|source| {
             RunLogError::InvalidSchema {
                 topic: topic.to_owned(),
@@ -345,6 +387,45 @@ impl<R: Record> RunLogBuilder<R> {
                 source,
             }
         })?;
+        self.register(topic, schema_name, "jsonschema", json_schema.as_bytes(), "json")
+    }
+
+    /// Registers a protobuf topic: `full_name` is the message's full name (e.g.
+    /// `octarm.rcs.v1.Arm`, or `foxglove.SceneUpdate`), `descriptor_set` a protobuf-encoded
+    /// `FileDescriptorSet` holding it and its imports (MCAP schema encoding and message
+    /// encoding `protobuf`, as Foxglove and `mcap-protobuf-support` read them).
+    ///
+    /// # Errors
+    /// [`RunLogError::DuplicateTopic`] or [`RunLogError::Mcap`].
+    pub fn register_protobuf(
+        &mut self,
+        topic: &str,
+        full_name: &str,
+        descriptor_set: &[u8],
+    ) -> Result<ChannelId, RunLogError> {
+        self.register(topic, full_name, "protobuf", descriptor_set, "protobuf")
+    }
+
+    /// Registers a topic with any MCAP schema and message encoding (see the MCAP registry of
+    /// well-known encodings); [`register_json`](Self::register_json) and
+    /// [`register_protobuf`](Self::register_protobuf) are the usual forms.
+    ///
+    /// # Errors
+    /// [`RunLogError::DuplicateTopic`] or [`RunLogError::Mcap`].
+    pub fn register(
+        &mut self,
+        topic: &str,
+        schema_name: &str,
+        schema_encoding: &str,
+        schema_data: &[u8],
+        message_encoding: &str,
+    ) -> Result<ChannelId, RunLogError> {
+        if self.topics.contains(topic) {
+            return Err(RunLogError::DuplicateTopic {
+                path: self.path.clone(),
+                topic: topic.to_owned(),
+            });
+        }
         let path = &self.path;
         let mcap_err = |source| RunLogError::Mcap {
             path: path.clone(),
@@ -353,10 +434,10 @@ impl<R: Record> RunLogBuilder<R> {
         };
         let id = self
             .writer
-            .add_schema(schema_name, "jsonschema", json_schema.as_bytes())
+            .add_schema(schema_name, schema_encoding, schema_data)
             .and_then(|schema_id| {
                 self.writer
-                    .add_channel(schema_id, topic, "json", &BTreeMap::new())
+                    .add_channel(schema_id, topic, message_encoding, &BTreeMap::new())
             })
             .map_err(mcap_err)?;
         self.topics.insert(topic.to_owned());
@@ -365,16 +446,11 @@ impl<R: Record> RunLogBuilder<R> {
         Ok(id)
     }
 
-    /// Registers a topic of one of Foxglove's well-known schemas.
-    ///
-    /// # Errors
-    /// As [`register_json`](Self::register_json).
-    pub fn register_foxglove(
-        &mut self,
-        topic: &str,
-        schema: crate::foxglove::WellKnown,
-    ) -> Result<ChannelId, RunLogError> {
-        self.register_json(topic, schema.name(), schema.json_schema())
+    /// Hands every written message to `tap` as well (see [`Tap`]), e.g. a live view.
+    #[must_use]
+    pub fn tap(mut self, tap: Box<dyn Tap>) -> Self {
+        self.tap = Some(tap);
+        self
     }
 
     /// Writes the channel definitions out (so even a run killed at once has them) and starts
@@ -401,6 +477,7 @@ impl<R: Record> RunLogBuilder<R> {
             flush_interval: self.flush_interval,
             drain_limit: self.capacity,
             last_stats: None,
+            tap: self.tap,
             dirty: false,
             error: None,
         };
@@ -585,6 +662,7 @@ struct WriterThread<R> {
     flush_interval: Duration,
     drain_limit: usize,
     last_stats: Option<(u64, u64, u64)>,
+    tap: Option<Box<dyn Tap>>,
     /// Something was written since the last flush.
     dirty: bool,
     error: Option<(&'static str, mcap::McapError)>,
@@ -658,7 +736,7 @@ impl<R: Record> WriterThread<R> {
             Payload::Bytes(b) => b,
             Payload::Record(r) => {
                 self.buf.clear();
-                if r.encode_json(&mut self.buf).is_err() {
+                if r.encode(&mut self.buf).is_err() {
                     c.encode_errors.fetch_add(1, Ordering::Relaxed);
                     return;
                 }
@@ -676,6 +754,9 @@ impl<R: Record> WriterThread<R> {
             Ok(()) => {
                 c.written.fetch_add(1, Ordering::Relaxed);
                 self.dirty = true;
+                if let Some(tap) = &mut self.tap {
+                    tap.message(m.channel, m.log_time_ns, data);
+                }
             }
             Err(e) => {
                 c.dropped.fetch_add(1, Ordering::Relaxed);

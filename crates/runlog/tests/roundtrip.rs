@@ -4,58 +4,49 @@
 use std::collections::BTreeMap;
 use std::time::{Duration, UNIX_EPOCH};
 
-use runlog::foxglove::{BASE_FRAME, FrameTransforms, Pose, SceneUpdate, WellKnown};
-use runlog::{Record, RunLogBuilder, RunLogError};
+use runlog::{EncodeError, Record, RunLogBuilder, RunLogError};
 use serde_json::Value;
 
-/// Plain-data records as a binary would log them; the Foxglove variant is turned into a
-/// `foxglove.FrameTransforms` / `SceneUpdate` in the writer thread.
-// Deliberately unboxed: boxing the big variants would allocate on the hot path.
-#[allow(clippy::large_enum_variant)]
+/// Plain-data records as a binary would log them: JSON variants, and one protobuf variant
+/// encoded by hand here (`message Pulse { uint64 tick = 1; }`: tag 0x08, then the varint).
 #[derive(Debug, Clone, Copy)]
 enum Rec {
-    Tick {
-        tick: u64,
-        lengths_m: [f64; 9],
-    },
-    State {
-        from: &'static str,
-        to: &'static str,
-    },
-    Arm {
-        n: usize,
-        ends: [Pose; 16],
-    },
-    Backbone {
-        n: usize,
-        points: [[f64; 3]; 16],
-    },
+    Tick { tick: u64, lengths_m: [f64; 9] },
+    State { from: &'static str, to: &'static str },
+    Pulse { tick: u64 },
     Broken,
 }
 
+fn varint(mut v: u64, out: &mut Vec<u8>) {
+    while v >= 0x80 {
+        out.push((v as u8) | 0x80);
+        v >>= 7;
+    }
+    out.push(v as u8);
+}
+
 impl Record for Rec {
-    fn encode_json(&self, out: &mut Vec<u8>) -> Result<(), serde_json::Error> {
+    fn encode(&self, out: &mut Vec<u8>) -> Result<(), EncodeError> {
         match *self {
             Rec::Tick { tick, lengths_m } => serde_json::to_writer(
                 out,
                 &serde_json::json!({"tick": tick, "lengths_m": lengths_m}),
-            ),
+            )?,
             Rec::State { from, to } => {
-                serde_json::to_writer(out, &serde_json::json!({"from": from, "to": to}))
+                serde_json::to_writer(out, &serde_json::json!({"from": from, "to": to}))?;
             }
-            Rec::Arm { n, ends } => {
-                FrameTransforms::section_ends_from_base(0, BASE_FRAME, &ends[..n]).write_json(out)
+            Rec::Pulse { tick } => {
+                out.push(0x08);
+                varint(tick, out);
             }
-            Rec::Backbone { n, points } => {
-                // One two-point strip per section.
-                let sections: Vec<[[f64; 3]; 2]> =
-                    (1..n).map(|i| [points[i - 1], points[i]]).collect();
-                SceneUpdate::backbone(0, BASE_FRAME, "backbone", &sections, 0.01).write_json(out)
-            }
-            Rec::Broken => Err(serde::ser::Error::custom("cannot encode")),
+            Rec::Broken => return Err(EncodeError { encoding: "test" }),
         }
+        Ok(())
     }
 }
+
+/// Stand-in for a FileDescriptorSet: runlog stores schema bytes as given.
+const PULSE_DESCRIPTOR: &[u8] = b"\x0a\x05pulse";
 
 const TICK_SCHEMA: &str = r#"{"title":"octarm.Tick","type":"object","properties":{"tick":{"type":"integer"},"lengths_m":{"type":"array","items":{"type":"number"}}}}"#;
 const STATE_SCHEMA: &str = r#"{"title":"octarm.State","type":"object","properties":{"from":{"type":"string"},"to":{"type":"string"}}}"#;
@@ -73,12 +64,9 @@ fn round_trip_channels_schemas_counts_and_content() {
     let raw = b
         .register_json("/rcs/raw", "octarm.Raw", r#"{"type":"object"}"#)
         .expect("raw");
-    let tf = b
-        .register_foxglove("/tf", WellKnown::FrameTransforms)
-        .expect("tf");
-    let scene = b
-        .register_foxglove("/scene", WellKnown::SceneUpdate)
-        .expect("scene");
+    let pulse = b
+        .register_protobuf("/pulse", "octarm.test.Pulse", PULSE_DESCRIPTOR)
+        .expect("pulse");
     let empty = b
         .register_json("/rcs/empty", "octarm.Empty", "{}")
         .expect("empty");
@@ -93,14 +81,7 @@ fn round_trip_channels_schemas_counts_and_content() {
         lengths_m[(i % 9) as usize] = 0.2 + 1e-4 * i as f64;
         assert!(tx.send(tick, 1_000 + i, Rec::Tick { tick: i, lengths_m }));
         if i % 100 == 0 {
-            let mut ends = [Pose::IDENTITY; 16];
-            ends[2].translation_m = [0.01, 0.0, 0.6];
-            assert!(tx.send(tf, 1_000 + i, Rec::Arm { n: 3, ends }));
-            let mut points = [[0.0; 3]; 16];
-            for (k, p) in points.iter_mut().enumerate() {
-                *p = [0.0, 0.0, 0.2 * k as f64];
-            }
-            assert!(tx.send(scene, 1_000 + i, Rec::Backbone { n: 4, points }));
+            assert!(tx.send(pulse, 1_000 + i, Rec::Pulse { tick: i }));
         }
     }
     assert!(tx.send(
@@ -116,7 +97,7 @@ fn round_trip_channels_schemas_counts_and_content() {
     // Failures in the writer thread are counted, never fatal.
     assert!(tx.send(state, 8_000, Rec::Broken));
     let stats = log.finish().expect("finish");
-    assert_eq!(stats.written, N + 60 + 3);
+    assert_eq!(stats.written, N + 30 + 3);
     assert_eq!(stats.encode_errors, 1);
     assert_eq!(stats.dropped, 0);
     assert_eq!(stats.flushed, stats.written);
@@ -130,11 +111,12 @@ fn round_trip_channels_schemas_counts_and_content() {
         .expect("summary parses")
         .expect("a finished file has a summary");
     let stats_rec = summary.stats.as_ref().expect("statistics");
-    assert_eq!(stats_rec.channel_count, 7); // six registered + /runlog/stats
+    assert_eq!(stats_rec.channel_count, 6); // five registered + /runlog/stats
     let mut counts: BTreeMap<String, u64> = BTreeMap::new();
     let mut ticks = Vec::new();
     let mut raw_msgs = Vec::new();
     let mut last_stats: Option<Value> = None;
+    let mut pulses = Vec::new();
     for m in mcap::MessageStream::new(&bytes).expect("stream") {
         let m = m.expect("message");
         let schema = m
@@ -142,25 +124,23 @@ fn round_trip_channels_schemas_counts_and_content() {
             .schema
             .as_ref()
             .expect("every channel has a schema");
+        *counts.entry(m.channel.topic.clone()).or_default() += 1;
+        if m.channel.topic == "/pulse" {
+            assert_eq!(schema.encoding, "protobuf");
+            assert_eq!(schema.name, "octarm.test.Pulse");
+            assert_eq!(&schema.data[..], PULSE_DESCRIPTOR);
+            assert_eq!(m.channel.message_encoding, "protobuf");
+            pulses.push(m.data.to_vec());
+            continue;
+        }
         assert_eq!(schema.encoding, "jsonschema");
         assert_eq!(m.channel.message_encoding, "json");
-        *counts.entry(m.channel.topic.clone()).or_default() += 1;
         let v: Value = serde_json::from_slice(&m.data).expect("JSON payload");
         match m.channel.topic.as_str() {
             "/rcs/tick" => {
                 assert_eq!(schema.name, "octarm.Tick");
                 assert_eq!(m.sequence as u64, v["tick"].as_u64().expect("tick") + 1);
                 ticks.push((m.log_time, v));
-            }
-            "/tf" => {
-                assert_eq!(schema.name, "foxglove.FrameTransforms");
-                assert_eq!(v["transforms"].as_array().map(Vec::len), Some(3));
-                assert_eq!(v["transforms"][2]["translation"]["z"], 0.6);
-                assert_eq!(v["transforms"][2]["child_frame_id"], "section_2");
-            }
-            "/scene" => {
-                assert_eq!(schema.name, "foxglove.SceneUpdate");
-                assert_eq!(v["entities"][0]["lines"].as_array().map(Vec::len), Some(3));
             }
             "/rcs/raw" => raw_msgs.push((m.log_time, m.publish_time, v)),
             "/rcs/state" => assert_eq!(v, serde_json::json!({"from": "idle", "to": "armed"})),
@@ -169,8 +149,9 @@ fn round_trip_channels_schemas_counts_and_content() {
         }
     }
     assert_eq!(counts["/rcs/tick"], N);
-    assert_eq!(counts["/tf"], 30);
-    assert_eq!(counts["/scene"], 30);
+    assert_eq!(counts["/pulse"], 30);
+    assert_eq!(pulses[0], [0x08, 0x00]);
+    assert_eq!(pulses[29], [0x08, 0xd4, 0x16]); // 2900
     assert_eq!(counts["/rcs/state"], 1);
     assert_eq!(counts["/rcs/raw"], 2);
     assert!(!counts.contains_key("/rcs/empty"));
@@ -187,7 +168,7 @@ fn round_trip_channels_schemas_counts_and_content() {
     );
     assert_eq!((raw_msgs[1].0, raw_msgs[1].1), (7_000, 6_500));
     let last_stats = last_stats.expect("a final stats record");
-    assert_eq!(last_stats["written"], N + 63);
+    assert_eq!(last_stats["written"], N + 33);
     assert_eq!(last_stats["encode_errors"], 1);
 
     // --- and with the crate's reader ---
@@ -196,15 +177,15 @@ fn round_trip_channels_schemas_counts_and_content() {
     assert_eq!(rb.stopped_by, None);
     for (topic, n) in [
         ("/rcs/tick", N),
-        ("/tf", 30),
-        ("/scene", 30),
+        ("/pulse", 30),
         ("/rcs/empty", 0),
     ] {
         assert_eq!(rb.count(topic), n, "{topic}");
     }
-    assert_eq!(rb.channels.len(), 7);
+    assert_eq!(rb.channels.len(), 6);
     assert_eq!(rb.channels["/rcs/empty"].schema_name, "octarm.Empty");
-    assert_eq!(rb.channels["/tf"].schema_name, "foxglove.FrameTransforms");
+    assert_eq!(rb.channels["/pulse"].schema_name, "octarm.test.Pulse");
+    assert_eq!(rb.channels["/pulse"].message_encoding, "protobuf");
     let states = runlog::read_topic(&path, "/rcs/state").expect("read_topic");
     assert_eq!(states.len(), 1);
     assert_eq!(states[0].log_time_ns, 5_000);
@@ -315,4 +296,46 @@ fn bad_registrations_are_refused() {
         .register_json(runlog::STATS_TOPIC, "s", "{}")
         .expect_err("reserved");
     assert!(matches!(err, RunLogError::DuplicateTopic { .. }));
+}
+
+/// A tap sees exactly the messages written to the file, as written, in order.
+#[test]
+fn tap_sees_every_written_message_as_in_the_file() {
+    use std::sync::{Arc, Mutex};
+    type Seen = Arc<Mutex<Vec<(u16, u64, Vec<u8>)>>>;
+    struct Collect(Seen);
+    impl runlog::Tap for Collect {
+        fn message(&mut self, channel: runlog::ChannelId, log_time_ns: u64, data: &[u8]) {
+            if let Ok(mut v) = self.0.lock() {
+                v.push((channel.raw(), log_time_ns, data.to_vec()));
+            }
+        }
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let seen: Seen = Arc::default();
+    let mut b = RunLogBuilder::<Rec>::create(dir.path(), "tap").expect("create");
+    let pulse = b
+        .register_protobuf("/pulse", "octarm.test.Pulse", PULSE_DESCRIPTOR)
+        .expect("pulse");
+    let state = b
+        .register_json("/state", "octarm.State", STATE_SCHEMA)
+        .expect("state");
+    let log = b.tap(Box::new(Collect(Arc::clone(&seen)))).start().expect("start");
+    let path = log.path().to_path_buf();
+    let tx = log.sender();
+    for i in 0..200u64 {
+        assert!(tx.send(pulse, 10 + i, Rec::Pulse { tick: i }));
+    }
+    assert!(tx.send(state, 500, Rec::State { from: "a", to: "b" }));
+    assert!(tx.send(state, 501, Rec::Broken)); // not written, so not tapped
+    log.finish().expect("finish");
+    let seen = seen.lock().expect("lock").clone();
+    let mut in_file = runlog::read_topic(&path, "/pulse").expect("read");
+    in_file.extend(runlog::read_topic(&path, "/state").expect("read"));
+    assert_eq!(seen.len(), 201);
+    for (s, f) in seen.iter().zip(&in_file) {
+        assert_eq!((s.1, &s.2), (f.log_time_ns, &f.data));
+    }
+    assert!(seen[..200].iter().all(|s| s.0 == pulse.raw()));
+    assert_eq!(seen[200].0, state.raw());
 }

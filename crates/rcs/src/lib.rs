@@ -12,7 +12,12 @@
 //!   (`rcs-live-loop`); [`loopback`]: a scripted OCU on loopback and synthetic arms.
 //! - [`net`]: non-blocking UDP, the link crate's acceptor, reject counters, telemetry.
 //! - [`logrec`]: the MCAP records (per-tick arm state, commands, rejects, states, timing,
-//!   Foxglove transforms and scene), encoded in the runlog writer thread.
+//!   Foxglove transforms and scene), encoded in the runlog writer thread: the RCS's own
+//!   records as protobuf (the `logschema` crate's `.proto`, prost types), the 3D view as
+//!   the Foxglove SDK's well-known messages (`foxglove` crate, chosen for its official
+//!   schemas and its WebSocket server rather than copying schema texts).
+//! - [`live_view`]: `rcs --foxglove`: the same records served live by the SDK's
+//!   WebSocket server, behind a bounded queue that drops and counts.
 //! - [`core`]: one tick of the control path with time and inputs passed in.
 //! - [`state`]: the pure safety state machine (idle → armed → moving → holding → fault).
 //! - [`control`]: shape setpoint → feasible → actuator lengths → feedforward + PI with
@@ -42,6 +47,7 @@ pub mod config;
 pub mod control;
 pub mod core;
 pub mod live;
+pub mod live_view;
 pub mod logrec;
 pub mod loopback;
 pub mod net;

@@ -1,27 +1,71 @@
 //! What the RCS writes to its MCAP run log: one `Copy` record type ([`LogRecord`]) sent
-//! by value from the tick (no allocation there) and turned into JSON by the runlog
-//! writer thread. Foxglove's `FrameTransforms` and `SceneUpdate` are computed from the
-//! measured shape in the writer thread too (forward kinematics there, not in the tick).
+//! by value from the tick (no allocation there) and encoded by the runlog writer thread:
+//! the RCS's own records as protobuf messages of the `logschema` crate (one conversion
+//! function per record below), the 3D view as Foxglove's well-known `FrameTransforms` and
+//! `SceneUpdate` (the Foxglove SDK's types and schemas), computed from the measured shape
+//! in the writer thread too (forward kinematics there, not in the tick).
+//! `docs/log-format.md` specifies every topic.
 //!
 //! | topic | record | rate |
 //! |---|---|---|
-//! | `/rcs/command` | accepted command (all fields + receive time) | each accepted |
-//! | `/rcs/reject` | rejected datagram: reason, source, length | each rejected |
-//! | `/rcs/state` | state or fault change: fault reason, the plant's cause in words, the fault an e-stop superseded | each change |
-//! | `/rcs/arm` | per-tick arm state: setpoint and measured shape, length setpoints, sensed lengths and pressures, valve commands, tick timing | every tick |
-//! | `/rcs/timing` | loop statistics window (and the start-up baseline) | each status interval |
-//! | `/rcs/config` | the configuration the run used: both files' text, and the arm's limits as validated | once, at start |
+//! | `/rcs/command` | `octarm.rcs.v1.Command`: accepted command (all fields + receive time) | each accepted |
+//! | `/rcs/reject` | `octarm.rcs.v1.Reject`: rejected datagram: reason, source, length | each rejected |
+//! | `/rcs/state` | `octarm.rcs.v1.State`: state or fault change, with causes | each change |
+//! | `/rcs/arm` | `octarm.rcs.v1.Arm`: setpoint and measured shape, length setpoints, sensed lengths and pressures, valve commands, tick timing | every tick |
+//! | `/rcs/timing` | `octarm.rcs.v1.Timing`: loop statistics window (and the start-up baseline), link and bus counters | each status interval |
+//! | `/rcs/config` | `octarm.rcs.v1.Config`: both files' text, and the arm's limits as validated | once, at start |
 //! | `/tf` | `foxglove.FrameTransforms`: `base` → `section_i` end frames | `log.scene_rate_hz` |
-//! | `/arm/scene` | `foxglove.SceneUpdate`: backbone line strips, one colour per section | `log.scene_rate_hz` |
+//! | `/arm/scene` | `foxglove.SceneUpdate`: backbone line strips, one colour per section (the OCU's) | `log.scene_rate_hz` |
+//!
+//! Adding a field: the `.proto` field (logschema), the `ArmRec`-style struct field here, and
+//! one line in its conversion function.
 
 use std::net::SocketAddr;
 
+use foxglove::Encode as _;
+use foxglove::Schema;
+use foxglove::messages as fg;
+use logschema::rcs;
 use octarm_kin::PlanarShape;
 use octarm_kin::{forward, sample};
-use runlog::foxglove::{self, FrameTransforms, Pose, SceneUpdate};
-use serde::Serialize;
+use prost::Message as _;
 
 use crate::timing::StatsSnapshot;
+
+/// The frame the arm's base is fixed in (the 3D panel's display frame).
+pub const BASE_FRAME: &str = "base";
+/// Section end frames `section_0` (base section) … `section_15`.
+pub const SECTION_FRAMES: [&str; 16] = [
+    "section_0",
+    "section_1",
+    "section_2",
+    "section_3",
+    "section_4",
+    "section_5",
+    "section_6",
+    "section_7",
+    "section_8",
+    "section_9",
+    "section_10",
+    "section_11",
+    "section_12",
+    "section_13",
+    "section_14",
+    "section_15",
+];
+
+/// Section colours (RGB 0..1): the OCU's terminal palette (`ocu::display::SECTION_COLOURS`:
+/// cyan, yellow, magenta, green, light red, light blue, white, light green) in xterm RGB.
+pub const SECTION_RGB: [[f64; 3]; 8] = [
+    [0.0, 0.80, 0.80],
+    [0.80, 0.80, 0.0],
+    [0.80, 0.0, 0.80],
+    [0.0, 0.80, 0.0],
+    [1.0, 0.33, 0.33],
+    [0.36, 0.36, 1.0],
+    [0.90, 0.90, 0.90],
+    [0.33, 1.0, 0.33],
+];
 
 /// Most actuators of an arm (16 sections × 3).
 pub const MAX_ACTUATORS: usize = 48;
@@ -29,12 +73,11 @@ pub const MAX_ACTUATORS: usize = 48;
 const POINTS_PER_SECTION: usize = 8;
 
 /// An accepted command.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy)]
 pub struct CommandRec {
     /// Receive time (ns, monotonic clock of the RCS).
     pub received_mono_ns: u64,
     /// Sender address.
-    #[serde(serialize_with = "ser_addr")]
     pub from: SocketAddr,
     /// Sequence.
     pub sequence: u64,
@@ -69,14 +112,13 @@ pub struct CommandRec {
 }
 
 /// A rejected datagram.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy)]
 pub struct RejectRec {
     /// Reason name (link's `RejectReason::name`, or `"delayed"`).
     pub reason: &'static str,
     /// For `"delayed"`: how late the command was (µs over the session's best delay).
     pub excess_delay_us: Option<u64>,
     /// Source address.
-    #[serde(serialize_with = "ser_addr")]
     pub from: SocketAddr,
     /// Datagram length.
     pub len: usize,
@@ -85,7 +127,7 @@ pub struct RejectRec {
 }
 
 /// A state change.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy)]
 pub struct StateRec {
     /// Previous state.
     pub from: &'static str,
@@ -95,7 +137,6 @@ pub struct StateRec {
     pub fault: &'static str,
     /// The plant's cause, for plant and valve-write faults (written in words, by the
     /// writer thread).
-    #[serde(serialize_with = "ser_cause")]
     pub cause: Option<crate::plant::PlantFault>,
     /// The fault an e-stop superseded ("none" otherwise).
     pub earlier_fault: &'static str,
@@ -135,7 +176,7 @@ pub struct ArmRec {
 }
 
 /// Timing statistics.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy)]
 pub struct TimingRec {
     /// "window", "run" or "baseline".
     pub kind: &'static str,
@@ -154,7 +195,6 @@ pub struct TimingRec {
     /// The plant's bus totals (zero for a plant without a bus).
     pub bus: crate::plant::IoTotals,
     /// Per-node counters; entries with node id 0 (not a bus node id) are unused.
-    #[serde(serialize_with = "ser_nodes")]
     pub nodes: [crate::plant::NodeIo; crate::plant::MAX_NODES],
 }
 
@@ -189,42 +229,139 @@ pub enum LogRecord {
     Scene(SceneRec),
 }
 
-fn ser_nodes<S: serde::Serializer>(
-    n: &[crate::plant::NodeIo; crate::plant::MAX_NODES],
-    s: S,
-) -> Result<S::Ok, S::Error> {
-    // Entries with node 0 (not a CANopen node id) are the unused tail.
-    s.collect_seq(n.iter().filter(|x| x.node != 0))
-}
-
-fn ser_cause<S: serde::Serializer>(
-    c: &Option<crate::plant::PlantFault>,
-    s: S,
-) -> Result<S::Ok, S::Error> {
-    match c {
-        Some(c) => s.collect_str(c),
-        None => s.serialize_str(""),
+/// `/rcs/arm`: the per-tick record (only the arm's sections and actuators).
+#[must_use]
+pub fn arm_message(r: &ArmRec) -> rcs::Arm {
+    let n = usize::from(r.sections).min(16);
+    let a = 3 * n;
+    rcs::Arm {
+        tick: r.tick,
+        state: r.state.to_owned(),
+        setpoint_length_m: r.setpoint[..n].iter().map(|s| s[0]).collect(),
+        setpoint_curvature_per_m: r.setpoint[..n].iter().map(|s| s[1]).collect(),
+        measured_length_m: r.measured[..n].iter().map(|s| s[0]).collect(),
+        measured_curvature_per_m: r.measured[..n].iter().map(|s| s[1]).collect(),
+        length_setpoints_m: r.length_setpoints_m[..a].to_vec(),
+        lengths_m: r.lengths_m[..a].to_vec(),
+        pressures_kpa: r.pressures_kpa[..a].to_vec(),
+        valve_commands: r.valve_commands[..a].to_vec(),
+        wake_latency_us: r.wake_latency_us,
+        period_us: r.period_us,
+        dt_us: r.dt_us,
+        missed: r.missed,
     }
 }
 
-fn ser_addr<S: serde::Serializer>(a: &SocketAddr, s: S) -> Result<S::Ok, S::Error> {
-    s.collect_str(a)
+/// `/rcs/command`.
+#[must_use]
+pub fn command_message(r: &CommandRec) -> rcs::Command {
+    rcs::Command {
+        received_mono_ns: r.received_mono_ns,
+        from: r.from.to_string(),
+        sequence: r.sequence,
+        sent_at_us: r.sent_at_us,
+        mode: r.mode.to_owned(),
+        stick_x: r.stick_x,
+        stick_y: r.stick_y,
+        active_sections: r.active_sections,
+        tuned_sections: r.tuned_sections,
+        wrapping_sections: r.wrapping_sections,
+        direct_section: u32::from(r.direct_section),
+        alpha: r.alpha,
+        max_curvature_rate_per_m_s: r.max_curvature_rate_per_m_s,
+        max_length_rate_m_s: r.max_length_rate_m_s,
+        enable: r.enable,
+        estop: r.estop,
+        rearm: r.rearm,
+    }
 }
 
-#[derive(Serialize)]
-struct ArmJson<'a> {
-    tick: u64,
-    state: &'static str,
-    setpoint: &'a [[f64; 2]],
-    measured: &'a [[f64; 2]],
-    length_setpoints_m: &'a [f64],
-    lengths_m: &'a [f64],
-    pressures_kpa: &'a [f64],
-    valve_commands: &'a [f64],
-    wake_latency_us: u32,
-    period_us: u32,
-    dt_us: u32,
-    missed: u32,
+/// `/rcs/reject`.
+#[must_use]
+pub fn reject_message(r: &RejectRec) -> rcs::Reject {
+    rcs::Reject {
+        reason: r.reason.to_owned(),
+        excess_delay_us: r.excess_delay_us,
+        from: r.from.to_string(),
+        len: r.len as u64,
+        total: r.total,
+    }
+}
+
+/// `/rcs/state` (the plant's cause written in words here, in the writer thread).
+#[must_use]
+pub fn state_message(r: &StateRec) -> rcs::State {
+    rcs::State {
+        from: r.from.to_owned(),
+        to: r.to.to_owned(),
+        fault: r.fault.to_owned(),
+        cause: r.cause.map(|c| c.to_string()).unwrap_or_default(),
+        earlier_fault: r.earlier_fault.to_owned(),
+        tick: r.tick,
+    }
+}
+
+fn bus_io(node: u8, rx: u64, tx: u64, timeouts: u64, errors: u64) -> rcs::BusIo {
+    rcs::BusIo {
+        node: u32::from(node),
+        rx_frames: rx,
+        tx_frames: tx,
+        timeouts,
+        errors,
+    }
+}
+
+/// `/rcs/timing` (unused node entries, node id 0, left out).
+#[must_use]
+pub fn timing_message(r: &TimingRec) -> rcs::Timing {
+    let s = &r.stats;
+    rcs::Timing {
+        kind: r.kind.to_owned(),
+        stats: Some(rcs::LoopStats {
+            ticks: s.ticks,
+            rate_hz: s.rate_hz,
+            period_p50_us: s.period_p50_us,
+            period_p99_us: s.period_p99_us,
+            period_max_us: s.period_max_us,
+            wake_p50_us: s.wake_p50_us,
+            wake_p99_us: s.wake_p99_us,
+            wake_max_us: s.wake_max_us,
+            work_p99_us: s.work_p99_us,
+            work_max_us: s.work_max_us,
+            overruns: s.overruns,
+        }),
+        log_dropped: r.log_dropped,
+        rejected: r.rejected,
+        delayed: r.delayed,
+        valve_write_failures: r.valve_write_failures,
+        sensor_read_failures: r.sensor_read_failures,
+        bus: Some(bus_io(
+            0,
+            r.bus.rx_frames,
+            r.bus.tx_frames,
+            r.bus.timeouts,
+            r.bus.errors,
+        )),
+        nodes: r
+            .nodes
+            .iter()
+            .filter(|n| n.node != 0)
+            .map(|n| bus_io(n.node, n.rx_frames, n.tx_frames, n.timeouts, n.errors))
+            .collect(),
+    }
+}
+
+fn timestamp(ns: u64) -> fg::Timestamp {
+    // u32 seconds last until 2106.
+    fg::Timestamp::new(
+        u32::try_from(ns / 1_000_000_000).unwrap_or(u32::MAX),
+        (ns % 1_000_000_000) as u32,
+    )
+}
+
+fn section_colour(section: usize) -> fg::Color {
+    let [r, g, b] = SECTION_RGB[section % SECTION_RGB.len()];
+    fg::Color { r, g, b, a: 1.0 }
 }
 
 impl SceneRec {
@@ -238,17 +375,44 @@ impl SceneRec {
             .collect()
     }
 
-    fn frames(&self) -> FrameTransforms {
+    /// `/tf`: `base` → `section_i` (each section's end) frames; none if the shape is refused.
+    #[must_use]
+    pub fn frames(&self) -> fg::FrameTransforms {
         let shapes = self.planar();
         let mut poses = vec![forward::Pose::identity(); shapes.len()];
         if forward::section_end_poses(&shapes, &mut poses).is_err() {
-            return FrameTransforms::default();
+            return fg::FrameTransforms::default();
         }
-        let poses: Vec<Pose> = poses.iter().map(to_pose).collect();
-        FrameTransforms::section_ends_from_base(self.time_ns, foxglove::BASE_FRAME, &poses)
+        let transforms = poses
+            .iter()
+            .zip(SECTION_FRAMES)
+            .map(|(p, child)| {
+                let t = p.translation.vector;
+                let q = p.rotation.coords; // nalgebra: [i, j, k, w]
+                fg::FrameTransform {
+                    timestamp: Some(timestamp(self.time_ns)),
+                    parent_frame_id: BASE_FRAME.to_owned(),
+                    child_frame_id: child.to_owned(),
+                    translation: Some(fg::Vector3 {
+                        x: t[0],
+                        y: t[1],
+                        z: t[2],
+                    }),
+                    rotation: Some(fg::Quaternion {
+                        x: q[0],
+                        y: q[1],
+                        z: q[2],
+                        w: q[3],
+                    }),
+                }
+            })
+            .collect();
+        fg::FrameTransforms { transforms }
     }
 
-    fn scene(&self) -> SceneUpdate {
+    /// `/arm/scene`: entity `arm` in the base frame, one line strip per section.
+    #[must_use]
+    pub fn scene(&self) -> fg::SceneUpdate {
         let shapes = self.planar();
         let m = POINTS_PER_SECTION;
         // Sections up to the first refused shape are drawn (later ones hang off it).
@@ -259,120 +423,90 @@ impl SceneRec {
         let mut pts = vec![sample::Point::origin(); valid * (m + 1)];
         // Cannot fail: the length matches and every shape was checked above.
         let _ = sample::sample_sections(&shapes[..valid], m, &mut pts);
-        let mut strips: Vec<Vec<[f64; 3]>> = pts
+        let lines = pts
             .chunks(m + 1)
-            .map(|c| c.iter().map(|p| [p.x, p.y, p.z]).collect())
+            .enumerate()
+            .map(|(i, c)| fg::LinePrimitive {
+                r#type: fg::line_primitive::Type::LineStrip as i32,
+                pose: None,
+                thickness: LINE_THICKNESS_M,
+                scale_invariant: false,
+                points: c
+                    .iter()
+                    .map(|p| fg::Point3 {
+                        x: p.x,
+                        y: p.y,
+                        z: p.z,
+                    })
+                    .collect(),
+                color: Some(section_colour(i)),
+                colors: Vec::new(),
+                indices: Vec::new(),
+            })
             .collect();
-        strips.resize(shapes.len(), Vec::new());
-        SceneUpdate::backbone(self.time_ns, foxglove::BASE_FRAME, "arm", strips, 0.02)
-    }
-}
-
-fn to_pose(p: &forward::Pose) -> Pose {
-    let t = p.translation.vector;
-    let q = p.rotation.coords;
-    Pose {
-        translation_m: [t[0], t[1], t[2]],
-        rotation_xyzw: [q[0], q[1], q[2], q[3]],
-    }
-}
-
-impl runlog::Record for LogRecord {
-    fn encode_json(&self, out: &mut Vec<u8>) -> Result<(), serde_json::Error> {
-        match self {
-            Self::Command(r) => serde_json::to_writer(out, r),
-            Self::Reject(r) => serde_json::to_writer(out, r),
-            Self::State(r) => serde_json::to_writer(out, r),
-            Self::Timing(r) => serde_json::to_writer(out, r),
-            Self::Arm(r) => {
-                let n = usize::from(r.sections).min(16);
-                let a = 3 * n;
-                serde_json::to_writer(
-                    out,
-                    &ArmJson {
-                        tick: r.tick,
-                        state: r.state,
-                        setpoint: &r.setpoint[..n],
-                        measured: &r.measured[..n],
-                        length_setpoints_m: &r.length_setpoints_m[..a],
-                        lengths_m: &r.lengths_m[..a],
-                        pressures_kpa: &r.pressures_kpa[..a],
-                        valve_commands: &r.valve_commands[..a],
-                        wake_latency_us: r.wake_latency_us,
-                        period_us: r.period_us,
-                        dt_us: r.dt_us,
-                        missed: r.missed,
-                    },
-                )
-            }
-            Self::Frames(r) => r.frames().write_json(out),
-            Self::Scene(r) => r.scene().write_json(out),
+        fg::SceneUpdate {
+            deletions: Vec::new(),
+            entities: vec![fg::SceneEntity {
+                timestamp: Some(timestamp(self.time_ns)),
+                frame_id: BASE_FRAME.to_owned(),
+                id: "arm".to_owned(),
+                frame_locked: true,
+                lines,
+                ..fg::SceneEntity::default()
+            }],
         }
     }
 }
 
-/// Topic, schema name and JSON schema of every RCS channel, in registration order.
-pub const CHANNELS: [(&str, &str, &str); 8] = [
-    ("/rcs/command", "octarm.rcs.Command", COMMAND_SCHEMA),
-    ("/rcs/reject", "octarm.rcs.Reject", REJECT_SCHEMA),
-    ("/rcs/state", "octarm.rcs.State", STATE_SCHEMA),
-    ("/rcs/arm", "octarm.rcs.Arm", ARM_SCHEMA),
-    ("/rcs/timing", "octarm.rcs.Timing", TIMING_SCHEMA),
-    (
-        "/tf",
-        foxglove::WellKnown::FrameTransforms.name(),
-        foxglove::FRAME_TRANSFORMS_SCHEMA,
-    ),
-    (
-        "/arm/scene",
-        foxglove::WellKnown::SceneUpdate.name(),
-        foxglove::SCENE_UPDATE_SCHEMA,
-    ),
-    ("/rcs/config", "octarm.rcs.Config", CONFIG_SCHEMA),
-];
+/// Backbone line thickness in the 3D view (m).
+const LINE_THICKNESS_M: f64 = 0.02;
 
-const CONFIG_SCHEMA: &str = r#"{"type":"object","description":"The configuration a run used: the RCS and arm files as read, and the arm's limits as validated (lengths m, curvatures 1/m)","properties":{
-"rcs_source":{"type":"string"},"arm_source":{"type":"string"},"rcs_toml":{"type":"string"},"arm_toml":{"type":"string"},
-"arm":{"type":"object","properties":{"name":{"type":"string"},"supply_pressure_kpa":{"type":"number"},
-"sections":{"type":"array","items":{"type":"object","properties":{"name":{"type":"string"},
-"actuator_radius_m":{"type":"number"},"actuator_angles_rad":{"type":"array","items":{"type":"number"}},
-"length_min_m":{"type":"number"},"length_max_m":{"type":"number"},"curvature_cap_per_m":{"type":["number","null"]},
-"max_curvature_per_m_at_mid_length":{"type":"number"},"full_stroke_pressure_kpa":{"type":"number"}}}}}},
-"loop_rate_hz":{"type":"number"},"plant":{"type":"string"}}}"#;
+const PROTOBUF: runlog::EncodeError = runlog::EncodeError {
+    encoding: "protobuf",
+};
 
-#[derive(Serialize)]
-struct SectionLimits<'a> {
-    name: &'a str,
-    actuator_radius_m: f64,
-    actuator_angles_rad: [f64; 3],
-    length_min_m: f64,
-    length_max_m: f64,
-    curvature_cap_per_m: Option<f64>,
-    max_curvature_per_m_at_mid_length: f64,
-    full_stroke_pressure_kpa: f64,
+impl runlog::Record for LogRecord {
+    fn encode(&self, out: &mut Vec<u8>) -> Result<(), runlog::EncodeError> {
+        match self {
+            Self::Command(r) => command_message(r).encode(out).map_err(|_| PROTOBUF),
+            Self::Reject(r) => reject_message(r).encode(out).map_err(|_| PROTOBUF),
+            Self::State(r) => state_message(r).encode(out).map_err(|_| PROTOBUF),
+            Self::Timing(r) => timing_message(r).encode(out).map_err(|_| PROTOBUF),
+            Self::Arm(r) => arm_message(r).encode(out).map_err(|_| PROTOBUF),
+            Self::Frames(r) => foxglove::Encode::encode(&r.frames(), out).map_err(|_| PROTOBUF),
+            Self::Scene(r) => foxglove::Encode::encode(&r.scene(), out).map_err(|_| PROTOBUF),
+        }
+    }
 }
 
-#[derive(Serialize)]
-struct ArmLimits<'a> {
-    name: &'a str,
-    supply_pressure_kpa: f64,
-    sections: Vec<SectionLimits<'a>>,
+fn own_schema(full_name: &str) -> Schema {
+    Schema::new(full_name, logschema::ENCODING, logschema::DESCRIPTOR_SET)
 }
 
-#[derive(Serialize)]
-struct ConfigJson<'a> {
-    rcs_source: String,
-    arm_source: String,
-    rcs_toml: &'a str,
-    arm_toml: &'a str,
-    arm: ArmLimits<'a>,
-    loop_rate_hz: f64,
-    plant: &'a str,
-}
-
-/// The `/rcs/config` record (JSON), made once before the loop starts.
+/// Topic and schema of every RCS channel, in registration order (the `CH_*` indices of
+/// `run.rs`); all protobuf. The live view advertises the same.
 #[must_use]
-pub fn config_json(cfg: &crate::config::RcsConfig, plant_description: &str) -> Vec<u8> {
+pub fn channels() -> [(&'static str, Schema); CHANNEL_COUNT] {
+    use logschema::LogTopic;
+    let wk = |s: Option<Schema>| s.unwrap_or_else(|| unreachable!("well-known types have a schema"));
+    [
+        (rcs::Command::TOPIC, own_schema(rcs::Command::FULL_NAME)),
+        (rcs::Reject::TOPIC, own_schema(rcs::Reject::FULL_NAME)),
+        (rcs::State::TOPIC, own_schema(rcs::State::FULL_NAME)),
+        (rcs::Arm::TOPIC, own_schema(rcs::Arm::FULL_NAME)),
+        (rcs::Timing::TOPIC, own_schema(rcs::Timing::FULL_NAME)),
+        ("/tf", wk(fg::FrameTransforms::get_schema())),
+        ("/arm/scene", wk(fg::SceneUpdate::get_schema())),
+        (rcs::Config::TOPIC, own_schema(rcs::Config::FULL_NAME)),
+    ]
+}
+
+/// Number of RCS channels.
+pub const CHANNEL_COUNT: usize = 8;
+
+/// The `/rcs/config` record (protobuf), made once before the loop starts.
+#[must_use]
+pub fn config_bytes(cfg: &crate::config::RcsConfig, plant_description: &str) -> Vec<u8> {
     let sections = cfg
         .arm
         .sections
@@ -381,10 +515,10 @@ pub fn config_json(cfg: &crate::config::RcsConfig, plant_description: &str) -> V
             let g = &s.geometry;
             let r = g.length_limits();
             let cap = g.curvature_cap_per_m();
-            SectionLimits {
-                name: &s.name,
+            rcs::SectionLimits {
+                name: s.name.clone(),
                 actuator_radius_m: g.actuator_radius_m(),
-                actuator_angles_rad: g.actuator_angles_rad(),
+                actuator_angles_rad: g.actuator_angles_rad().to_vec(),
                 length_min_m: r.min_m,
                 length_max_m: r.max_m,
                 curvature_cap_per_m: cap.is_finite().then_some(cap),
@@ -395,41 +529,18 @@ pub fn config_json(cfg: &crate::config::RcsConfig, plant_description: &str) -> V
             }
         })
         .collect();
-    let rec = ConfigJson {
+    rcs::Config {
         rcs_source: cfg.source.display().to_string(),
         arm_source: cfg.arm_source.display().to_string(),
-        rcs_toml: &cfg.source_text,
-        arm_toml: &cfg.arm.source_text,
-        arm: ArmLimits {
-            name: &cfg.arm.name,
+        rcs_toml: cfg.source_text.clone(),
+        arm_toml: cfg.arm.source_text.clone(),
+        arm: Some(rcs::ArmLimits {
+            name: cfg.arm.name.clone(),
             supply_pressure_kpa: cfg.arm.supply_pressure_kpa,
             sections,
-        },
+        }),
         loop_rate_hz: cfg.loop_.rate_hz,
-        plant: plant_description,
-    };
-    serde_json::to_vec(&rec).unwrap_or_default()
+        plant: plant_description.to_owned(),
+    }
+    .encode_to_vec()
 }
-
-const COMMAND_SCHEMA: &str = r#"{"type":"object","description":"An accepted operator command","properties":{
-"received_mono_ns":{"type":"integer"},"from":{"type":"string"},"sequence":{"type":"integer"},
-"sent_at_us":{"type":"integer"},"mode":{"type":"string"},"stick_x":{"type":"number"},"stick_y":{"type":"number"},
-"active_sections":{"type":"integer"},"tuned_sections":{"type":"integer"},"wrapping_sections":{"type":"integer"},
-"direct_section":{"type":"integer"},"alpha":{"type":"number"},"max_curvature_rate_per_m_s":{"type":"number"},
-"max_length_rate_m_s":{"type":"number"},"enable":{"type":"boolean"},"estop":{"type":"boolean"},"rearm":{"type":"boolean"}}}"#;
-const REJECT_SCHEMA: &str = r#"{"type":"object","description":"A rejected datagram","properties":{
-"reason":{"type":"string"},"excess_delay_us":{"type":["integer","null"]},"from":{"type":"string"},"len":{"type":"integer"},"total":{"type":"integer"}}}"#;
-const STATE_SCHEMA: &str = r#"{"type":"object","description":"An RCS state change","properties":{
-"from":{"type":"string"},"to":{"type":"string"},"fault":{"type":"string"},"cause":{"type":"string"},"earlier_fault":{"type":"string"},"tick":{"type":"integer"}}}"#;
-const ARM_SCHEMA: &str = r#"{"type":"object","description":"Per-tick arm state; shapes are [length_m, signed_curvature_per_m] per section, actuator arrays 3 per section base first","properties":{
-"tick":{"type":"integer"},"state":{"type":"string"},
-"setpoint":{"type":"array","items":{"type":"array","items":{"type":"number"}}},
-"measured":{"type":"array","items":{"type":"array","items":{"type":"number"}}},
-"length_setpoints_m":{"type":"array","items":{"type":"number"}},"lengths_m":{"type":"array","items":{"type":"number"}},
-"pressures_kpa":{"type":"array","items":{"type":"number"}},"valve_commands":{"type":"array","items":{"type":"number"}},
-"wake_latency_us":{"type":"integer"},"period_us":{"type":"integer"},"dt_us":{"type":"integer"},"missed":{"type":"integer"}}}"#;
-const TIMING_SCHEMA: &str = r#"{"type":"object","description":"Loop statistics (us) of a window, the whole run, or the start-up baseline","properties":{
-"kind":{"type":"string"},"stats":{"type":"object"},"log_dropped":{"type":"integer"},"rejected":{"type":"integer"},
-"delayed":{"type":"integer"},"valve_write_failures":{"type":"integer"},"sensor_read_failures":{"type":"integer"},
-"bus":{"type":"object","description":"plant bus totals: rx_frames, tx_frames, timeouts, errors"},
-"nodes":{"type":"array","items":{"type":"object","description":"per bus node: node, rx_frames, tx_frames, timeouts, errors"}}}}"#;

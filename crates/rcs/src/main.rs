@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use clap::Parser;
 use rcs::config::{DEFAULT_CONFIG_PATH, RcsConfig};
-use rcs::run::{RunError, RunOptions, plant_from_config, prepare};
+use rcs::run::{RunError, RunOptions, plant_from_config, prepare_with_live_view};
 
 /// octarm robot control system: drives the arm (emulated by default) from authenticated
 /// operator commands at a fixed rate, with watchdog, limits and an MCAP log of every run.
@@ -39,6 +39,11 @@ struct Args {
     /// positive number up to 1e9 (about 31 years).
     #[arg(long, value_name = "SECONDS", value_parser = parse_duration_s)]
     duration_s: Option<Duration>,
+    /// Serve the run live to Foxglove over its WebSocket protocol on ADDR (default
+    /// 127.0.0.1:8765); off unless given. Open it in Foxglove with
+    /// config/foxglove-layout.json (README: "Watching a run in Foxglove").
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = rcs::live_view::DEFAULT_ADDR)]
+    foxglove: Option<std::net::SocketAddr>,
     /// Check the configuration, the key and the address, say what a run would create,
     /// and exit without running or writing anything.
     #[arg(long)]
@@ -107,8 +112,14 @@ fn run(args: &Args) -> Result<(), RunError> {
         return Ok(());
     }
     let plant = plant_from_config(&cfg)?;
-    let prepared = prepare(cfg, plant)?;
+    let (prepared, live) = prepare_with_live_view(cfg, plant, args.foxglove)?;
     tracing::info!("{}", prepared.banner());
+    if let Some(l) = &live {
+        tracing::info!(
+            "foxglove live view: ws://{} (Foxglove: Open connection → Foxglove WebSocket)",
+            l.addr()
+        );
+    }
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, Arc::clone(&stop))
@@ -122,6 +133,11 @@ fn run(args: &Args) -> Result<(), RunError> {
     )?;
     let summary = handle.join()?;
     tracing::info!("stopped: {summary}");
+    if let Some(l) = live {
+        let (sent, dropped) = l.counts();
+        tracing::info!("foxglove live view: {sent} messages served, {dropped} dropped");
+        l.stop();
+    }
     for r in &summary.realtime.refused {
         tracing::warn!("{r}");
     }

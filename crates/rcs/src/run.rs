@@ -27,6 +27,7 @@ use runlog::{ChannelId, LogSender, LogStats, RunLog, RunLogBuilder, RunLogError}
 
 use crate::config::{PlantConfig, RcsConfig};
 use crate::core::{Core, CoreError, PlantCounters};
+use crate::live_view::{LiveView, LiveViewError};
 use crate::logrec::{self, ArmRec, CommandRec, LogRecord, SceneRec, TimingRec};
 use crate::net::{DelayGate, KeyInfo, LinkCounters, Net, NetError, load_key};
 use crate::plant::Plant;
@@ -41,6 +42,14 @@ use crate::timing::{
 /// Why the RCS could not start or finish.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
+    /// `--foxglove` with the run log off.
+    #[error(
+        "the foxglove live view is fed from the run log: enable it (drop --no-log, or log.enabled = true)"
+    )]
+    LiveNeedsLog,
+    /// The live view could not start.
+    #[error(transparent)]
+    LiveView(#[from] LiveViewError),
     /// Bad configuration.
     #[error(transparent)]
     Config(#[from] crate::config::ConfigError),
@@ -203,7 +212,25 @@ pub fn check<P: Plant>(cfg: &RcsConfig, plant: Option<P>) -> Result<String, RunE
 
 /// Sets up the plant, the key, the socket and the run log (in this order; nothing is
 /// sent to the plant before the loop runs).
+///
+/// # Errors
+/// Any [`RunError`] of the set-up.
 pub fn prepare<P: Plant>(cfg: RcsConfig, plant: P) -> Result<Prepared<P>, RunError> {
+    prepare_with_live_view(cfg, plant, None).map(|(p, _)| p)
+}
+
+/// [`prepare`], and the Foxglove live view on `live` if given (`rcs --foxglove`), fed from
+/// the run log's writer thread. Keep the [`LiveView`] until the run has finished; stop it
+/// after.
+///
+/// # Errors
+/// As [`prepare`]; [`RunError::LiveNeedsLog`] if the log is off; [`RunError::LiveView`] if
+/// the server cannot start (e.g. the port is taken).
+pub fn prepare_with_live_view<P: Plant>(
+    cfg: RcsConfig,
+    plant: P,
+    live: Option<SocketAddr>,
+) -> Result<(Prepared<P>, Option<LiveView>), RunError> {
     let plant_description = plant.describe();
     let core = Core::new(&cfg, plant)?;
     let (key, key_info) = load_key(cfg.link.key_file.as_deref(), cfg.link.create_key_if_missing)?;
@@ -215,32 +242,72 @@ pub fn prepare<P: Plant>(cfg: RcsConfig, plant: P) -> Result<Prepared<P>, RunErr
         DelayGate::from_config(&cfg.watchdog),
     )?;
     let local_addr = net.local_addr().unwrap_or(cfg.link.bind);
-    let log = if cfg.log.enabled {
-        let mut b = RunLogBuilder::<LogRecord>::create(&cfg.log.dir, "rcs")?
-            .capacity(cfg.log.channel_capacity);
-        let mut ids = [None; CHANNEL_COUNT];
-        for (i, (topic, schema, text)) in logrec::CHANNELS.iter().enumerate() {
-            ids[i] = Some(b.register_json(topic, schema, text)?);
+    let (log, live) = start_log(&cfg, &plant_description, live)?;
+    Ok((
+        Prepared {
+            cfg,
+            core,
+            net,
+            key: key_info,
+            local_addr,
+            log,
+            plant_description,
+        },
+        live,
+    ))
+}
+
+type StartedLog = (
+    Option<(RunLog<LogRecord>, [ChannelId; CHANNEL_COUNT])>,
+    Option<LiveView>,
+);
+
+/// Creates the run log with every channel, the live view on `live` if asked (fed by a tap
+/// on the log), and writes the configuration record first.
+fn start_log(
+    cfg: &RcsConfig,
+    plant_description: &str,
+    live: Option<SocketAddr>,
+) -> Result<StartedLog, RunError> {
+    if !cfg.log.enabled {
+        return match live {
+            Some(_) => Err(RunError::LiveNeedsLog),
+            None => Ok((None, None)),
+        };
+    }
+    let mut b =
+        RunLogBuilder::<LogRecord>::create(&cfg.log.dir, "rcs")?.capacity(cfg.log.channel_capacity);
+    let channels = logrec::channels();
+    let mut ids = [None; CHANNEL_COUNT];
+    for (i, (topic, schema)) in channels.iter().enumerate() {
+        ids[i] = Some(b.register(
+            topic,
+            &schema.name,
+            &schema.encoding,
+            &schema.data,
+            logschema::ENCODING,
+        )?);
+    }
+    let ids = ids.map(|x| x.unwrap_or_else(|| unreachable!("every channel registered above")));
+    let live = match live {
+        Some(addr) => {
+            let with_ids: Vec<_> = ids
+                .iter()
+                .zip(&channels)
+                .map(|(id, (topic, schema))| (*id, *topic, schema.clone()))
+                .collect();
+            let (view, tap) = LiveView::start(addr, &with_ids)?;
+            b = b.tap(Box::new(tap));
+            Some(view)
         }
-        let ids = ids.map(|x| x.unwrap_or_else(|| unreachable!("every channel registered above")));
-        let log = b.start()?;
-        // The configuration goes in first (encoded here, once, never in the loop).
-        let config = logrec::config_json(&cfg, &plant_description);
-        log.sender()
-            .send_bytes(ids[CH_CONFIG], runlog::unix_time_ns(), config);
-        Some((log, ids))
-    } else {
-        None
+        None => None,
     };
-    Ok(Prepared {
-        cfg,
-        core,
-        net,
-        key: key_info,
-        local_addr,
-        log,
-        plant_description,
-    })
+    let log = b.start()?;
+    // The configuration goes in first (encoded here, once, never in the loop).
+    let config = logrec::config_bytes(cfg, plant_description);
+    log.sender()
+        .send_bytes(ids[CH_CONFIG], runlog::unix_time_ns(), config);
+    Ok((Some((log, ids)), live))
 }
 
 impl<P: Plant> Prepared<P> {
@@ -778,7 +845,7 @@ pub(crate) const CH_TIMING: usize = 4;
 pub(crate) const CH_TF: usize = 5;
 pub(crate) const CH_SCENE: usize = 6;
 pub(crate) const CH_CONFIG: usize = 7;
-pub(crate) const CHANNEL_COUNT: usize = logrec::CHANNELS.len();
+pub(crate) const CHANNEL_COUNT: usize = logrec::CHANNEL_COUNT;
 
 /// The loop itself, on any [`Clock`] (the real one in [`Prepared::spawn`]; a mock one in
 /// tests). Returns when `stop` is set or `opts.duration` has passed on `clock`.

@@ -1,0 +1,269 @@
+//! The live view, `rcs --foxglove [ADDR]`: the run log's records served over the Foxglove
+//! WebSocket protocol by the Foxglove SDK's server, for Foxglove (Open connection → Foxglove
+//! WebSocket → `ws://ADDR`) with `config/foxglove-layout.json`.
+//!
+//! Path of a record: loop thread → the run log's bounded queue (as without the live view) →
+//! the log's writer thread encodes it and writes it to the file → [`LiveTap`] copies the
+//! encoded bytes into a **second bounded queue** (`try_send`: when full the message is
+//! dropped and counted, never waited for) → the `rcs-live` thread hands them to the SDK's
+//! server channels, whose own per-client queues drop the oldest message for a slow client.
+//!
+//! Why a second queue rather than calling the SDK from the writer thread: the SDK's logging
+//! takes locks shared with its tokio server tasks; the writer thread, and so the log file,
+//! must never wait on a client. Why fed from the writer thread: the live view shows exactly
+//! the log's records (same bytes, same schemas), and the loop thread's cost does not change
+//! with `--foxglove` (one enqueue per record, as before).
+//!
+//! Off unless asked: without `--foxglove` nothing of this module runs and no port is opened.
+//! The live view needs the run log (it is fed from its writer thread): `--no-log` with
+//! `--foxglove` is refused.
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use crossbeam_channel::{Receiver, Sender, TryRecvError};
+use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
+use runlog::{ChannelId, Tap};
+
+/// Default address of the live view (`--foxglove` without a value): loopback only.
+pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
+
+/// Messages held between the log's writer thread and the server thread (about 0.5 s of the
+/// 1 kHz per-tick record plus the scene topics).
+pub const QUEUE_CAPACITY: usize = 1024;
+
+/// How often the server thread reports its counters (when they changed).
+const REPORT_INTERVAL: Duration = Duration::from_secs(2);
+
+/// Why the live view could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum LiveViewError {
+    /// The server could not bind or start.
+    #[error("foxglove live view on {addr}: {source}")]
+    Start {
+        /// The address asked for.
+        addr: SocketAddr,
+        /// The SDK's error.
+        #[source]
+        source: foxglove::FoxgloveError,
+    },
+    /// A channel could not be created.
+    #[error("foxglove live view: channel {topic}: {source}")]
+    Channel {
+        /// The topic.
+        topic: String,
+        /// The SDK's error.
+        #[source]
+        source: foxglove::FoxgloveError,
+    },
+    /// The server thread could not be started.
+    #[error("foxglove live view: cannot start its thread: {0}")]
+    Spawn(#[source] std::io::Error),
+}
+
+/// Counters of the live view.
+#[derive(Debug, Default)]
+pub struct LiveCounters {
+    /// Messages handed to the server.
+    pub sent: AtomicU64,
+    /// Messages dropped because the queue to the server thread was full.
+    pub dropped: AtomicU64,
+}
+
+struct Item {
+    channel: u16,
+    log_time_ns: u64,
+    data: Vec<u8>,
+}
+
+/// The running live view: the SDK's server and the thread feeding it.
+pub struct LiveView {
+    server: Option<foxglove::WebSocketServerHandle>,
+    thread: Option<JoinHandle<()>>,
+    stop: Arc<AtomicBool>,
+    counters: Arc<LiveCounters>,
+    addr: SocketAddr,
+}
+
+impl std::fmt::Debug for LiveView {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LiveView")
+            .field("addr", &self.addr)
+            .field("counters", &self.counters)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The run-log tap that feeds the live view (runs on the log's writer thread).
+pub struct LiveTap {
+    tx: Sender<Item>,
+    counters: Arc<LiveCounters>,
+}
+
+impl std::fmt::Debug for LiveTap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LiveTap").finish_non_exhaustive()
+    }
+}
+
+impl Tap for LiveTap {
+    fn message(&mut self, channel: ChannelId, log_time_ns: u64, data: &[u8]) {
+        let item = Item {
+            channel: channel.raw(),
+            log_time_ns,
+            data: data.to_vec(),
+        };
+        if self.tx.try_send(item).is_err() {
+            self.counters.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
+impl LiveView {
+    /// Starts the server on `addr` with one channel per `(id, topic, schema)` (protobuf
+    /// messages), and returns it with the tap to install on the run log.
+    ///
+    /// # Errors
+    /// [`LiveViewError`] if the port cannot be bound, a channel not created, or the thread not
+    /// started.
+    pub fn start(
+        addr: SocketAddr,
+        channels: &[(ChannelId, &str, Schema)],
+    ) -> Result<(Self, LiveTap), LiveViewError> {
+        // A context of its own: nothing else in the process logs to this server.
+        let ctx = Context::new();
+        let mut by_id: Vec<Option<Arc<RawChannel>>> = Vec::new();
+        for (id, topic, schema) in channels {
+            let ch = ChannelBuilder::new(*topic)
+                .context(&ctx)
+                .message_encoding(schema.encoding.clone())
+                .schema(schema.clone())
+                .build_raw()
+                .map_err(|source| LiveViewError::Channel {
+                    topic: (*topic).to_owned(),
+                    source,
+                })?;
+            let i = usize::from(id.raw());
+            if by_id.len() <= i {
+                by_id.resize(i + 1, None);
+            }
+            by_id[i] = Some(ch);
+        }
+        let server = WebSocketServer::new()
+            .name("octarm rcs")
+            .context(&ctx)
+            .bind(addr.ip().to_string(), addr.port())
+            .start_blocking()
+            .map_err(|source| LiveViewError::Start { addr, source })?;
+        let bound = SocketAddr::new(addr.ip(), server.port());
+        let (tx, rx) = crossbeam_channel::bounded(QUEUE_CAPACITY);
+        let counters = Arc::new(LiveCounters::default());
+        let stop = Arc::new(AtomicBool::new(false));
+        let thread = {
+            let counters = Arc::clone(&counters);
+            let stop = Arc::clone(&stop);
+            std::thread::Builder::new()
+                .name("rcs-live".into())
+                .spawn(move || forward(&rx, &by_id, &counters, &stop))
+                .map_err(LiveViewError::Spawn)?
+        };
+        let view = Self {
+            server: Some(server),
+            thread: Some(thread),
+            stop,
+            counters: Arc::clone(&counters),
+            addr: bound,
+        };
+        Ok((view, LiveTap { tx, counters }))
+    }
+
+    /// The address the server listens on (the real port if 0 was asked).
+    #[must_use]
+    pub fn addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// Counters so far: (sent to the server, dropped).
+    #[must_use]
+    pub fn counts(&self) -> (u64, u64) {
+        (
+            self.counters.sent.load(Ordering::Relaxed),
+            self.counters.dropped.load(Ordering::Relaxed),
+        )
+    }
+
+    /// Connected clients now.
+    #[must_use]
+    pub fn client_count(&self) -> usize {
+        self.server.as_ref().map_or(0, |s| s.client_count())
+    }
+
+    /// Stops the thread and the server (what was queued is forwarded first).
+    pub fn stop(mut self) {
+        self.stop_inner();
+    }
+
+    fn stop_inner(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        if let Some(s) = self.server.take() {
+            s.stop().wait_blocking();
+        }
+    }
+}
+
+impl Drop for LiveView {
+    fn drop(&mut self) {
+        self.stop_inner();
+    }
+}
+
+/// The `rcs-live` thread: queue → server channels; reports its counters now and then.
+fn forward(
+    rx: &Receiver<Item>,
+    by_id: &[Option<Arc<RawChannel>>],
+    counters: &LiveCounters,
+    stop: &AtomicBool,
+) {
+    let mut next_report = Instant::now() + REPORT_INTERVAL;
+    let mut reported = (0, 0);
+    loop {
+        match rx.try_recv() {
+            Ok(item) => {
+                if let Some(Some(ch)) = by_id.get(usize::from(item.channel)) {
+                    ch.log_with_meta(&item.data, PartialMetadata::with_log_time(item.log_time_ns));
+                    counters.sent.fetch_add(1, Ordering::Relaxed);
+                }
+            }
+            Err(TryRecvError::Disconnected) => break,
+            Err(TryRecvError::Empty) => {
+                if stop.load(Ordering::Relaxed) {
+                    break;
+                }
+                // Polling like the log's writer: a parked receiver would make the tap's
+                // `try_send` a wake-up syscall.
+                std::thread::sleep(runlog::POLL_INTERVAL);
+            }
+        }
+        if Instant::now() >= next_report {
+            next_report = Instant::now() + REPORT_INTERVAL;
+            let now = (
+                counters.sent.load(Ordering::Relaxed),
+                counters.dropped.load(Ordering::Relaxed),
+            );
+            if now != reported {
+                reported = now;
+                tracing::info!(
+                    "foxglove live view: {} messages served, {} dropped (queue full)",
+                    now.0,
+                    now.1
+                );
+            }
+        }
+    }
+}

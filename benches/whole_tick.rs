@@ -488,8 +488,9 @@ fn parts(c: &mut Criterion) {
                 .expect("log")
                 .capacity(cfg.log.channel_capacity);
             let mut ids = Vec::new();
-            for (topic, schema, text) in logrec::CHANNELS {
-                ids.push(b.register_json(topic, schema, text).expect("channel"));
+            for (topic, schema) in logrec::channels() {
+                let id = b.register(topic, &schema.name, &schema.encoding, &schema.data, "protobuf");
+                ids.push(id.expect("channel"));
             }
             let log = b.start().expect("start");
             let tx = log.sender();

@@ -86,6 +86,8 @@ pub struct LiveView {
     stop: Arc<AtomicBool>,
     counters: Arc<LiveCounters>,
     addr: SocketAddr,
+    /// Kept alive for the server's lifetime (the SDK's channels and server refer to it weakly).
+    _ctx: Arc<Context>,
 }
 
 impl std::fmt::Debug for LiveView {
@@ -176,6 +178,7 @@ impl LiveView {
             stop,
             counters: Arc::clone(&counters),
             addr: bound,
+            _ctx: ctx,
         };
         Ok((view, LiveTap { tx, counters }))
     }

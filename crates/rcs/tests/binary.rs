@@ -230,64 +230,41 @@ fn sigint_finishes_the_log_cleanly() {
     assert!(status.success(), "{status:?}");
     let back = runlog::read_back(&path).expect("readable");
     assert!(back.complete, "summary and footer written");
-    for (topic, _, _) in rcs::logrec::CHANNELS {
+    for (topic, _) in rcs::logrec::channels() {
         assert!(back.channels.contains_key(topic), "{topic} registered");
     }
-    let timing = runlog::read_topic(&path, "/rcs/timing").expect("timing");
-    let kinds: Vec<String> = timing
-        .iter()
-        .filter_map(|m| serde_json::from_slice::<serde_json::Value>(&m.data).ok())
-        .filter_map(|v| v["kind"].as_str().map(str::to_string))
-        .collect();
+    let timing = logschema::read_topic::<logschema::rcs::Timing>(&path).expect("timing");
+    let kinds: Vec<String> = timing.into_iter().map(|m| m.message.kind).collect();
     assert!(kinds.iter().any(|k| k == "baseline"), "{kinds:?}");
     assert!(kinds.iter().any(|k| k == "run"), "{kinds:?}");
 
     // The log carries what a reader needs without the config files: both files' text,
     // the arm's limits, and setpoints in full precision.
-    let config = runlog::read_topic(&path, "/rcs/config").expect("config");
+    let config = logschema::read_topic::<logschema::rcs::Config>(&path).expect("config");
     assert_eq!(config.len(), 1);
-    let c: serde_json::Value = serde_json::from_slice(&config[0].data).expect("json");
+    let c = &config[0].message;
     let rcs_text = std::fs::read_to_string(s.config()).expect("config text");
-    assert_eq!(c["rcs_toml"].as_str(), Some(rcs_text.as_str()));
-    assert!(
-        c["arm_toml"]
-            .as_str()
-            .is_some_and(|t| t.contains("[[section]]"))
-    );
-    let sections = c["arm"]["sections"].as_array().expect("sections");
+    assert_eq!(c.rcs_toml, rcs_text);
+    assert!(c.arm_toml.contains("[[section]]"));
+    let sections = &c.arm.as_ref().expect("arm limits").sections;
     assert_eq!(sections.len(), 3);
     let arm = rcs::config::RcsConfig::load(&s.config())
         .expect("config")
         .arm;
     for (j, sc) in sections.iter().zip(&arm.sections) {
         let r = sc.geometry.length_limits();
-        assert_eq!(j["length_min_m"].as_f64(), Some(r.min_m));
-        assert_eq!(j["length_max_m"].as_f64(), Some(r.max_m));
-        assert!(
-            j["max_curvature_per_m_at_mid_length"]
-                .as_f64()
-                .is_some_and(|k| k > 0.0)
-        );
+        assert_eq!(j.length_min_m, r.min_m);
+        assert_eq!(j.length_max_m, r.max_m);
+        assert!(j.max_curvature_per_m_at_mid_length > 0.0);
     }
-    let arm_recs = runlog::read_topic(&path, "/rcs/arm").expect("arm");
-    let v: serde_json::Value = serde_json::from_slice(&arm_recs[0].data).expect("json");
-    let values: Vec<f64> = v["setpoint"]
-        .as_array()
-        .expect("setpoint")
+    let arm_recs = logschema::read_topic::<logschema::rcs::Arm>(&path).expect("arm");
+    let v = &arm_recs[0].message;
+    let values: Vec<f64> = v
+        .setpoint_length_m
         .iter()
-        .flat_map(|p| {
-            p.as_array()
-                .expect("pair")
-                .iter()
-                .filter_map(serde_json::Value::as_f64)
-        })
-        .chain(
-            v["length_setpoints_m"]
-                .as_array()
-                .expect("lengths")
-                .iter()
-                .filter_map(serde_json::Value::as_f64),
-        )
+        .chain(&v.setpoint_curvature_per_m)
+        .chain(&v.length_setpoints_m)
+        .copied()
         .collect();
     assert!(
         values.iter().any(|x| f64::from(*x as f32) != *x),

@@ -204,7 +204,7 @@ fn commands_move_the_arm_and_the_log_has_every_channel() {
     assert_eq!(s.log.map(|l| l.dropped), Some(0));
     let back = runlog::read_back(&path).expect("readable");
     assert!(back.complete, "finished file has summary and footer");
-    for (topic, _, _) in rcs::logrec::CHANNELS {
+    for (topic, _) in rcs::logrec::channels() {
         if topic == "/rcs/reject" {
             continue; // no rejects in this run
         }
@@ -223,10 +223,12 @@ fn commands_move_the_arm_and_the_log_has_every_channel() {
         back.channels["/arm/scene"].schema_name,
         "foxglove.SceneUpdate"
     );
-    let arm = runlog::read_topic(&path, "/rcs/arm").expect("arm");
-    let last: serde_json::Value =
-        serde_json::from_slice(&arm.last().expect("some").data).expect("json");
-    assert_eq!(last["valve_commands"].as_array().map(Vec::len), Some(9));
+    assert_eq!(back.channels["/rcs/arm"].schema_name, "octarm.rcs.v1.Arm");
+    assert_eq!(back.channels["/rcs/arm"].schema_encoding, "protobuf");
+    let arm = logschema::read_topic::<logschema::rcs::Arm>(&path).expect("arm");
+    let last = &arm.last().expect("some").message;
+    assert_eq!(last.valve_commands.len(), 9);
+    assert_eq!(last.measured_curvature_per_m.len(), 3);
 }
 
 #[test]
@@ -402,15 +404,13 @@ fn a_command_held_back_and_released_late_is_not_applied() {
         .find(|(r, _)| *r == "delayed")
         .map_or(0, |(_, n)| *n);
     assert_eq!(delayed, 1, "{:?}", s.rejects);
-    let rejects = runlog::read_topic(&path, "/rcs/reject").expect("rejects");
-    let rec: Vec<serde_json::Value> = rejects
-        .iter()
-        .map(|m| serde_json::from_slice::<serde_json::Value>(&m.data).expect("json"))
-        .filter(|v| v["reason"] == "delayed")
+    let rejects = logschema::read_topic::<logschema::rcs::Reject>(&path).expect("rejects");
+    let rec: Vec<_> = rejects
+        .into_iter()
+        .map(|m| m.message)
+        .filter(|v| v.reason == "delayed")
         .collect();
     assert_eq!(rec.len(), 1, "{rec:?}");
-    let late_us = rec[0]["excess_delay_us"]
-        .as_u64()
-        .expect("excess delay logged");
+    let late_us = rec[0].excess_delay_us.expect("excess delay logged");
     assert!(late_us > 250_000, "late by {late_us} us");
 }

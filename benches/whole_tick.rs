@@ -489,7 +489,13 @@ fn parts(c: &mut Criterion) {
                 .capacity(cfg.log.channel_capacity);
             let mut ids = Vec::new();
             for (topic, schema) in logrec::channels() {
-                let id = b.register(topic, &schema.name, &schema.encoding, &schema.data, "protobuf");
+                let id = b.register(
+                    topic,
+                    &schema.name,
+                    &schema.encoding,
+                    &schema.data,
+                    "protobuf",
+                );
                 ids.push(id.expect("channel"));
             }
             let log = b.start().expect("start");

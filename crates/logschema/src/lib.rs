@@ -98,7 +98,9 @@ pub enum ReadError {
     #[error(transparent)]
     Log(#[from] runlog::RunLogError),
     /// The topic's schema is not the expected message (e.g. an old JSON log).
-    #[error("{path}: topic {topic} has schema {found:?} ({encoding}), expected {expected} (protobuf)")]
+    #[error(
+        "{path}: topic {topic} has schema {found:?} ({encoding}), expected {expected} (protobuf)"
+    )]
     WrongSchema {
         /// The file.
         path: String,

@@ -100,7 +100,9 @@ fn the_foxglove_layout_plots_fields_that_exist() {
         // "/rcs/timing{kind==\"window\"}.stats.period_p99_us" → topic, field path.
         let topic_end = p.find(['.', '{']).unwrap_or(p.len());
         let topic = &p[..topic_end];
-        let rest = p[topic_end..].trim_start_matches(|c| c != '.').trim_start_matches('.');
+        let rest = p[topic_end..]
+            .trim_start_matches(|c| c != '.')
+            .trim_start_matches('.');
         let (_, name) = TOPICS
             .iter()
             .find(|(t, _)| *t == topic)
@@ -148,7 +150,10 @@ fn a_written_log_reads_back_typed_and_refuses_other_schemas() {
     let back = logschema::read_topic::<Arm>(&path).expect("typed read");
     assert_eq!(back.len(), 50);
     for (i, (d, a)) in back.iter().zip(&sent).enumerate() {
-        assert_eq!((&d.message, d.log_time_ns, d.sequence), (a, 1_000 + i as u64, i as u32 + 1));
+        assert_eq!(
+            (&d.message, d.log_time_ns, d.sequence),
+            (a, 1_000 + i as u64, i as u32 + 1)
+        );
     }
     let err = logschema::read_topic::<Timing>(&path).expect_err("JSON is not Timing");
     assert!(err.to_string().contains("old.Timing"), "{err}");

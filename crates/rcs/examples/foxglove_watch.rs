@@ -86,7 +86,10 @@ fn main() -> ExitCode {
         }
     }
     let dt = start.elapsed().as_secs_f64();
-    println!("ws://{addr}: {dt:.1} s subscribed to {} topics", topics.len());
+    println!(
+        "ws://{addr}: {dt:.1} s subscribed to {} topics",
+        topics.len()
+    );
     for (topic, (n, bytes)) in &got {
         println!(
             "{topic:<14} {n:>7} messages ({:>7.1}/s), {bytes:>9} bytes",

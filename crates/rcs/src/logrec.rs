@@ -488,7 +488,8 @@ fn own_schema(full_name: &str) -> Schema {
 #[must_use]
 pub fn channels() -> [(&'static str, Schema); CHANNEL_COUNT] {
     use logschema::LogTopic;
-    let wk = |s: Option<Schema>| s.unwrap_or_else(|| unreachable!("well-known types have a schema"));
+    let wk =
+        |s: Option<Schema>| s.unwrap_or_else(|| unreachable!("well-known types have a schema"));
     [
         (rcs::Command::TOPIC, own_schema(rcs::Command::FULL_NAME)),
         (rcs::Reject::TOPIC, own_schema(rcs::Reject::FULL_NAME)),

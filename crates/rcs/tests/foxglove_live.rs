@@ -105,7 +105,10 @@ fn a_websocket_client_decodes_scene_and_curvature_matching_the_rcs() {
     let mut arm: Option<(u64, DynamicMessage, Vec<u8>)> = None;
     let mut scene: Option<(u64, DynamicMessage)> = None;
     while arm.is_none() || scene.is_none() {
-        assert!(Instant::now() < deadline, "no scene and arm messages in time");
+        assert!(
+            Instant::now() < deadline,
+            "no scene and arm messages in time"
+        );
         let msg = match ws.read() {
             Ok(m) => m,
             Err(tungstenite::Error::Io(e))
@@ -229,17 +232,18 @@ fn a_websocket_client_decodes_scene_and_curvature_matching_the_rcs() {
         .measured_length_m
         .iter()
         .zip(&shape.measured_curvature_per_m)
-        .map(|(&length_m, &signed_curvature_per_m)| octarm_kin::PlanarShape {
-            length_m,
-            signed_curvature_per_m,
-        })
+        .map(
+            |(&length_m, &signed_curvature_per_m)| octarm_kin::PlanarShape {
+                length_m,
+                signed_curvature_per_m,
+            },
+        )
         .collect();
     let mut ends = vec![octarm_kin::forward::Pose::identity(); 3];
     octarm_kin::forward::section_end_poses(&shapes, &mut ends).expect("poses");
     for (line, end) in lines.iter().zip(&ends) {
         let line = line.as_message().expect("line");
-        let Some(Value::List(points)) = line.get_field_by_name("points").as_deref().cloned()
-        else {
+        let Some(Value::List(points)) = line.get_field_by_name("points").as_deref().cloned() else {
             panic!("points");
         };
         assert_eq!(points.len(), 9);
@@ -254,7 +258,10 @@ fn a_websocket_client_decodes_scene_and_curvature_matching_the_rcs() {
             .collect();
         let t = end.translation.vector;
         for (a, b) in xyz.iter().zip([t[0], t[1], t[2]]) {
-            assert!((a - b).abs() < 1e-9, "strip tip {xyz:?} vs section end {t:?}");
+            assert!(
+                (a - b).abs() < 1e-9,
+                "strip tip {xyz:?} vs section end {t:?}"
+            );
         }
     }
 }

@@ -387,7 +387,13 @@ impl<R: Record> RunLogBuilder<R> {
                 source,
             }
         })?;
-        self.register(topic, schema_name, "jsonschema", json_schema.as_bytes(), "json")
+        self.register(
+            topic,
+            schema_name,
+            "jsonschema",
+            json_schema.as_bytes(),
+            "json",
+        )
     }
 
     /// Registers a protobuf topic: `full_name` is the message's full name (e.g.

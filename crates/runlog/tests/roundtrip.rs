@@ -11,9 +11,17 @@ use serde_json::Value;
 /// encoded by hand here (`message Pulse { uint64 tick = 1; }`: tag 0x08, then the varint).
 #[derive(Debug, Clone, Copy)]
 enum Rec {
-    Tick { tick: u64, lengths_m: [f64; 9] },
-    State { from: &'static str, to: &'static str },
-    Pulse { tick: u64 },
+    Tick {
+        tick: u64,
+        lengths_m: [f64; 9],
+    },
+    State {
+        from: &'static str,
+        to: &'static str,
+    },
+    Pulse {
+        tick: u64,
+    },
     Broken,
 }
 
@@ -175,11 +183,7 @@ fn round_trip_channels_schemas_counts_and_content() {
     let rb = runlog::read_back(&path).expect("read_back");
     assert!(rb.complete, "{:?}", rb.stopped_by);
     assert_eq!(rb.stopped_by, None);
-    for (topic, n) in [
-        ("/rcs/tick", N),
-        ("/pulse", 30),
-        ("/rcs/empty", 0),
-    ] {
+    for (topic, n) in [("/rcs/tick", N), ("/pulse", 30), ("/rcs/empty", 0)] {
         assert_eq!(rb.count(topic), n, "{topic}");
     }
     assert_eq!(rb.channels.len(), 6);
@@ -320,7 +324,10 @@ fn tap_sees_every_written_message_as_in_the_file() {
     let state = b
         .register_json("/state", "octarm.State", STATE_SCHEMA)
         .expect("state");
-    let log = b.tap(Box::new(Collect(Arc::clone(&seen)))).start().expect("start");
+    let log = b
+        .tap(Box::new(Collect(Arc::clone(&seen))))
+        .start()
+        .expect("start");
     let path = log.path().to_path_buf();
     let tx = log.sender();
     for i in 0..200u64 {

@@ -75,7 +75,7 @@ pub fn what_if_logged(rec: &Recording, other: &RcsConfig) -> Result<WhatIfRun, W
             use crate::plant::Plant as _;
             let _ = crate::plant::emulated::EmulatedPlant::new(&other.arm, e).read(&mut initial);
         }
-        Some(open_log(other, &plant, "replay", &initial)?)
+        open_log(other, &plant, "replay", &initial, None)?.0
     } else {
         None
     };

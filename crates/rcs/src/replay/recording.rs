@@ -1,26 +1,16 @@
 //! Reading a run back from its log: the configuration and every tick's inputs and outputs.
-//! This is the only part of replay that depends on how the log encodes its records.
+//! This is the only part of replay that depends on how the log encodes its records (the
+//! protobuf messages of `logschema`).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use link::{Command, CommandFlags, Mode, SessionId};
+use logschema::rcs;
 use octarm_kin::PlanarShape;
-use serde::Deserialize;
 
 use crate::core::TickInput;
 use crate::plant::Reading;
-
-fn readings(lengths_m: &[Option<f64>], pressures_kpa: &[Option<f64>]) -> Vec<Reading> {
-    lengths_m
-        .iter()
-        .zip(pressures_kpa)
-        .map(|(l, p)| Reading {
-            length_m: l.unwrap_or(f64::NAN),
-            pressure_kpa: p.unwrap_or(f64::NAN),
-        })
-        .collect()
-}
 
 /// One tick as logged.
 #[derive(Debug, Clone, PartialEq)]
@@ -96,6 +86,9 @@ pub enum ReadError {
         /// What.
         what: &'static str,
     },
+    /// A record's schema or bytes are not what this version writes.
+    #[error(transparent)]
+    Schema(#[from] logschema::ReadError),
     /// A record could not be decoded.
     #[error("{path}: {topic} record {index}: {message}")]
     Decode {
@@ -110,123 +103,74 @@ pub enum ReadError {
     },
 }
 
-const CONFIG_TOPIC: &str = "/rcs/config";
-const ARM_TOPIC: &str = "/rcs/arm";
-
-#[derive(Deserialize)]
-struct ConfigIn {
-    rcs_source: String,
-    arm_source: String,
-    rcs_toml: String,
-    arm_toml: String,
-    plant: String,
-    control_path_matches_text: bool,
-    initial_lengths_m: Vec<Option<f64>>,
-    initial_pressures_kpa: Vec<Option<f64>>,
-}
-
-#[derive(Deserialize)]
-struct CommandIn {
-    sequence: u64,
-    mode: u8,
-    flags: u8,
-    direct_section: u8,
-    stick_x: f32,
-    stick_y: f32,
-    active_sections: u32,
-    tuned_sections: u32,
-    wrapping_sections: u32,
-    alpha: f32,
-    max_curvature_rate_per_m_s: f32,
-    max_length_rate_m_s: f32,
-}
-
-#[derive(Deserialize)]
-struct ArmIn {
-    tick: u64,
-    state: String,
-    setpoint: Vec<[f64; 2]>,
-    measured: Vec<[f64; 2]>,
-    length_setpoints_m: Vec<f64>,
-    valve_commands: Vec<f64>,
-    lengths_m: Vec<Option<f64>>,
-    pressures_kpa: Vec<Option<f64>>,
-    now_ns: u64,
-    period_ns: u64,
-    dt_ns: u64,
-    late: bool,
-    estop: bool,
-    new_session: bool,
-    command: Option<CommandIn>,
-}
-
-fn shapes(v: &[[f64; 2]]) -> Vec<PlanarShape> {
-    v.iter()
-        .map(|s| PlanarShape {
-            length_m: s[0],
-            signed_curvature_per_m: s[1],
+fn readings(lengths_m: &[f64], pressures_kpa: &[f64]) -> Vec<Reading> {
+    lengths_m
+        .iter()
+        .zip(pressures_kpa)
+        .map(|(&length_m, &pressure_kpa)| Reading {
+            length_m,
+            pressure_kpa,
         })
         .collect()
 }
 
-impl CommandIn {
-    fn command(&self) -> Result<Command, String> {
-        Ok(Command {
-            session: SessionId::default(),
-            sequence: self.sequence,
-            sent_at_us: 0,
-            mode: Mode::from_code(self.mode).map_err(|e| format!("mode {}: {e:?}", self.mode))?,
-            flags: CommandFlags::from_bits(self.flags)
-                .map_err(|e| format!("flags {:#x}: {e:?}", self.flags))?,
-            direct_section: self.direct_section,
-            stick_x: self.stick_x,
-            stick_y: self.stick_y,
-            active_sections: self.active_sections,
-            tuned_sections: self.tuned_sections,
-            wrapping_sections: self.wrapping_sections,
-            alpha: self.alpha,
-            max_curvature_rate_per_m_s: self.max_curvature_rate_per_m_s,
-            max_length_rate_m_s: self.max_length_rate_m_s,
+fn shapes(lengths_m: &[f64], curvatures_per_m: &[f64]) -> Vec<PlanarShape> {
+    lengths_m
+        .iter()
+        .zip(curvatures_per_m)
+        .map(|(&length_m, &signed_curvature_per_m)| PlanarShape {
+            length_m,
+            signed_curvature_per_m,
         })
-    }
+        .collect()
+}
+
+fn command(c: &rcs::AppliedCommand) -> Result<Command, String> {
+    let small =
+        |what: &str, v: u32| u8::try_from(v).map_err(|_| format!("{what} {v} out of range"));
+    let mode = small("mode", c.mode)?;
+    let flags = small("flags", c.flags)?;
+    Ok(Command {
+        session: SessionId::default(),
+        sequence: c.sequence,
+        sent_at_us: 0,
+        mode: Mode::from_code(mode).map_err(|e| format!("mode {mode}: {e:?}"))?,
+        flags: CommandFlags::from_bits(flags).map_err(|e| format!("flags {flags:#x}: {e:?}"))?,
+        direct_section: small("direct_section", c.direct_section)?,
+        stick_x: c.stick_x,
+        stick_y: c.stick_y,
+        active_sections: c.active_sections,
+        tuned_sections: c.tuned_sections,
+        wrapping_sections: c.wrapping_sections,
+        alpha: c.alpha,
+        max_curvature_rate_per_m_s: c.max_curvature_rate_per_m_s,
+        max_length_rate_m_s: c.max_length_rate_m_s,
+    })
 }
 
 impl Recording {
     /// Reads `path` (also a file cut short: up to its last complete chunk).
     pub fn read(path: &Path) -> Result<Self, ReadError> {
-        let log_err = |source| ReadError::Log {
+        let back = runlog::read_back(path).map_err(|source| ReadError::Log {
             path: path.to_path_buf(),
             source,
-        };
-        let back = runlog::read_back(path).map_err(log_err)?;
-        let config = runlog::read_topic(path, CONFIG_TOPIC).map_err(log_err)?;
-        let Some(first) = config.first() else {
+        })?;
+        let config = logschema::read_topic::<rcs::Config>(path)?;
+        let Some(c) = config.into_iter().next().map(|d| d.message) else {
             return Err(ReadError::Missing {
                 path: path.to_path_buf(),
                 what: "/rcs/config record",
             });
         };
-        let decode = |topic, index, e: serde_json::Error| ReadError::Decode {
-            path: path.to_path_buf(),
-            topic,
-            index,
-            message: e.to_string(),
-        };
-        let c: ConfigIn =
-            serde_json::from_slice(&first.data).map_err(|e| decode(CONFIG_TOPIC, 0, e))?;
         // A file cut short may hold chunks out of time order: order by tick.
         let mut by_tick = BTreeMap::new();
-        for (i, m) in runlog::read_topic(path, ARM_TOPIC)
-            .map_err(log_err)?
-            .iter()
-            .enumerate()
-        {
-            let a: ArmIn = serde_json::from_slice(&m.data).map_err(|e| decode(ARM_TOPIC, i, e))?;
+        for d in logschema::read_topic::<rcs::Arm>(path)? {
+            let a = d.message;
             let command = match &a.command {
-                Some(c) => Some(c.command().map_err(|message| ReadError::Decode {
+                Some(c) => Some(command(c).map_err(|message| ReadError::Decode {
                     path: path.to_path_buf(),
-                    topic: ARM_TOPIC,
-                    index: i,
+                    topic: "/rcs/arm",
+                    index: d.sequence as usize,
                     message,
                 })?),
                 None => None,
@@ -245,8 +189,8 @@ impl Recording {
                         new_session: a.new_session,
                     },
                     state: a.state,
-                    setpoint: shapes(&a.setpoint),
-                    measured: shapes(&a.measured),
+                    setpoint: shapes(&a.setpoint_length_m, &a.setpoint_curvature_per_m),
+                    measured: shapes(&a.measured_length_m, &a.measured_curvature_per_m),
                     length_setpoints_m: a.length_setpoints_m,
                     valve_commands: a.valve_commands,
                     readings: readings(&a.lengths_m, &a.pressures_kpa),

@@ -1,0 +1,221 @@
+//! The only module that knows how an RCS run log is encoded: log path → [`Run`] (plain
+//! frames). Everything else in this crate works on [`Frame`]s, so a change of the log's
+//! encoding (today JSON records on `/rcs/arm`, `/rcs/command`, `/rcs/config`, read with
+//! `runlog`'s read helpers) is a change of this file alone.
+//!
+//! Time: a frame's `t_s` counts from the first accepted command of the run (the first one
+//! the OCU sends after the RCS's Welcome), which is how OCU scripts count their time too, so
+//! a script's `6.50 stick 0 1` is at `t_s ≈ 6.5` (within one command period). A log without
+//! commands counts from its first arm record.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use octarm_kin::PlanarShape;
+use serde_json::Value;
+
+/// The `/rcs/arm` topic (per-tick arm state).
+pub const TOPIC_ARM: &str = "/rcs/arm";
+/// The `/rcs/command` topic (accepted operator commands).
+pub const TOPIC_COMMAND: &str = "/rcs/command";
+/// The `/rcs/config` topic (the configuration the run used).
+pub const TOPIC_CONFIG: &str = "/rcs/config";
+
+/// The operator's command in force at a frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CommandSample {
+    /// Mode name as the RCS logs it (e.g. `wrap_and_pull`).
+    pub mode: String,
+    /// Logical stick x in [-1, 1] (right = +).
+    pub stick_x: f64,
+    /// Logical stick y in [-1, 1] (up = +).
+    pub stick_y: f64,
+    /// The deadman was held.
+    pub enable: bool,
+}
+
+/// One control tick of the run, as logged.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Frame {
+    /// Seconds from the run's first accepted command (see the module docs).
+    pub t_s: f64,
+    /// The measured shape, base section first.
+    pub shape: Vec<PlanarShape>,
+    /// The RCS state name (e.g. `Moving`).
+    pub state: String,
+    /// The latest accepted command at or before this frame (`None` before the first).
+    pub command: Option<CommandSample>,
+}
+
+/// A run log, decoded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Run {
+    /// The arm's name from the run's configuration record (empty if the log has none).
+    pub arm_name: String,
+    /// Every arm record, in time order.
+    pub frames: Vec<Frame>,
+}
+
+/// Why a log could not be decoded.
+#[derive(Debug)]
+pub enum LogSourceError {
+    /// The file could not be read as a run log.
+    Read {
+        /// The log.
+        path: PathBuf,
+        /// The reader's error.
+        source: runlog::RunLogError,
+    },
+    /// A record did not have the expected fields.
+    Record {
+        /// The log.
+        path: PathBuf,
+        /// Its topic.
+        topic: &'static str,
+        /// Its sequence number on the topic (from 1).
+        sequence: u32,
+        /// What was wrong.
+        message: String,
+    },
+    /// The log has no arm records to draw.
+    NoArmRecords {
+        /// The log.
+        path: PathBuf,
+    },
+}
+
+impl fmt::Display for LogSourceError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Read { path, source } => write!(f, "{}: {source}", path.display()),
+            Self::Record {
+                path,
+                topic,
+                sequence,
+                message,
+            } => write!(
+                f,
+                "{}: {topic} record {sequence}: {message}",
+                path.display()
+            ),
+            Self::NoArmRecords { path } => write!(
+                f,
+                "{}: no {TOPIC_ARM} records (was the log written by the RCS?)",
+                path.display()
+            ),
+        }
+    }
+}
+
+impl std::error::Error for LogSourceError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Read { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}
+
+/// Reads the frames of an RCS run log (also of an unfinished one, up to its torn chunk).
+///
+/// # Errors
+/// [`LogSourceError`] if the file cannot be read, a record lacks a field, or there are no
+/// arm records.
+pub fn read_run(path: &Path) -> Result<Run, LogSourceError> {
+    let read = |topic| {
+        runlog::read_topic(path, topic).map_err(|source| LogSourceError::Read {
+            path: path.to_path_buf(),
+            source,
+        })
+    };
+    let bad = |topic, sequence, message: String| LogSourceError::Record {
+        path: path.to_path_buf(),
+        topic,
+        sequence,
+        message,
+    };
+    let arms = read(TOPIC_ARM)?;
+    let mut commands = Vec::new();
+    for m in read(TOPIC_COMMAND)? {
+        let v = json(&m.data).map_err(|e| bad(TOPIC_COMMAND, m.sequence, e))?;
+        let cmd = command(&v).map_err(|e| bad(TOPIC_COMMAND, m.sequence, e))?;
+        commands.push((m.log_time_ns, cmd));
+    }
+    let arm_name = read(TOPIC_CONFIG)?
+        .first()
+        .and_then(|m| json(&m.data).ok())
+        .and_then(|v| v["arm"]["name"].as_str().map(str::to_owned))
+        .unwrap_or_default();
+    let Some(first_arm) = arms.first() else {
+        return Err(LogSourceError::NoArmRecords {
+            path: path.to_path_buf(),
+        });
+    };
+    let t0_ns = commands.first().map_or(first_arm.log_time_ns, |c| c.0);
+    let mut frames = Vec::with_capacity(arms.len());
+    let mut next_cmd = 0;
+    for m in &arms {
+        let v = json(&m.data).map_err(|e| bad(TOPIC_ARM, m.sequence, e))?;
+        let shape = shape(&v["measured"]).map_err(|e| bad(TOPIC_ARM, m.sequence, e))?;
+        while next_cmd < commands.len() && commands[next_cmd].0 <= m.log_time_ns {
+            next_cmd += 1;
+        }
+        frames.push(Frame {
+            t_s: seconds_between(t0_ns, m.log_time_ns),
+            shape,
+            state: v["state"].as_str().unwrap_or_default().to_owned(),
+            command: next_cmd.checked_sub(1).map(|i| commands[i].1.clone()),
+        });
+    }
+    // Records are written in tick order; sort anyway so selection can bisect.
+    frames.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+    Ok(Run { arm_name, frames })
+}
+
+fn seconds_between(t0_ns: u64, t_ns: u64) -> f64 {
+    if t_ns >= t0_ns {
+        (t_ns - t0_ns) as f64 * 1e-9
+    } else {
+        -((t0_ns - t_ns) as f64 * 1e-9)
+    }
+}
+
+fn json(data: &[u8]) -> Result<Value, String> {
+    serde_json::from_slice(data).map_err(|e| format!("not JSON: {e}"))
+}
+
+fn command(v: &Value) -> Result<CommandSample, String> {
+    let num = |k: &str| {
+        v[k].as_f64()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("`{k}` is not a finite number"))
+    };
+    Ok(CommandSample {
+        mode: v["mode"]
+            .as_str()
+            .ok_or("`mode` is not a string")?
+            .to_owned(),
+        stick_x: num("stick_x")?,
+        stick_y: num("stick_y")?,
+        enable: v["enable"].as_bool().ok_or("`enable` is not a boolean")?,
+    })
+}
+
+fn shape(v: &Value) -> Result<Vec<PlanarShape>, String> {
+    let sections = v.as_array().ok_or("`measured` is not an array")?;
+    sections
+        .iter()
+        .enumerate()
+        .map(|(i, s)| match (s[0].as_f64(), s[1].as_f64()) {
+            (Some(length_m), Some(k)) if length_m.is_finite() && k.is_finite() => {
+                Ok(PlanarShape {
+                    length_m,
+                    signed_curvature_per_m: k,
+                })
+            }
+            _ => Err(format!(
+                "`measured[{i}]` is not [length_m, signed_curvature_per_m]"
+            )),
+        })
+        .collect()
+}

@@ -1,0 +1,124 @@
+//! `octarm-figures`: record a scripted run and draw it as a filmstrip in the style of the
+//! paper's Figs. 3–6 (see the crate docs; `scripts/figures` makes every figure).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+
+/// Draws RCS run logs as filmstrips in the style of the paper's Figs. 3–6.
+#[derive(Debug, Parser)]
+#[command(version)]
+struct Cli {
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Debug, Subcommand)]
+enum Cmd {
+    /// Record a run: a fresh RCS (emulated plant) driven by the OCU replaying a script,
+    /// on loopback; prints the RCS log's path.
+    Record(RecordArgs),
+    /// Draw a filmstrip from an RCS log.
+    Draw {
+        /// The RCS run log (logs/rcs-<UTC>.mcap).
+        log: PathBuf,
+        #[command(flatten)]
+        draw: DrawArgs,
+    },
+    /// Record, then draw (what scripts/figures runs per figure).
+    Make {
+        #[command(flatten)]
+        record: RecordArgs,
+        #[command(flatten)]
+        draw: DrawArgs,
+    },
+}
+
+#[derive(Debug, Args)]
+struct RecordArgs {
+    /// The arm file (default: the built-in three-section arm, config/octarm-v.toml).
+    #[arg(long)]
+    arm: Option<PathBuf>,
+    /// The OCU script to replay (docs/ocu-script.md).
+    #[arg(long)]
+    script: PathBuf,
+    /// Folder for the RCS log.
+    #[arg(long, default_value = "logs/figures")]
+    log_dir: PathBuf,
+}
+
+#[derive(Debug, Args)]
+struct DrawArgs {
+    /// Panel times, seconds from the run's first command (as in OCU scripts), comma
+    /// separated and increasing, e.g. 6.5,8.5,10.5,12.5.
+    #[arg(long, value_delimiter = ',', required = true, value_parser = parse_time_s)]
+    times: Vec<f64>,
+    /// The figure's title (default: the log's arm name).
+    #[arg(long)]
+    title: Option<String>,
+    /// The SVG file to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Width of one panel in pixels.
+    #[arg(long, default_value_t = 260)]
+    panel_width_px: u32,
+    /// Height of the figure in pixels.
+    #[arg(long, default_value_t = 420)]
+    height_px: u32,
+}
+
+fn parse_time_s(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(t) if t.is_finite() && t >= 0.0 => Ok(t),
+        _ => Err(format!("`{s}` is not a time in seconds (a number ≥ 0)")),
+    }
+}
+
+fn draw(log: &std::path::Path, a: &DrawArgs) -> anyhow::Result<()> {
+    let run = figures::read_run(log)?;
+    let title = a.title.clone().unwrap_or_else(|| run.arm_name.clone());
+    let spec = figures::FilmstripSpec {
+        title,
+        times_s: a.times.clone(),
+        panel_width_px: a.panel_width_px,
+        height_px: a.height_px,
+    };
+    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
+    }
+    let strip = figures::draw_filmstrip(&run.frames, &spec, &a.out)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", log.display()))?;
+    println!(
+        "{}: {} panels from {}",
+        a.out.display(),
+        strip.panels.len(),
+        log.display()
+    );
+    Ok(())
+}
+
+fn record(a: &RecordArgs) -> anyhow::Result<PathBuf> {
+    Ok(figures::record::record(
+        a.arm.as_deref(),
+        &a.script,
+        &a.log_dir,
+    )?)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Cmd::Record(r) => record(r).map(|p| println!("{}", p.display())),
+        Cmd::Draw { log, draw: d } => draw(log, d),
+        Cmd::Make { record: r, draw: d } => record(r).and_then(|log| draw(&log, d)),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("octarm-figures: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -24,6 +24,8 @@ use crate::layout::{PixelMap, Window};
 use crate::log_source::Frame;
 use crate::select::{self, SelectError, StickDirection};
 
+/// The tuned sweep's mode name in the log.
+const TUNED_SWEEP: &str = "tuned-sweep";
 /// Height of the figure's title band (px).
 const TITLE_BAND_PX: u32 = 58;
 /// Height of each panel's caption band (px).
@@ -195,7 +197,12 @@ pub fn draw_filmstrip(
         .collect::<Result<Vec<_>, _>>()?;
     let path = tip_path(&frames[picked[0]..=picked[n - 1]])?;
     let window = Window::fitting(
-        poses.iter().flatten().flatten().copied().chain(path.iter().map(|p| p.1)),
+        poses
+            .iter()
+            .flatten()
+            .flatten()
+            .copied()
+            .chain(path.iter().map(|p| p.1)),
         plot_w,
         plot_h,
     );
@@ -218,14 +225,22 @@ pub fn draw_filmstrip(
             select::dominant_stick(&frames[picked[k - 1] + 1..=picked[k]])
         };
         let label = format!("({})  t = {:.2} s", k + 1, frame.t_s);
-        let stick_words = match (k, stick) {
+        let mut stick_words = match (k, stick) {
             (0, StickDirection::Centred) => "start".to_owned(),
             (0, s) => format!("stick {}", s.words()),
             (_, s) => format!("({}) to ({}): stick {}", k, k + 1, s.words()),
         };
+        // Alpha shapes the tuned sweep (the paper's Fig. 5 gives it per panel).
+        if let Some(c) = frame.command.as_ref().filter(|c| c.mode == TUNED_SWEEP) {
+            stick_words.push_str(&format!(", α = {}", c.alpha));
+        }
         let (caption, plot) = area.split_vertically(CAPTION_BAND_PX);
         caption
-            .draw(&Text::new(label.clone(), (10, 6), ("sans-serif", 17).into_font().color(&INK)))
+            .draw(&Text::new(
+                label.clone(),
+                (10, 6),
+                ("sans-serif", 17).into_font().color(&INK),
+            ))
             .and_then(|()| {
                 caption.draw(&Text::new(
                     stick_words,
@@ -234,17 +249,26 @@ pub fn draw_filmstrip(
                 ))
             })
             .map_err(|e| plot_err(&e))?;
-        let plot = plot.margin(PLOT_MARGIN_PX, PLOT_MARGIN_PX, PLOT_MARGIN_PX, PLOT_MARGIN_PX);
+        draw_stick(&caption, stick).map_err(|e| plot_err(&e))?;
+        let plot = plot.margin(
+            PLOT_MARGIN_PX,
+            PLOT_MARGIN_PX,
+            PLOT_MARGIN_PX,
+            PLOT_MARGIN_PX,
+        );
         let past = picked[0]..=picked[k];
-        let map = draw_panel(&plot, window, &poses[..=k], &path, past, stick)
-            .map_err(|e| plot_err(&e))?;
+        let map = draw_panel(&plot, window, &poses[..=k], &path, past).map_err(|e| plot_err(&e))?;
         let sections_m = poses[k].clone();
         panels.push(Panel {
             label,
             frame_index: picked[k],
             t_s: frame.t_s,
             stick,
-            mode: frame.command.as_ref().map(|c| c.mode.clone()).unwrap_or_default(),
+            mode: frame
+                .command
+                .as_ref()
+                .map(|c| c.mode.clone())
+                .unwrap_or_default(),
             tip_m: backbone::tip(&sections_m),
             sections_m,
             map,
@@ -289,7 +313,10 @@ fn draw_title(band: &Area<'_>, title: &str, sections: usize) -> PlotResult<()> {
     let mut x = 150;
     for i in 0..sections {
         let c = section_colour(i);
-        band.draw(&PathElement::new(vec![(x, y), (x + 22, y)], c.stroke_width(4)))?;
+        band.draw(&PathElement::new(
+            vec![(x, y), (x + 22, y)],
+            c.stroke_width(4),
+        ))?;
         band.draw(&Text::new(
             format!("{i}"),
             (x + 26, y - 7),
@@ -310,7 +337,6 @@ fn draw_panel(
     poses: &[Vec<Vec<PlanePoint>>],
     path: &[(usize, PlanePoint)],
     past: std::ops::RangeInclusive<usize>,
-    stick: StickDirection,
 ) -> PlotResult<PixelMap> {
     let mut chart = ChartBuilder::on(plot)
         .margin(0)
@@ -339,7 +365,10 @@ fn draw_panel(
 
     for pose in earlier {
         for section in pose {
-            chart.draw_series(LineSeries::new(section.iter().copied(), GHOST.stroke_width(3)))?;
+            chart.draw_series(LineSeries::new(
+                section.iter().copied(),
+                GHOST.stroke_width(3),
+            ))?;
         }
     }
     let first = *past.start();
@@ -361,34 +390,33 @@ fn draw_panel(
         INK.filled(),
     )))?;
 
-    // The stick: an arrow in a circle at the plot's top right (pixel coordinates).
-    let r = 15;
-    let c = (xr.end - r - 4, yr.start + r + 4);
-    plot.draw(&Circle::new(
-        (c.0 - plot.get_base_pixel().0, c.1 - plot.get_base_pixel().1),
-        r as u32,
-        INK.stroke_width(1),
-    ))?;
-    let local = |(x, y): (i32, i32)| (x - plot.get_base_pixel().0, y - plot.get_base_pixel().1);
-    match stick {
-        StickDirection::Centred => {
-            plot.draw(&Circle::new(local(c), 3, INK.filled()))?;
-        }
-        s => {
-            let (ux, uy) = s.unit();
-            let len = f64::from(r - 3);
-            let head = (c.0 + (ux * len) as i32, c.1 - (uy * len) as i32);
-            let tail = (c.0 - (ux * len) as i32, c.1 + (uy * len) as i32);
-            plot.draw(&PathElement::new(vec![local(tail), local(head)], INK.stroke_width(2)))?;
-            // Arrow head: two strokes back from the head at ±35°.
-            for side in [-1.0f64, 1.0] {
-                let a = side * 35f64.to_radians();
-                let (bx, by) = (-ux, uy); // back along the shaft, in pixel rows (y down)
-                let (rx, ry) = (bx * a.cos() - by * a.sin(), bx * a.sin() + by * a.cos());
-                let end = (head.0 + (rx * 7.0) as i32, head.1 + (ry * 7.0) as i32);
-                plot.draw(&PathElement::new(vec![local(head), local(end)], INK.stroke_width(2)))?;
-            }
-        }
-    }
     Ok(map)
+}
+
+/// The stick as an arrow in a circle at the caption band's right end (a dot: centred).
+fn draw_stick(caption: &Area<'_>, stick: StickDirection) -> PlotResult<()> {
+    let (w, h) = caption.dim_in_pixel();
+    let r: i32 = 15;
+    let c = (
+        i32::try_from(w).unwrap_or(i32::MAX) - r - 8,
+        i32::try_from(h).unwrap_or(0) / 2,
+    );
+    caption.draw(&Circle::new(c, r.unsigned_abs(), INK.stroke_width(1)))?;
+    if stick == StickDirection::Centred {
+        return caption.draw(&Circle::new(c, 3, INK.filled()));
+    }
+    // Stick y is up; pixel rows grow down.
+    let (ux, uy) = stick.unit();
+    let len = f64::from(r - 3);
+    let at = |f: f64| (c.0 + (f * ux * len) as i32, c.1 - (f * uy * len) as i32);
+    let head = at(1.0);
+    caption.draw(&PathElement::new(vec![at(-1.0), head], INK.stroke_width(2)))?;
+    // Arrow head: two strokes back from the head at ±35°.
+    let (bx, by) = (-ux, uy);
+    for a in [-35f64.to_radians(), 35f64.to_radians()] {
+        let (rx, ry) = (bx * a.cos() - by * a.sin(), bx * a.sin() + by * a.cos());
+        let end = (head.0 + (rx * 7.0) as i32, head.1 + (ry * 7.0) as i32);
+        caption.draw(&PathElement::new(vec![head, end], INK.stroke_width(2)))?;
+    }
+    Ok(())
 }

@@ -21,7 +21,11 @@ impl Window {
     /// [`PAD_FRACTION`] and then widened on the short axis (about its centre) to the aspect
     /// `width_px : height_px`, so one metre is as many pixels across as up.
     #[must_use]
-    pub fn fitting(points: impl IntoIterator<Item = PlanePoint>, width_px: u32, height_px: u32) -> Self {
+    pub fn fitting(
+        points: impl IntoIterator<Item = PlanePoint>,
+        width_px: u32,
+        height_px: u32,
+    ) -> Self {
         let (mut x0, mut x1, mut z0, mut z1) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
         for (x, z) in points {
             if x.is_finite() && z.is_finite() {

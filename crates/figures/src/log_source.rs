@@ -32,6 +32,8 @@ pub struct CommandSample {
     pub stick_y: f64,
     /// The deadman was held.
     pub enable: bool,
+    /// The tuning parameter alpha (tuned sweep).
+    pub alpha: f64,
 }
 
 /// One control tick of the run, as logged.
@@ -198,6 +200,7 @@ fn command(v: &Value) -> Result<CommandSample, String> {
         stick_x: num("stick_x")?,
         stick_y: num("stick_y")?,
         enable: v["enable"].as_bool().ok_or("`enable` is not a boolean")?,
+        alpha: num("alpha")?,
     })
 }
 
@@ -207,12 +210,10 @@ fn shape(v: &Value) -> Result<Vec<PlanarShape>, String> {
         .iter()
         .enumerate()
         .map(|(i, s)| match (s[0].as_f64(), s[1].as_f64()) {
-            (Some(length_m), Some(k)) if length_m.is_finite() && k.is_finite() => {
-                Ok(PlanarShape {
-                    length_m,
-                    signed_curvature_per_m: k,
-                })
-            }
+            (Some(length_m), Some(k)) if length_m.is_finite() && k.is_finite() => Ok(PlanarShape {
+                length_m,
+                signed_curvature_per_m: k,
+            }),
             _ => Err(format!(
                 "`measured[{i}]` is not [length_m, signed_curvature_per_m]"
             )),

@@ -26,6 +26,15 @@ enum Cmd {
         #[command(flatten)]
         draw: DrawArgs,
     },
+    /// Print the log's frames every STEP seconds (time, state, mode, stick, each section's
+    /// length and curvature), to choose a figure's times.
+    Frames {
+        /// The RCS run log.
+        log: PathBuf,
+        /// Seconds between printed frames.
+        #[arg(long, default_value_t = 0.5, value_parser = parse_step_s)]
+        step_s: f64,
+    },
     /// Record, then draw (what scripts/figures runs per figure).
     Make {
         #[command(flatten)]
@@ -75,6 +84,49 @@ fn parse_time_s(s: &str) -> Result<f64, String> {
     }
 }
 
+fn parse_step_s(s: &str) -> Result<f64, String> {
+    match parse_time_s(s) {
+        Ok(t) if t > 0.0 => Ok(t),
+        _ => Err(format!("`{s}` is not a positive number of seconds")),
+    }
+}
+
+fn print_frames(log: &std::path::Path, step_s: f64) -> anyhow::Result<()> {
+    let run = figures::read_run(log)?;
+    println!(
+        "# {}: {} ({} frames)",
+        log.display(),
+        run.arm_name,
+        run.frames.len()
+    );
+    println!("# t_s state mode stick [length_m curvature_per_m] per section, base first");
+    let mut next = f64::NEG_INFINITY;
+    for f in &run.frames {
+        if f.t_s < next {
+            continue;
+        }
+        next = f.t_s + step_s;
+        let (mode, stick) = f.command.as_ref().map_or(("-", "-"), |c| {
+            (
+                c.mode.as_str(),
+                figures::StickDirection::of(c.stick_x, c.stick_y, c.enable).words(),
+            )
+        });
+        let shape: Vec<String> = f
+            .shape
+            .iter()
+            .map(|s| format!("[{:.3} {:+.2}]", s.length_m, s.signed_curvature_per_m))
+            .collect();
+        println!(
+            "{:7.2} {} {mode} {stick} {}",
+            f.t_s,
+            f.state,
+            shape.join(" ")
+        );
+    }
+    Ok(())
+}
+
 fn draw(log: &std::path::Path, a: &DrawArgs) -> anyhow::Result<()> {
     let run = figures::read_run(log)?;
     let title = a.title.clone().unwrap_or_else(|| run.arm_name.clone());
@@ -85,8 +137,7 @@ fn draw(log: &std::path::Path, a: &DrawArgs) -> anyhow::Result<()> {
         height_px: a.height_px,
     };
     if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
     }
     let strip = figures::draw_filmstrip(&run.frames, &spec, &a.out)
         .map_err(|e| anyhow::anyhow!("{}: {e}", log.display()))?;
@@ -112,12 +163,14 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Cmd::Record(r) => record(r).map(|p| println!("{}", p.display())),
         Cmd::Draw { log, draw: d } => draw(log, d),
+        Cmd::Frames { log, step_s } => print_frames(log, *step_s),
         Cmd::Make { record: r, draw: d } => record(r).and_then(|log| draw(&log, d)),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("octarm-figures: {e:#}");
+            // Each error already says what went wrong and where; its sources repeat it.
+            eprintln!("octarm-figures: {e}");
             ExitCode::FAILURE
         }
     }

@@ -200,7 +200,10 @@ pub fn dominant_stick(frames: &[Frame]) -> StickDirection {
         let d = f.command.as_ref().map_or(StickDirection::Centred, |c| {
             StickDirection::of(c.stick_x, c.stick_y, c.enable)
         });
-        let k = StickDirection::ALL.iter().position(|x| *x == d).unwrap_or(0);
+        let k = StickDirection::ALL
+            .iter()
+            .position(|x| *x == d)
+            .unwrap_or(0);
         counts[k] += 1;
         first_seen[k] = first_seen[k].min(i);
     }

@@ -342,11 +342,12 @@ fn draw_panel(
         .margin(0)
         .build_cartesian_2d(window.x_m.0..window.x_m.1, window.z_m.0..window.z_m.1)?;
     let (xr, yr) = chart.plotting_area().get_pixel_range();
-    // plotters maps x onto (left, right) and y onto (bottom, top) of its pixel range.
+    // plotters maps x onto the first..last column and y onto the last..first row of the
+    // area (its ranges are end-exclusive).
     let map = PixelMap {
         window,
-        x_px: (xr.start, xr.end),
-        y_px: (yr.end, yr.start),
+        x_px: (xr.start, xr.end - 1),
+        y_px: (yr.end - 1, yr.start),
     };
     let px_per_m = map.px_per_m();
     let (current, earlier) = poses.split_last().unwrap_or((&poses[0], &[]));

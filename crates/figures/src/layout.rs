@@ -58,16 +58,17 @@ impl Window {
 }
 
 /// Where a panel's world window lands in the image: the pixel rectangle of its plot area.
-/// The mapping is the one plotters uses for `f64` Cartesian axes (pixel edges inclusive at
-/// the left/bottom, rounded down), so a point drawn at `(x, z)` is at [`Self::to_px`] to
-/// within a pixel.
+/// The mapping is the one plotters uses for `f64` Cartesian axes (the window's edges on the
+/// first and last pixel column and row of the plot area), so a point drawn at `(x, z)` is at
+/// [`Self::to_px`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PixelMap {
     /// The world window.
     pub window: Window,
-    /// Left and right pixel columns of the plot area.
+    /// Left and right pixel columns of the plot area (both inside it).
     pub x_px: (i32, i32),
-    /// Bottom and top pixel rows of the plot area (bottom > top: image rows grow down).
+    /// Bottom and top pixel rows of the plot area, both inside it (bottom > top: image rows
+    /// grow down).
     pub y_px: (i32, i32),
 }
 
@@ -75,13 +76,19 @@ impl PixelMap {
     /// The pixel of world point `(x, z)`.
     #[must_use]
     pub fn to_px(&self, (x, z): PlanePoint) -> (i32, i32) {
+        // plotters: `p + floor(f·(q − p) + 1e-3)` toward a larger pixel, `ceil(… − 1e-3)`
+        // toward a smaller one (its image rows grow down, so z maps that way).
         let along = |v: f64, (a, b): (f64, f64), (p, q): (i32, i32)| {
-            let f = (v - a) / (b - a);
-            f64::from(p) + f * f64::from(q - p)
+            let f = (v - a) / (b - a) * f64::from(q - p);
+            p + if q >= p {
+                (f + 1e-3).floor()
+            } else {
+                (f - 1e-3).ceil()
+            } as i32
         };
         (
-            along(x, self.window.x_m, self.x_px).round() as i32,
-            along(z, self.window.z_m, self.y_px).round() as i32,
+            along(x, self.window.x_m, self.x_px),
+            along(z, self.window.z_m, self.y_px),
         )
     }
 

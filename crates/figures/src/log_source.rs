@@ -220,3 +220,79 @@ fn shape(v: &Value) -> Result<Vec<PlanarShape>, String> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    //! Logs written here in today's encoding (JSON records); these tests go with the module
+    //! when the encoding changes.
+    use super::*;
+
+    fn write_log(path: &Path, records: &[(&str, u64, &str)]) {
+        let mut b = runlog::RunLogBuilder::<runlog::NoRecord>::create_file(path).unwrap();
+        let mut ids = std::collections::HashMap::new();
+        for topic in [TOPIC_ARM, TOPIC_COMMAND, TOPIC_CONFIG] {
+            let id = b.register_json(topic, "t", r#"{"type":"object"}"#).unwrap();
+            ids.insert(topic, id);
+        }
+        let log = b.start().unwrap();
+        let tx = log.sender();
+        for (topic, t_ns, json) in records {
+            assert!(tx.send_bytes(ids[topic], *t_ns, json.as_bytes().to_vec()));
+        }
+        log.finish().unwrap();
+    }
+
+    const ARM: &str = r#"{"tick":1,"state":"moving","measured":[[0.3,-1.5],[0.25,2.0]]}"#;
+    const CMD: &str =
+        r#"{"mode":"curling-reach","stick_x":-1.0,"stick_y":0.0,"enable":true,"alpha":1.0}"#;
+
+    #[test]
+    fn frames_count_from_the_first_command_and_carry_the_command_in_force() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.mcap");
+        write_log(
+            &path,
+            &[
+                (TOPIC_CONFIG, 1_000, r#"{"arm":{"name":"two"}}"#),
+                (TOPIC_ARM, 1_000_000_000, ARM),
+                (TOPIC_COMMAND, 1_500_000_000, CMD),
+                (TOPIC_ARM, 2_000_000_000, ARM),
+            ],
+        );
+        let run = read_run(&path).unwrap();
+        assert_eq!(run.arm_name, "two");
+        assert_eq!(run.frames.len(), 2);
+        assert!((run.frames[0].t_s + 0.5).abs() < 1e-12);
+        assert!((run.frames[1].t_s - 0.5).abs() < 1e-12);
+        assert_eq!(run.frames[0].command, None);
+        let c = run.frames[1].command.as_ref().unwrap();
+        assert_eq!(
+            (c.mode.as_str(), c.stick_x, c.enable),
+            ("curling-reach", -1.0, true)
+        );
+        assert_eq!(run.frames[1].shape[1].signed_curvature_per_m, 2.0);
+        assert_eq!(run.frames[1].state, "moving");
+    }
+
+    #[test]
+    fn a_bad_record_is_named_by_topic_and_sequence_and_no_arm_records_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("b.mcap");
+        let bad = r#"{"state":"moving","measured":[[0.3,"x"]]}"#;
+        write_log(&path, &[(TOPIC_ARM, 1, ARM), (TOPIC_ARM, 2, bad)]);
+        let e = read_run(&path).unwrap_err().to_string();
+        assert!(
+            e.contains("/rcs/arm record 2") && e.contains("measured[0]"),
+            "{e}"
+        );
+
+        let path = dir.path().join("c.mcap");
+        write_log(&path, &[(TOPIC_COMMAND, 1, CMD)]);
+        assert!(matches!(
+            read_run(&path),
+            Err(LogSourceError::NoArmRecords { .. })
+        ));
+        let e = read_run(&dir.path().join("missing.mcap")).unwrap_err();
+        assert!(e.to_string().contains("missing.mcap"), "{e}");
+    }
+}

@@ -216,3 +216,68 @@ pub fn dominant_stick(frames: &[Frame]) -> StickDirection {
         })
         .map_or(StickDirection::Centred, |k| StickDirection::ALL[k])
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::log_source::CommandSample;
+    use proptest::prelude::*;
+
+    fn frame(t_s: f64, stick: Option<(f64, f64, bool)>) -> Frame {
+        Frame {
+            t_s,
+            shape: Vec::new(),
+            state: String::new(),
+            command: stick.map(|(x, y, enable)| CommandSample {
+                mode: "m".into(),
+                stick_x: x,
+                stick_y: y,
+                enable,
+                alpha: 1.0,
+            }),
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn the_frame_picked_is_the_nearest(
+            mut ts in prop::collection::vec(0.0f64..100.0, 1..50),
+            q in 0.0f64..1.0,
+        ) {
+            ts.sort_by(f64::total_cmp);
+            let frames: Vec<Frame> = ts.iter().map(|&t| frame(t, None)).collect();
+            let t = ts[0] + q * (ts[ts.len() - 1] - ts[0]);
+            let i = frames_at(&frames, &[t]).unwrap()[0];
+            let best = ts.iter().map(|x| (x - t).abs()).fold(f64::INFINITY, f64::min);
+            prop_assert_eq!((ts[i] - t).abs(), best);
+        }
+
+        #[test]
+        fn a_direction_needs_the_deadman_and_a_deflection(
+            x in -1.0f64..1.0, y in -1.0f64..1.0, enable: bool,
+        ) {
+            let d = StickDirection::of(x, y, enable);
+            let centred = !enable || (x.abs() < CENTRED_BELOW && y.abs() < CENTRED_BELOW);
+            prop_assert_eq!(d == StickDirection::Centred, centred);
+            let (ux, uy) = d.unit();
+            // The arrow points the way the stick was pushed.
+            prop_assert!(ux * x >= 0.0 && uy * y >= 0.0);
+        }
+    }
+
+    #[test]
+    fn the_stick_held_longest_wins_and_a_released_deadman_is_centred() {
+        let frames = vec![
+            frame(0.0, Some((0.0, 1.0, true))),
+            frame(0.1, Some((1.0, 0.0, true))),
+            frame(0.2, Some((1.0, 0.0, true))),
+            frame(0.3, Some((0.0, -1.0, false))),
+            frame(0.4, None),
+            frame(0.5, None),
+            frame(0.6, None),
+        ];
+        assert_eq!(dominant_stick(&frames), StickDirection::Right);
+        assert_eq!(dominant_stick(&frames[3..]), StickDirection::Centred);
+        assert_eq!(dominant_stick(&frames[..1]), StickDirection::Up);
+    }
+}

@@ -99,9 +99,7 @@ fn a_recorded_run_is_drawn_where_the_log_says_the_arm_was() {
 
         let px = panel.map.to_px(panel.tip_m);
         assert!(
-            markers
-                .iter()
-                .any(|c| (c.0 - px.0).abs() <= 1 && (c.1 - px.1).abs() <= 1),
+            markers.contains(&px),
             "{}: no tip marker at {px:?} in the SVG (filled circles: {markers:?})",
             panel.label
         );

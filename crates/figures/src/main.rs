@@ -21,7 +21,7 @@ enum Cmd {
     Record(RecordArgs),
     /// Draw a filmstrip from an RCS log.
     Draw {
-        /// The RCS run log (logs/rcs-<UTC>.mcap).
+        /// The RCS run log (logs/rcs-YYYYMMDDTHHMMSSZ.mcap).
         log: PathBuf,
         #[command(flatten)]
         draw: DrawArgs,

@@ -124,27 +124,29 @@ impl std::error::Error for LogSourceError {
 /// [`LogSourceError`] if the file cannot be read, a record lacks a field, or there are no
 /// arm records.
 pub fn read_run(path: &Path) -> Result<Run, LogSourceError> {
-    let read = |topic| {
-        runlog::read_topic(path, topic).map_err(|source| LogSourceError::Read {
-            path: path.to_path_buf(),
-            source,
-        })
-    };
+    let messages =
+        runlog::read_topics(path, &[TOPIC_ARM, TOPIC_COMMAND, TOPIC_CONFIG]).map_err(|source| {
+            LogSourceError::Read {
+                path: path.to_path_buf(),
+                source,
+            }
+        })?;
+    let on = |topic: &'static str| messages.iter().filter(move |m| m.topic == topic);
     let bad = |topic, sequence, message: String| LogSourceError::Record {
         path: path.to_path_buf(),
         topic,
         sequence,
         message,
     };
-    let arms = read(TOPIC_ARM)?;
+    let arms: Vec<_> = on(TOPIC_ARM).collect();
     let mut commands = Vec::new();
-    for m in read(TOPIC_COMMAND)? {
+    for m in on(TOPIC_COMMAND) {
         let v = json(&m.data).map_err(|e| bad(TOPIC_COMMAND, m.sequence, e))?;
         let cmd = command(&v).map_err(|e| bad(TOPIC_COMMAND, m.sequence, e))?;
         commands.push((m.log_time_ns, cmd));
     }
-    let arm_name = read(TOPIC_CONFIG)?
-        .first()
+    let arm_name = on(TOPIC_CONFIG)
+        .next()
         .and_then(|m| json(&m.data).ok())
         .and_then(|v| v["arm"]["name"].as_str().map(str::to_owned))
         .unwrap_or_default();
@@ -156,16 +158,18 @@ pub fn read_run(path: &Path) -> Result<Run, LogSourceError> {
     let t0_ns = commands.first().map_or(first_arm.log_time_ns, |c| c.0);
     let mut frames = Vec::with_capacity(arms.len());
     let mut next_cmd = 0;
-    for m in &arms {
-        let v = json(&m.data).map_err(|e| bad(TOPIC_ARM, m.sequence, e))?;
-        let shape = shape(&v["measured"]).map_err(|e| bad(TOPIC_ARM, m.sequence, e))?;
+    for m in arms {
+        // Typed, with only the fields used: the rest of a record is skipped, not built.
+        let rec: ArmJson = serde_json::from_slice(&m.data)
+            .map_err(|e| bad(TOPIC_ARM, m.sequence, format!("not an arm record: {e}")))?;
+        let shape = shape(&rec.measured).map_err(|e| bad(TOPIC_ARM, m.sequence, e))?;
         while next_cmd < commands.len() && commands[next_cmd].0 <= m.log_time_ns {
             next_cmd += 1;
         }
         frames.push(Frame {
             t_s: seconds_between(t0_ns, m.log_time_ns),
             shape,
-            state: v["state"].as_str().unwrap_or_default().to_owned(),
+            state: rec.state,
             command: next_cmd.checked_sub(1).map(|i| commands[i].1.clone()),
         });
     }
@@ -204,19 +208,27 @@ fn command(v: &Value) -> Result<CommandSample, String> {
     })
 }
 
-fn shape(v: &Value) -> Result<Vec<PlanarShape>, String> {
-    let sections = v.as_array().ok_or("`measured` is not an array")?;
-    sections
+/// The fields of an `/rcs/arm` record this crate uses.
+#[derive(serde::Deserialize)]
+struct ArmJson {
+    #[serde(default)]
+    state: String,
+    measured: Vec<[f64; 2]>,
+}
+
+fn shape(measured: &[[f64; 2]]) -> Result<Vec<PlanarShape>, String> {
+    measured
         .iter()
         .enumerate()
-        .map(|(i, s)| match (s[0].as_f64(), s[1].as_f64()) {
-            (Some(length_m), Some(k)) if length_m.is_finite() && k.is_finite() => Ok(PlanarShape {
-                length_m,
-                signed_curvature_per_m: k,
-            }),
-            _ => Err(format!(
-                "`measured[{i}]` is not [length_m, signed_curvature_per_m]"
-            )),
+        .map(|(i, &[length_m, k])| {
+            if length_m.is_finite() && k.is_finite() {
+                Ok(PlanarShape {
+                    length_m,
+                    signed_curvature_per_m: k,
+                })
+            } else {
+                Err(format!("`measured[{i}]` is not finite"))
+            }
         })
         .collect()
 }
@@ -282,7 +294,7 @@ mod tests {
         write_log(&path, &[(TOPIC_ARM, 1, ARM), (TOPIC_ARM, 2, bad)]);
         let e = read_run(&path).unwrap_err().to_string();
         assert!(
-            e.contains("/rcs/arm record 2") && e.contains("measured[0]"),
+            e.contains("/rcs/arm record 2") && e.contains("expected f64"),
             "{e}"
         );
 

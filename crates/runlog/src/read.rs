@@ -87,6 +87,24 @@ pub fn read_topic(path: impl AsRef<Path>, topic: &str) -> Result<Vec<ReadMessage
     Ok(out)
 }
 
+/// All readable messages of any of `topics`, in file order: one pass over the file for
+/// several topics (see [`read_back`] for unfinished files).
+///
+/// # Errors
+/// [`RunLogError::Read`] if the file cannot be read.
+pub fn read_topics(
+    path: impl AsRef<Path>,
+    topics: &[&str],
+) -> Result<Vec<ReadMessage>, RunLogError> {
+    let mut out = Vec::new();
+    scan(path.as_ref(), |m| {
+        if topics.contains(&m.topic.as_str()) {
+            out.push(m);
+        }
+    })?;
+    Ok(out)
+}
+
 /// [`read_back`] of a file already in memory (any bytes: never panics; for fuzzing too).
 #[must_use]
 pub fn read_back_bytes(bytes: &[u8]) -> ReadBack {

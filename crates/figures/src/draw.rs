@@ -165,30 +165,25 @@ pub fn draw_filmstrip(
 ) -> Result<Filmstrip, DrawError> {
     let picked = select::frames_at(frames, &spec.times_s)?;
     let n = picked.len();
-    let too_small = DrawError::Size {
+    let too_small = || DrawError::Size {
         width_px: spec.panel_width_px,
         height_px: spec.height_px,
     };
+    // The plot area left in each panel by the bands and margins (at least 40 px a side).
     let plot_h = spec
         .height_px
         .checked_sub(TITLE_BAND_PX + CAPTION_BAND_PX + 2 * PLOT_MARGIN_PX)
         .filter(|h| *h >= 40)
-        .ok_or(too_small)?;
+        .ok_or_else(too_small)?;
     let plot_w = spec
         .panel_width_px
         .checked_sub(2 * PLOT_MARGIN_PX)
         .filter(|w| *w >= 40)
-        .ok_or(DrawError::Size {
-            width_px: spec.panel_width_px,
-            height_px: spec.height_px,
-        })?;
+        .ok_or_else(too_small)?;
     let width_px = u32::try_from(n)
         .ok()
         .and_then(|n| n.checked_mul(spec.panel_width_px))
-        .ok_or(DrawError::Size {
-            width_px: spec.panel_width_px,
-            height_px: spec.height_px,
-        })?;
+        .ok_or_else(too_small)?;
 
     // Everything drawn, in world coordinates, before any pixel: the window must hold it all.
     let poses = picked
@@ -225,29 +220,8 @@ pub fn draw_filmstrip(
             select::dominant_stick(&frames[picked[k - 1] + 1..=picked[k]])
         };
         let label = format!("({})  t = {:.2} s", k + 1, frame.t_s);
-        let mut stick_words = match (k, stick) {
-            (0, StickDirection::Centred) => "start".to_owned(),
-            (0, s) => format!("stick {}", s.words()),
-            (_, s) => format!("({}) to ({}): stick {}", k, k + 1, s.words()),
-        };
-        // Alpha shapes the tuned sweep (the paper's Fig. 5 gives it per panel).
-        if let Some(c) = frame.command.as_ref().filter(|c| c.mode == TUNED_SWEEP) {
-            stick_words.push_str(&format!(", α = {}", c.alpha));
-        }
         let (caption, plot) = area.split_vertically(CAPTION_BAND_PX);
-        caption
-            .draw(&Text::new(
-                label.clone(),
-                (10, 6),
-                ("sans-serif", 17).into_font().color(&INK),
-            ))
-            .and_then(|()| {
-                caption.draw(&Text::new(
-                    stick_words,
-                    (10, 26),
-                    ("sans-serif", 13).into_font().color(&INK),
-                ))
-            })
+        draw_caption(&caption, &label, &caption_words(k, stick, frame))
             .map_err(|e| plot_err(&e))?;
         draw_stick(&caption, stick).map_err(|e| plot_err(&e))?;
         let plot = plot.margin(
@@ -256,8 +230,9 @@ pub fn draw_filmstrip(
             PLOT_MARGIN_PX,
             PLOT_MARGIN_PX,
         );
-        let past = picked[0]..=picked[k];
-        let map = draw_panel(&plot, window, &poses[..=k], &path, past).map_err(|e| plot_err(&e))?;
+        let tip_path_upto = picked[k] - picked[0];
+        let map = draw_panel(&plot, window, &poses[k], &poses[..k], &path, tip_path_upto)
+            .map_err(|e| plot_err(&e))?;
         let sections_m = poses[k].clone();
         panels.push(Panel {
             label,
@@ -331,12 +306,15 @@ fn draw_title(band: &Area<'_>, title: &str, sections: usize) -> PlotResult<()> {
     ))
 }
 
+/// Draws one panel's arm (`current`), the `earlier` panels' poses and the tip's path up to
+/// path index `tip_path_upto`; returns the panel's pixel map.
 fn draw_panel(
     plot: &Area<'_>,
     window: Window,
-    poses: &[Vec<Vec<PlanePoint>>],
+    current: &[Vec<PlanePoint>],
+    earlier: &[Vec<Vec<PlanePoint>>],
     path: &[(usize, PlanePoint)],
-    past: std::ops::RangeInclusive<usize>,
+    tip_path_upto: usize,
 ) -> PlotResult<PixelMap> {
     let mut chart = ChartBuilder::on(plot)
         .margin(0)
@@ -350,7 +328,6 @@ fn draw_panel(
         y_px: (yr.end - 1, yr.start),
     };
     let px_per_m = map.px_per_m();
-    let (current, earlier) = poses.split_last().unwrap_or((&poses[0], &[]));
 
     // The mount: a bar across the base with hatching under it.
     let half_m = 0.06 * (window.x_m.1 - window.x_m.0);
@@ -372,10 +349,10 @@ fn draw_panel(
             ))?;
         }
     }
-    let first = *past.start();
-    let upto = past.end() - first;
     chart.draw_series(LineSeries::new(
-        path.iter().take_while(|(i, _)| *i <= upto).map(|p| p.1),
+        path.iter()
+            .take_while(|(i, _)| *i <= tip_path_upto)
+            .map(|p| p.1),
         PATH.stroke_width(1),
     ))?;
     for (i, section) in current.iter().enumerate() {
@@ -392,6 +369,33 @@ fn draw_panel(
     )))?;
 
     Ok(map)
+}
+
+/// The caption's second line: the stick held on the way to panel `k` (0-based) and, on a
+/// tuned sweep, alpha (the paper's Fig. 5 gives it per panel).
+fn caption_words(k: usize, stick: StickDirection, frame: &Frame) -> String {
+    let mut words = match (k, stick) {
+        (0, StickDirection::Centred) => "start".to_owned(),
+        (0, s) => format!("stick {}", s.words()),
+        (_, s) => format!("({}) to ({}): stick {}", k, k + 1, s.words()),
+    };
+    if let Some(c) = frame.command.as_ref().filter(|c| c.mode == TUNED_SWEEP) {
+        words.push_str(&format!(", α = {}", c.alpha));
+    }
+    words
+}
+
+fn draw_caption(caption: &Area<'_>, label: &str, words: &str) -> PlotResult<()> {
+    caption.draw(&Text::new(
+        label.to_owned(),
+        (10, 6),
+        ("sans-serif", 17).into_font().color(&INK),
+    ))?;
+    caption.draw(&Text::new(
+        words.to_owned(),
+        (10, 26),
+        ("sans-serif", 13).into_font().color(&INK),
+    ))
 }
 
 /// The stick as an arrow in a circle at the caption band's right end (a dot: centred).

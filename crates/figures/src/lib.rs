@@ -18,6 +18,12 @@
 //! against forward kinematics of the logged shape, and the SVG's tip marker against the
 //! pixel map, without trusting the drawing code's arithmetic.
 //!
+//! # Why it depends on `rcs` and `ocu`
+//! [`record`] runs their library code (the RCS loop and the OCU's script replay) rather than
+//! spawning the two binaries: one process, an ephemeral port read back from the RCS, no
+//! key file or port to pick, so a recording is reproducible on a shared machine and in a
+//! test. plotters stays out of both binaries: only this crate uses it.
+//!
 //! # Why plotters, and why SVG only
 //! plotters draws lines, circles and text into an SVG with its light SVG backend (no font
 //! files: text goes into the SVG as `<text>` and the viewer renders it), which GitHub and

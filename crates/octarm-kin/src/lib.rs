@@ -4,6 +4,7 @@
 #![forbid(unsafe_code)]
 
 pub mod chord;
+pub mod contact;
 pub mod error;
 pub mod forward;
 pub mod geometry;

@@ -1,7 +1,10 @@
 //! One task solved by one policy, through the real RCS core: `rcs::core::Core` over the
 //! emulated plant, in process, in simulated time (500 Hz ticks, commands at 50 Hz as the
-//! OCU sends them). The policy sees the measured shape (what telemetry shows); success is
-//! judged on the emulator's true shape after the operator lets go and the arm settles.
+//! OCU sends them). The policy watches the arm itself — the emulator's true shape, as
+//! the paper's operator watched the real arm — not the shape computed from the sensors:
+//! on the 16-section arm the emulator's 0.2 mm length noise alone moves that computed tip
+//! by about 0.1 m from tick to tick, far more than a grasp's tolerance. Success is judged
+//! on the true shape after the operator lets go and the arm settles.
 //!
 //! Counted per episode:
 //! - **input time** — command periods with a deflected stick (s);
@@ -16,7 +19,7 @@ use std::collections::BTreeSet;
 use link::{Command, CommandFlags, Mode};
 use octarm_kin::PlanarShape;
 use octarm_kin::contact::{DiscContact, SectionContact, disc_contact};
-use rcs::config::{BUILTIN_RCS_TOML, PlantConfig, RcsConfig};
+use rcs::config::{BUILTIN_RCS_TOML, PlantConfig, RcsConfig, SpeedCap};
 use rcs::core::Core;
 use rcs::plant::emulated::EmulatedPlant;
 use rcs::timing::Timestamp;
@@ -80,10 +83,11 @@ impl core::fmt::Display for EpisodeError {
 
 impl std::error::Error for EpisodeError {}
 
-/// The command the OCU would send for `stick` (every section active, speeds requested
-/// high: the RCS clamps them to its configured caps).
+/// The command the OCU would send for `stick`: every section active, speeds requested
+/// at `stick.speed` × the mode's cap `cap`.
 #[must_use]
-pub fn command_for(stick: &Stick, sections: usize, enable: bool) -> Command {
+pub fn command_for(stick: &Stick, sections: usize, enable: bool, cap: SpeedCap) -> Command {
+    let speed = stick.speed.clamp(0.01, 1.0);
     let all = if sections >= 32 {
         u32::MAX
     } else {
@@ -98,8 +102,8 @@ pub fn command_for(stick: &Stick, sections: usize, enable: bool) -> Command {
         wrapping_sections: stick.wrapping,
         direct_section: stick.direct_section,
         alpha: stick.alpha as f32,
-        max_curvature_rate_per_m_s: 100.0,
-        max_length_rate_m_s: 100.0,
+        max_curvature_rate_per_m_s: (speed * cap.curvature_rate_per_m_s) as f32,
+        max_length_rate_m_s: (speed * cap.length_rate_m_s) as f32,
         flags: CommandFlags {
             enable,
             estop: false,
@@ -137,7 +141,11 @@ impl Sim {
 
     fn true_shape(&self, out: &mut [PlanarShape]) {
         let lengths: Vec<f64> = self.core.plant().true_lengths_m().collect();
-        for ((o, g), l) in out.iter_mut().zip(self.core.geometry()).zip(lengths.chunks(3)) {
+        for ((o, g), l) in out
+            .iter_mut()
+            .zip(self.core.geometry())
+            .zip(lengths.chunks(3))
+        {
             if let Ok(s) = g.lengths_to_shape([l[0], l[1], l[2]]) {
                 *o = s.to_planar();
             }
@@ -145,13 +153,26 @@ impl Sim {
     }
 }
 
-/// Runs `policy` on `task` for at most `limit_s` simulated seconds.
-pub fn run(task: &Task, policy: &mut dyn Policy, limit_s: f64) -> Result<Metrics, EpisodeError> {
+/// Runs `policy` on `task` for at most `limit_s` simulated seconds, on the shipped RCS
+/// configuration's emulated plant (with its sensor noise, or none if `sensor_noise` is
+/// false).
+pub fn run(
+    task: &Task,
+    policy: &mut dyn Policy,
+    limit_s: f64,
+    sensor_noise: bool,
+) -> Result<Metrics, EpisodeError> {
     let cfg =
         RcsConfig::from_strs(BUILTIN_RCS_TOML, &task.arm_toml).map_err(EpisodeError::Config)?;
-    let PlantConfig::Emulated(params) = cfg.plant else {
+    let PlantConfig::Emulated(mut params) = cfg.plant else {
         return Err(EpisodeError::NotEmulated);
     };
+    if !sensor_noise {
+        params.pressure_noise_kpa = 0.0;
+        params.length_noise_m = 0.0;
+    }
+    let caps = cfg.synergy.speed_caps;
+    let cap = |m: Mode| caps[usize::from(m.code())];
     let plant = EmulatedPlant::new(&cfg.arm, params);
     let core = Core::new(&cfg, plant).map_err(EpisodeError::Core)?;
     let n = cfg.arm.section_count();
@@ -159,7 +180,7 @@ pub fn run(task: &Task, policy: &mut dyn Policy, limit_s: f64) -> Result<Metrics
     // Arm with the deadman released (the RCS's deadman is edge-triggered).
     let idle = Stick::still(Mode::Direct);
     for _ in 0..5 {
-        sim.command_period(command_for(&idle, n, false));
+        sim.command_period(command_for(&idle, n, false, cap(idle.mode)));
     }
     let mut per = vec![SectionContact::default(); n];
     let mut dims: BTreeSet<(u8, u8, u8)> = BTreeSet::new();
@@ -168,10 +189,12 @@ pub fn run(task: &Task, policy: &mut dyn Policy, limit_s: f64) -> Result<Metrics
     let mut last_direct: Option<u8> = None;
     let mut t_s = 0.0;
     let mut timed_out = true;
+    let trace = std::env::var_os("GRASP_TRACE").is_some();
+    let mut shapes = sim.core.measured().to_vec();
     while t_s < limit_s {
-        let shapes = sim.core.measured().to_vec();
-        let contact = disc_contact(&shapes, &task.disc, task.tolerance_m, &mut per)
-            .unwrap_or_default();
+        sim.true_shape(&mut shapes);
+        let contact =
+            disc_contact(&shapes, &task.disc, task.tolerance_m, &mut per).unwrap_or_default();
         let obs = Obs {
             t_s,
             shapes: &shapes,
@@ -182,7 +205,24 @@ pub fn run(task: &Task, policy: &mut dyn Policy, limit_s: f64) -> Result<Metrics
             tolerance_m: task.tolerance_m,
             target_wrap_rad: task.target_wrap_rad,
         };
-        let Some(stick) = policy.act(&obs) else {
+        let act = policy.act(&obs);
+        if trace && (t_s * 50.0).round() as u64 % 10 == 0 {
+            let tip = obs.section_base(n);
+            let tb = obs.section_base(n - 1);
+            eprintln!(
+                "t {t_s:5.2} tip ({:.3},{:.3}) tipbase ({:.3},{:.3}) wrap {:6.3} minclr {:7.4} touch {:b} pen {:b} act {:?}",
+                tip.0,
+                tip.1,
+                tb.0,
+                tb.1,
+                obs.contact.wrap_rad,
+                obs.contact.min_clearance_m,
+                obs.contact.touching,
+                obs.contact.penetrating,
+                act.map(|a| (a.mode, a.x, a.y, a.direct_section))
+            );
+        }
+        let Some(stick) = act else {
             timed_out = false;
             break;
         };
@@ -209,7 +249,7 @@ pub fn run(task: &Task, policy: &mut dyn Policy, limit_s: f64) -> Result<Metrics
             input_s += TICK_S * TICKS_PER_COMMAND as f64;
         }
         last = Some(stick);
-        sim.command_period(command_for(&stick, n, true));
+        sim.command_period(command_for(&stick, n, true, cap(stick.mode)));
         t_s += TICK_S * TICKS_PER_COMMAND as f64;
     }
     let completion_s = t_s;
@@ -219,7 +259,7 @@ pub fn run(task: &Task, policy: &mut dyn Policy, limit_s: f64) -> Result<Metrics
         ..last.unwrap_or(idle)
     };
     for _ in 0..(SETTLE_S / (TICK_S * TICKS_PER_COMMAND as f64)) as usize {
-        sim.command_period(command_for(&still, n, true));
+        sim.command_period(command_for(&still, n, true, cap(still.mode)));
     }
     let mut truth = sim.core.measured().to_vec();
     sim.true_shape(&mut truth);

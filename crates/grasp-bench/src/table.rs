@@ -49,12 +49,18 @@ pub struct Row {
     pub metrics: Metrics,
 }
 
-/// Runs every policy of [`policies_for`] on `task`.
-pub fn run_task(task: &Task) -> Result<Vec<Row>, EpisodeError> {
+/// Runs every policy of [`policies_for`] on `task` (only those whose name starts with
+/// `only`, if given), with or without the emulator's sensor noise.
+pub fn run_task(
+    task: &Task,
+    only: Option<&str>,
+    sensor_noise: bool,
+) -> Result<Vec<Row>, EpisodeError> {
     policies_for(task.kind)
         .into_iter()
+        .filter(|p| only.is_none_or(|o| p.name().starts_with(o)))
         .map(|mut p| {
-            let metrics = episode::run(task, p.as_mut(), LIMIT_S)?;
+            let metrics = episode::run(task, p.as_mut(), LIMIT_S, sensor_noise)?;
             Ok(Row {
                 arm: task.arm_label.clone(),
                 task: task.kind,

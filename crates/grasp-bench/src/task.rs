@@ -132,10 +132,7 @@ pub fn task(label: &str, arm_toml: &str, kind: TaskKind) -> Result<Task, TaskErr
             } else {
                 0.0
             };
-            (
-                Disc::new(side.sign() * r, tip_base_z_m + reach_m, r)?,
-                side,
-            )
+            (Disc::new(side.sign() * r, tip_base_z_m + reach_m, r)?, side)
         }
         TaskKind::Envelop => {
             let r = total_m / 2.6;

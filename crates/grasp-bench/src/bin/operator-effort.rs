@@ -11,13 +11,36 @@ const END: &str = "<!-- table:end -->";
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let print = std::env::args().any(|a| a == "--print");
+    if std::env::args().any(|a| a == "--contact-cost") {
+        contact_cost();
+        return Ok(());
+    }
+    // `--sensor-noise`: keep the emulator's sensor noise (the table is made without it).
+    let noise = std::env::args().any(|a| a == "--sensor-noise");
+    // `--only ARM_PREFIX TASK_PREFIX POLICY_PREFIX`: one episode (with GRASP_TRACE=1 to trace).
+    let args: Vec<String> = std::env::args().collect();
+    let only = args
+        .iter()
+        .position(|a| a == "--only")
+        .map(|i| args[i + 1..].to_vec());
     let mut rows = Vec::new();
     for (label, toml) in arms() {
         for kind in TaskKind::ALL {
             let t = task(&label, &toml, kind)?;
-            let r = run_task(&t)?;
+            if let Some(o) = &only {
+                if !label.starts_with(o[0].as_str()) || !kind.name().starts_with(o[1].as_str()) {
+                    continue;
+                }
+            }
+            let r = run_task(&t, only.as_ref().map(|o| o[2].as_str()), noise)?;
             for row in &r {
-                eprintln!("{} / {} / {}: {:?}", row.arm, row.task.name(), row.policy, row.metrics);
+                eprintln!(
+                    "{} / {} / {}: {:?}",
+                    row.arm,
+                    row.task.name(),
+                    row.policy,
+                    row.metrics
+                );
             }
             rows.extend(r);
         }
@@ -37,4 +60,37 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     std::fs::write(&path, new).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     eprintln!("wrote {}", path.display());
     Ok(())
+}
+
+/// Prints the cost of one tick's contact computation: 4 discs against a 16-section arm
+/// (a measuring command, not a test: the machine's load varies).
+fn contact_cost() {
+    use octarm_kin::PlanarShape;
+    use octarm_kin::contact::{Disc, SectionContact, disc_contact};
+    let shapes: Vec<PlanarShape> = (0..16)
+        .map(|i| PlanarShape {
+            length_m: 0.25,
+            signed_curvature_per_m: 0.5 + 0.2 * f64::from(i),
+        })
+        .collect();
+    let discs = [
+        Disc::new(0.3, 1.0, 0.2),
+        Disc::new(-0.5, 2.0, 0.4),
+        Disc::new(1.0, 2.5, 0.3),
+        Disc::new(0.0, 3.5, 0.1),
+    ]
+    .map(|d| d.expect("disc"));
+    let mut per = [SectionContact::default(); 16];
+    let rounds = 20_000u32;
+    let t0 = std::time::Instant::now();
+    let mut acc = 0.0;
+    for _ in 0..rounds {
+        for d in &discs {
+            let c =
+                disc_contact(std::hint::black_box(&shapes), d, 0.01, &mut per).expect("contact");
+            acc += c.wrap_rad;
+        }
+    }
+    let per_tick = t0.elapsed() / rounds;
+    println!("contact, 4 discs x 16 sections: {per_tick:?} per tick (checksum {acc:.3})");
 }

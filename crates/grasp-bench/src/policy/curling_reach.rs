@@ -18,9 +18,10 @@ impl Policy for CurlOperator {
     }
 
     fn act(&mut self, obs: &Obs<'_>) -> Option<Stick> {
-        let (u, state) = self.axis.step(obs);
+        let (u, speed, state) = self.axis.step_with_speed(obs);
         (state == WrapState::Working).then(|| Stick {
             x: obs.side.sign() * u,
+            speed,
             ..Stick::still(Mode::CurlingReach)
         })
     }

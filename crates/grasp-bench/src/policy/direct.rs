@@ -11,7 +11,10 @@
 
 use link::Mode;
 
-use super::{MIN_STICK, Obs, Policy, Stall, Stick, WrapAxis, WrapState, proportional};
+use super::{
+    BEND_STALL_RAD, FINE_SPEED, MIN_STICK, Obs, Policy, Stall, Stick, WrapAxis, WrapState,
+    proportional, total_bend_rad,
+};
 
 /// Height error (m) below which the tip counts as lined up.
 const LEVEL_M: f64 = 0.003;
@@ -88,16 +91,24 @@ impl Policy for DirectOperator {
                         self.next(Phase::WrapTip);
                         continue;
                     }
-                    if self.stall.stalled(obs, true) {
+                    if self
+                        .stall
+                        .stalled(obs.t_s, obs.section_base(n - 1).1, 0.001, true)
+                    {
                         self.next(Phase::Reach(j + 1));
                         continue;
                     }
-                    return Some(Self::select(j, 0.0, proportional(err, 0.03)));
+                    return Some(Stick {
+                        speed: if err.abs() < 0.05 { FINE_SPEED } else { 1.0 },
+                        ..Self::select(j, 0.0, proportional(err, 0.03))
+                    });
                 }
                 Phase::WrapTip => {
-                    let (u, state) = self.axis.step(obs);
-                    return (state == WrapState::Working)
-                        .then(|| Self::select(n - 1, obs.side.sign() * u, 0.0));
+                    let (u, speed, state) = self.axis.step_with_speed(obs);
+                    return (state == WrapState::Working).then(|| Stick {
+                        speed,
+                        ..Self::select(n - 1, obs.side.sign() * u, 0.0)
+                    });
                 }
                 Phase::Conform(i) => {
                     if i >= n {
@@ -118,11 +129,24 @@ impl Policy for DirectOperator {
                     };
                     if push != 0.0 {
                         self.still_since_s = None;
-                        if self.stall.stalled(obs, true) {
+                        if self.stall.stalled(
+                            obs.t_s,
+                            total_bend_rad(obs.shapes),
+                            BEND_STALL_RAD,
+                            true,
+                        ) {
                             self.next(Phase::Conform(i + 1));
                             continue;
                         }
-                        return Some(Self::select(i, obs.side.sign() * push, 0.0));
+                        let speed = if end_gap < 0.05 * d.radius_m {
+                            FINE_SPEED
+                        } else {
+                            1.0
+                        };
+                        return Some(Stick {
+                            speed,
+                            ..Self::select(i, obs.side.sign() * push, 0.0)
+                        });
                     }
                     let since = *self.still_since_s.get_or_insert(obs.t_s);
                     if obs.t_s - since < SETTLE_S {

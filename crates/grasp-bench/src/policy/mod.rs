@@ -82,6 +82,9 @@ pub struct Stick {
     pub alpha: f64,
     /// Tuned sweep side: right (else the paper's left).
     pub sweep_right: bool,
+    /// Speed setting as a fraction of the mode's speed cap (the OCU's slower / faster
+    /// buttons), in (0, 1].
+    pub speed: f64,
 }
 
 impl Stick {
@@ -97,6 +100,7 @@ impl Stick {
             tuned: 0,
             alpha: 1.0,
             sweep_right: false,
+            speed: 1.0,
         }
     }
 }
@@ -153,7 +157,11 @@ pub struct WrapAxis {
 /// Margin above the target the operator aims at (rad).
 const AIM_MARGIN_RAD: f64 = 0.12;
 /// Time the arm must rest, stick released, before the operator judges the grasp (s).
-const SETTLE_S: f64 = 0.8;
+const SETTLE_S: f64 = 1.0;
+/// The operator judges a grasp only this far above the target (the arm still creeps).
+const JUDGE_MARGIN_RAD: f64 = 0.04;
+/// The speed setting the operator switches to near the object (fraction of the cap).
+pub const FINE_SPEED: f64 = 0.25;
 /// Back-and-forth limit before giving up.
 const MAX_REVERSALS: u32 = 8;
 
@@ -171,6 +179,23 @@ impl Default for WrapAxis {
 }
 
 impl WrapAxis {
+    /// The push (> 0 toward a wrap, < 0 back off) for this observation, the speed
+    /// setting to use (fine near the object), and the state.
+    pub fn step_with_speed(&mut self, obs: &Obs<'_>) -> (f64, f64, WrapState) {
+        let (push, state) = self.step(obs);
+        let d = obs.disc;
+        let tip = obs.section_base(obs.shapes.len());
+        let gap = (tip.0 - d.centre_x_m).hypot(tip.1 - d.centre_z_m) - d.radius_m;
+        let near = gap < 0.5 * d.radius_m || obs.contact.touching != 0;
+        (push, if near { FINE_SPEED } else { 1.0 }, state)
+    }
+
+    /// The operator is busy with another axis: no settling or stall is being timed.
+    pub fn pause(&mut self) {
+        self.still_since_s = None;
+        self.stall.stalled(0.0, 0.0, 0.0, false);
+    }
+
     /// The push (> 0 toward a wrap, < 0 back off) for this observation, and the state.
     pub fn step(&mut self, obs: &Obs<'_>) -> (f64, WrapState) {
         let w = obs.wrap_toward_side_rad();
@@ -197,15 +222,19 @@ impl WrapAxis {
                 self.reversals += 1;
             }
             self.last_sign = push.signum();
-            if self.reversals > MAX_REVERSALS || self.stall.stalled(obs, true) {
+            if self.reversals > MAX_REVERSALS
+                || self
+                    .stall
+                    .stalled(obs.t_s, total_bend_rad(obs.shapes), BEND_STALL_RAD, true)
+            {
                 return (0.0, WrapState::GaveUp);
             }
             return (push, WrapState::Working);
         }
-        self.stall.stalled(obs, false);
+        self.stall.stalled(obs.t_s, 0.0, 0.0, false);
         let since = *self.still_since_s.get_or_insert(obs.t_s);
         if obs.t_s - since >= SETTLE_S {
-            if wf >= obs.target_wrap_rad && !penetrating {
+            if wf >= obs.target_wrap_rad + JUDGE_MARGIN_RAD && !penetrating {
                 return (0.0, WrapState::Grasped);
             }
             self.still_since_s = None;
@@ -214,34 +243,41 @@ impl WrapAxis {
     }
 }
 
-/// Detects a push that no longer moves the arm (a synergy at its limits).
+/// Detects a push that no longer moves the arm (a section or synergy at its limits):
+/// the watched quantity has not moved by more than `eps` for [`STALL_S`] while pushing.
 #[derive(Debug, Clone, Default)]
 pub struct Stall {
     reference: Option<(f64, f64)>,
 }
 
-/// How long a push may leave the shape unchanged before it counts as stalled (s).
+/// How long a push may leave the watched quantity unchanged before it counts as stalled (s).
 const STALL_S: f64 = 1.5;
 
 impl Stall {
-    /// Call every command; `pushing`: the stick is deflected. `true` once the shape has
-    /// not changed by more than noise for [`STALL_S`] while pushing.
-    pub fn stalled(&mut self, obs: &Obs<'_>, pushing: bool) -> bool {
-        let sig: f64 = obs
-            .shapes
-            .iter()
-            .map(|s| s.signed_curvature_per_m.abs() * 0.1 + s.length_m)
-            .sum();
+    /// Call every command with the watched `value`; `pushing`: the stick is deflected.
+    pub fn stalled(&mut self, t_s: f64, value: f64, eps: f64, pushing: bool) -> bool {
         if !pushing {
             self.reference = None;
             return false;
         }
         match self.reference {
-            Some((t0, s0)) if (sig - s0).abs() < 2e-3 => obs.t_s - t0 > STALL_S,
+            Some((t0, v0)) if (value - v0).abs() < eps => t_s - t0 > STALL_S,
             _ => {
-                self.reference = Some((obs.t_s, sig));
+                self.reference = Some((t_s, value));
                 false
             }
         }
     }
 }
+
+/// The arm's total bend (rad): what a curvature push changes.
+#[must_use]
+pub fn total_bend_rad(shapes: &[PlanarShape]) -> f64 {
+    shapes
+        .iter()
+        .map(|s| (s.signed_curvature_per_m * s.length_m).abs())
+        .sum()
+}
+
+/// Progress below this (rad of total bend) over [`STALL_S`] is a stall.
+pub const BEND_STALL_RAD: f64 = 0.05;

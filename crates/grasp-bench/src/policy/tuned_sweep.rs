@@ -19,9 +19,10 @@ impl Policy for TunedSweepOperator {
     }
 
     fn act(&mut self, obs: &Obs<'_>) -> Option<Stick> {
-        let (u, state) = self.axis.step(obs);
+        let (u, speed, state) = self.axis.step_with_speed(obs);
         (state == WrapState::Working).then(|| Stick {
             x: u,
+            speed,
             alpha: 1.0,
             tuned: 0,
             sweep_right: obs.side == Side::Right,

@@ -5,7 +5,7 @@
 
 use link::Mode;
 
-use super::{Obs, Policy, Stick, WrapAxis, WrapState, proportional};
+use super::{FINE_SPEED, Obs, Policy, Stick, WrapAxis, WrapState, proportional};
 
 /// Height error (m) below which the tip counts as lined up; above twice it, the
 /// operator corrects again.
@@ -36,14 +36,17 @@ impl Policy for WrapAndPullOperator {
             ..Stick::still(Mode::WrapAndPull)
         };
         if !self.lined_up {
+            self.axis.pause();
             return Some(Stick {
                 y: proportional(err, 0.03),
+                speed: if err.abs() < 0.05 { FINE_SPEED } else { 1.0 },
                 ..base
             });
         }
-        let (u, state) = self.axis.step(obs);
+        let (u, speed, state) = self.axis.step_with_speed(obs);
         (state == WrapState::Working).then(|| Stick {
             x: obs.side.sign() * u,
+            speed,
             ..base
         })
     }

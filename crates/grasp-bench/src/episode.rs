@@ -206,7 +206,7 @@ pub fn run(
             target_wrap_rad: task.target_wrap_rad,
         };
         let act = policy.act(&obs);
-        if trace && (t_s * 50.0).round() as u64 % 10 == 0 {
+        if trace && ((t_s * 50.0).round() as u64).is_multiple_of(10) {
             let tip = obs.section_base(n);
             let tb = obs.section_base(n - 1);
             eprintln!(

@@ -27,10 +27,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for (label, toml) in arms() {
         for kind in TaskKind::ALL {
             let t = task(&label, &toml, kind)?;
-            if let Some(o) = &only {
-                if !label.starts_with(o[0].as_str()) || !kind.name().starts_with(o[1].as_str()) {
-                    continue;
-                }
+            if let Some(o) = &only
+                && (!label.starts_with(o[0].as_str()) || !kind.name().starts_with(o[1].as_str()))
+            {
+                continue;
             }
             let r = run_task(&t, only.as_ref().map(|o| o[2].as_str()), noise)?;
             for row in &r {

@@ -16,6 +16,8 @@
 //!    and other faults hold the current shape, so a pre-pressurised arm stays put;
 //! 4. when moving, the synergy [`Engine`] steps the shape setpoint with the newest
 //!    command, its dt bounded by the scheduler, its speeds clamped to the configured caps;
+//!    (step 1 also computes the measured shape's contact with the arm file's discs:
+//!    [`Core::contacts`], `docs/grasp.md`);
 //! 5. the setpoint is clamped to feasible, turned into actuator lengths, and the
 //!    [`Controller`] computes valve commands (or all zero when venting), written to the
 //!    plant.
@@ -23,6 +25,7 @@
 //! Nothing here allocates after [`Core::new`].
 
 use link::Command;
+use octarm_kin::contact::{Disc, DiscContact, SectionContact, disc_contact};
 use octarm_kin::{PlanarShape, SectionGeometry};
 use synergy::{AlphaRange, Engine, Input, ModeId, SectionSet, Speeds, StepReport};
 
@@ -113,6 +116,10 @@ pub struct Core<P> {
     dropout_ticks: u32,
     counters: PlantCounters,
     last_write_error: Option<PlantFault>,
+    discs: Vec<Disc>,
+    contact_tolerance_m: f64,
+    contacts: Vec<DiscContact>,
+    section_contacts: Vec<SectionContact>,
 }
 
 /// Why a [`Core`] could not be built.
@@ -180,6 +187,10 @@ impl<P: Plant> Core<P> {
             dropout_ticks: 0,
             counters: PlantCounters::default(),
             last_write_error: None,
+            discs: arm.discs.clone(),
+            contact_tolerance_m: arm.contact_tolerance_m,
+            contacts: vec![DiscContact::default(); arm.discs.len()],
+            section_contacts: vec![SectionContact::default(); arm.discs.len() * n],
             geometry,
         })
     }
@@ -221,6 +232,7 @@ impl<P: Plant> Core<P> {
             self.counters.dropout_ticks = self.counters.dropout_ticks.saturating_add(1);
         }
         measured_shapes(&self.geometry, &self.readings, &mut self.measured);
+        self.update_contacts();
 
         let plant_fault = self
             .plant
@@ -304,6 +316,38 @@ impl<P: Plant> Core<P> {
             plant_error,
             write_refused,
         }
+    }
+
+    /// Contact of the measured shape with every configured disc (`docs/grasp.md`). A
+    /// disc whose computation is refused (it cannot be: shapes and discs are validated)
+    /// reads as no contact.
+    fn update_contacts(&mut self) {
+        let n = self.measured.len();
+        for (i, (disc, out)) in self.discs.iter().zip(&mut self.contacts).enumerate() {
+            let per = &mut self.section_contacts[i * n..(i + 1) * n];
+            *out = disc_contact(&self.measured, disc, self.contact_tolerance_m, per)
+                .unwrap_or_default();
+        }
+    }
+
+    /// Contact of the measured shape with each configured disc, in arm-file order
+    /// (updated every tick, from the shape measured that tick).
+    #[must_use]
+    pub fn contacts(&self) -> &[DiscContact] {
+        &self.contacts
+    }
+
+    /// Per-section contact with disc `disc` (base first), if there is such a disc.
+    #[must_use]
+    pub fn section_contacts(&self, disc: usize) -> Option<&[SectionContact]> {
+        let n = self.measured.len();
+        self.section_contacts.get(disc * n..(disc + 1) * n)
+    }
+
+    /// The configured discs.
+    #[must_use]
+    pub fn discs(&self) -> &[Disc] {
+        &self.discs
     }
 
     /// The operator's request clamped to the RCS's limits.

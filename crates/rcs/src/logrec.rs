@@ -9,6 +9,7 @@
 //! | `/rcs/reject` | rejected datagram: reason, source, length | each rejected |
 //! | `/rcs/state` | state or fault change: fault reason, the plant's cause in words, the fault an e-stop superseded | each change |
 //! | `/rcs/arm` | per-tick arm state: setpoint and measured shape, length setpoints, sensed lengths and pressures, valve commands, tick timing | every tick |
+//! | `/rcs/contact` | contact of the measured shape with each configured disc: touching / penetrating section masks, smallest clearance, wrap angle (`docs/grasp.md`) | every tick |
 //! | `/rcs/timing` | loop statistics window (and the start-up baseline) | each status interval |
 //! | `/rcs/config` | the configuration the run used: both files' text, and the arm's limits as validated | once, at start |
 //! | `/tf` | `foxglove.FrameTransforms`: `base` → `section_i` end frames | `log.scene_rate_hz` |
@@ -134,6 +135,35 @@ pub struct ArmRec {
     pub missed: u32,
 }
 
+/// Most discs a contact record carries (the arm file allows no more).
+pub const MAX_CONTACT_DISCS: usize = crate::config::MAX_DISCS;
+
+/// Per-tick contact of the measured shape with the arm file's discs.
+#[derive(Debug, Clone, Copy)]
+pub struct ContactRec {
+    /// Tick number.
+    pub tick: u64,
+    /// Discs in use (the rest of the arrays is unused).
+    pub discs: u8,
+    /// Per disc: sections touching (bit i = section i).
+    pub touching: [u32; MAX_CONTACT_DISCS],
+    /// Per disc: sections penetrating beyond the tolerance.
+    pub penetrating: [u32; MAX_CONTACT_DISCS],
+    /// Per disc: smallest clearance (m; negative = penetration depth).
+    pub min_clearance_m: [f64; MAX_CONTACT_DISCS],
+    /// Per disc: signed wrap angle (rad).
+    pub wrap_rad: [f64; MAX_CONTACT_DISCS],
+}
+
+#[derive(Serialize)]
+struct ContactJson<'a> {
+    tick: u64,
+    touching: &'a [u32],
+    penetrating: &'a [u32],
+    min_clearance_m: &'a [f64],
+    wrap_rad: &'a [f64],
+}
+
 /// Timing statistics.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct TimingRec {
@@ -183,6 +213,8 @@ pub enum LogRecord {
     Arm(ArmRec),
     /// `/rcs/timing`.
     Timing(TimingRec),
+    /// `/rcs/contact`.
+    Contact(ContactRec),
     /// `/tf`.
     Frames(SceneRec),
     /// `/arm/scene`.
@@ -305,6 +337,19 @@ impl runlog::Record for LogRecord {
                     },
                 )
             }
+            Self::Contact(r) => {
+                let n = usize::from(r.discs).min(MAX_CONTACT_DISCS);
+                serde_json::to_writer(
+                    out,
+                    &ContactJson {
+                        tick: r.tick,
+                        touching: &r.touching[..n],
+                        penetrating: &r.penetrating[..n],
+                        min_clearance_m: &r.min_clearance_m[..n],
+                        wrap_rad: &r.wrap_rad[..n],
+                    },
+                )
+            }
             Self::Frames(r) => r.frames().write_json(out),
             Self::Scene(r) => r.scene().write_json(out),
         }
@@ -312,7 +357,7 @@ impl runlog::Record for LogRecord {
 }
 
 /// Topic, schema name and JSON schema of every RCS channel, in registration order.
-pub const CHANNELS: [(&str, &str, &str); 8] = [
+pub const CHANNELS: [(&str, &str, &str); 9] = [
     ("/rcs/command", "octarm.rcs.Command", COMMAND_SCHEMA),
     ("/rcs/reject", "octarm.rcs.Reject", REJECT_SCHEMA),
     ("/rcs/state", "octarm.rcs.State", STATE_SCHEMA),
@@ -329,7 +374,15 @@ pub const CHANNELS: [(&str, &str, &str); 8] = [
         foxglove::SCENE_UPDATE_SCHEMA,
     ),
     ("/rcs/config", "octarm.rcs.Config", CONFIG_SCHEMA),
+    ("/rcs/contact", "octarm.rcs.Contact", CONTACT_SCHEMA),
 ];
+
+const CONTACT_SCHEMA: &str = r#"{"type":"object","description":"Contact of the measured shape with each disc of the arm file, in file order (docs/grasp.md): section bit masks (bit 0 = base), smallest clearance in m (negative = penetration), signed wrap angle in rad","properties":{
+"tick":{"type":"integer"},
+"touching":{"type":"array","items":{"type":"integer"}},
+"penetrating":{"type":"array","items":{"type":"integer"}},
+"min_clearance_m":{"type":"array","items":{"type":"number"}},
+"wrap_rad":{"type":"array","items":{"type":"number"}}}}"#;
 
 const CONFIG_SCHEMA: &str = r#"{"type":"object","description":"The configuration a run used: the RCS and arm files as read, and the arm's limits as validated (lengths m, curvatures 1/m)","properties":{
 "rcs_source":{"type":"string"},"arm_source":{"type":"string"},"rcs_toml":{"type":"string"},"arm_toml":{"type":"string"},

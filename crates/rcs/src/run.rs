@@ -698,6 +698,32 @@ pub fn fill_telemetry<P: Plant>(
     }
 }
 
+/// The contact record of this tick (`/rcs/contact`, no allocation).
+#[must_use]
+pub fn contact_record<P: Plant>(core: &Core<P>, tick: u64) -> logrec::ContactRec {
+    let mut rec = logrec::ContactRec {
+        tick,
+        discs: 0,
+        touching: [0; logrec::MAX_CONTACT_DISCS],
+        penetrating: [0; logrec::MAX_CONTACT_DISCS],
+        min_clearance_m: [0.0; logrec::MAX_CONTACT_DISCS],
+        wrap_rad: [0.0; logrec::MAX_CONTACT_DISCS],
+    };
+    for (i, c) in core
+        .contacts()
+        .iter()
+        .take(logrec::MAX_CONTACT_DISCS)
+        .enumerate()
+    {
+        rec.discs = (i + 1) as u8;
+        rec.touching[i] = c.touching;
+        rec.penetrating[i] = c.penetrating;
+        rec.min_clearance_m[i] = c.min_clearance_m;
+        rec.wrap_rad[i] = c.wrap_rad;
+    }
+    rec
+}
+
 /// The per-tick arm record of the run log (no allocation).
 pub fn arm_record<P: Plant>(core: &Core<P>, tick: u64, t: &crate::timing::TickTiming) -> ArmRec {
     let mut rec = ArmRec {
@@ -778,6 +804,7 @@ pub(crate) const CH_TIMING: usize = 4;
 pub(crate) const CH_TF: usize = 5;
 pub(crate) const CH_SCENE: usize = 6;
 pub(crate) const CH_CONFIG: usize = 7;
+pub(crate) const CH_CONTACT: usize = 8;
 pub(crate) const CHANNEL_COUNT: usize = logrec::CHANNELS.len();
 
 /// The loop itself, on any [`Clock`] (the real one in [`Prepared::spawn`]; a mock one in

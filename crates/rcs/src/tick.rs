@@ -27,8 +27,9 @@ use crate::logrec::{LogRecord, RejectRec, StateRec};
 use crate::net::{Net, RejectKind};
 use crate::plant::Plant;
 use crate::run::{
-    CH_ARM, CH_COMMAND, CH_REJECT, CH_SCENE, CH_STATE, CH_TF, CH_TIMING, CHANNEL_COUNT, Event, Log,
-    Prepared, arm_record, command_record, fault_cause, fill_telemetry, scene_record, timing_record,
+    CH_ARM, CH_COMMAND, CH_CONTACT, CH_REJECT, CH_SCENE, CH_STATE, CH_TF, CH_TIMING, CHANNEL_COUNT,
+    Event, Log, Prepared, arm_record, command_record, fault_cause, fill_telemetry, scene_record,
+    timing_record,
 };
 use crate::state::{Fault, State};
 use crate::timing::{Clock, LoopStats, StatsSnapshot, TickTiming, Timestamp, Waited};
@@ -271,6 +272,11 @@ impl<P: Plant> LoopTick<P> {
             });
         }
         log.send(CH_ARM, now, LogRecord::Arm(arm_record(core, tick, t)));
+        log.send(
+            CH_CONTACT,
+            now,
+            LogRecord::Contact(crate::run::contact_record(core, tick)),
+        );
         let scene = tick.is_multiple_of(self.scene_every);
         if scene {
             let rec = scene_record(core, log.unix_ns(now));

@@ -81,6 +81,11 @@ fn the_loop_path_does_not_allocate_after_warm_up() {
     // Faster than the default so the test is short; several status windows close.
     cfg.loop_.rate_hz = 2_000.0;
     cfg.loop_.status_interval_s = 0.25;
+    // Contact with two discs is computed (and logged) every tick.
+    cfg.arm.discs = vec![
+        octarm_kin::contact::Disc::new(0.2, 0.6, 0.15).expect("disc"),
+        octarm_kin::contact::Disc::new(-0.3, 0.9, 0.2).expect("disc"),
+    ];
     let PlantConfig::Emulated(e) = cfg.plant else {
         panic!("emulated")
     };

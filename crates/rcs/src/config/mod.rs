@@ -24,6 +24,7 @@ use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 
 use crate::timing::WaitMode;
+use octarm_kin::contact::Disc;
 use octarm_kin::{LengthRange, SectionGeometry};
 use toml::Spanned;
 
@@ -80,7 +81,17 @@ pub struct ArmConfig {
     pub sections: Vec<SectionConfig>,
     /// The arm file's text as read (written to the run log, so a log says which arm ran).
     pub source_text: String,
+    /// Objects in the bend plane whose contact with the arm is computed each tick
+    /// (`[[disc]]`, at most [`MAX_DISCS`]; `docs/grasp.md`).
+    pub discs: Vec<Disc>,
+    /// Contact tolerance (m, `contact_tolerance_m`, default [`DEFAULT_CONTACT_TOLERANCE_M`]).
+    pub contact_tolerance_m: f64,
 }
+
+/// Most `[[disc]]` tables an arm file may have.
+pub const MAX_DISCS: usize = 8;
+/// Contact tolerance when the arm file gives none (m).
+pub const DEFAULT_CONTACT_TOLERANCE_M: f64 = 0.005;
 
 impl ArmConfig {
     /// Number of sections.
@@ -441,11 +452,54 @@ impl ArmConfig {
                 full_stroke_pressure_kpa: fsp,
             });
         }
+        let contact_tolerance_m = match &raw.contact_tolerance_m {
+            Some(t) if !(t.get_ref().is_finite() && *t.get_ref() >= 0.0) => {
+                return Err(ctx.at(
+                    "contact_tolerance_m",
+                    t.span(),
+                    "must be a finite number >= 0 (m)",
+                ));
+            }
+            Some(t) => *t.get_ref(),
+            None => DEFAULT_CONTACT_TOLERANCE_M,
+        };
+        let mut discs = Vec::new();
+        if let Some(list) = &raw.disc {
+            if list.get_ref().len() > MAX_DISCS {
+                return Err(ctx.at(
+                    "disc",
+                    list.span(),
+                    format!(
+                        "at most {MAX_DISCS} [[disc]] tables, found {}",
+                        list.get_ref().len()
+                    ),
+                ));
+            }
+            for (i, d) in list.get_ref().iter().enumerate() {
+                let k = |f: &str| format!("disc[{i}].{f}");
+                let finite = |key: &str, v: &Spanned<f64>| {
+                    if v.get_ref().is_finite() {
+                        Ok(*v.get_ref())
+                    } else {
+                        Err(ctx.at(key, v.span(), "must be finite"))
+                    }
+                };
+                let x = finite(&k("centre_x_m"), &d.centre_x_m)?;
+                let z = finite(&k("centre_z_m"), &d.centre_z_m)?;
+                let r = pos(ctx, &k("radius_m"), &d.radius_m)?;
+                discs.push(
+                    Disc::new(x, z, r)
+                        .map_err(|e| ctx.at(&k("radius_m"), d.radius_m.span(), e.to_string()))?,
+                );
+            }
+        }
         Ok(Self {
             name,
             supply_pressure_kpa: supply,
             sections,
             source_text: src.to_string(),
+            discs,
+            contact_tolerance_m,
         })
     }
 }
@@ -1055,6 +1109,33 @@ mod tests {
     }
 
     const SECTION: &str = "[[section]]\nactuator_radius_m = 0.03\nlength_min_m = 0.3\nlength_max_m = 0.4\nfull_stroke_pressure_kpa = 400\n";
+
+    #[test]
+    fn discs_are_parsed_and_bad_ones_named_with_key_and_line() {
+        let base = include_str!("../../../../config/octarm-v.toml");
+        let ok = format!(
+            "contact_tolerance_m = 0.01\n{base}\n[[disc]]\ncentre_x_m = 0.2\ncentre_z_m = 0.6\nradius_m = 0.15\n"
+        );
+        let arm = ArmConfig::parse("arm.toml".as_ref(), &ok).expect("valid");
+        assert_eq!(arm.discs.len(), 1);
+        assert_eq!(arm.contact_tolerance_m, 0.01);
+        assert_eq!(
+            ArmConfig::parse("arm.toml".as_ref(), base)
+                .expect("valid")
+                .discs
+                .len(),
+            0
+        );
+        let bad =
+            format!("{base}\n[[disc]]\ncentre_x_m = 0.2\ncentre_z_m = 0.6\nradius_m = -0.15\n");
+        let e = ArmConfig::parse("arm.toml".as_ref(), &bad).expect_err("negative radius");
+        assert_eq!(e.key(), Some("disc[0].radius_m"));
+        assert_eq!(e.line(), Some(bad.lines().count()));
+        assert!(e.to_string().starts_with("arm.toml:"), "{e}");
+        let tol = format!("contact_tolerance_m = -1.0\n{base}");
+        let e = ArmConfig::parse("arm.toml".as_ref(), &tol).expect_err("tolerance");
+        assert_eq!((e.key(), e.line()), (Some("contact_tolerance_m"), Some(1)));
+    }
 
     #[test]
     fn min_above_max_names_key_and_line() {

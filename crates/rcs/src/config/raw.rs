@@ -159,6 +159,17 @@ pub struct RawArm {
     pub name: Spanned<String>,
     pub supply_pressure_kpa: Spanned<f64>,
     pub section: Spanned<Vec<RawSection>>,
+    pub contact_tolerance_m: Option<Spanned<f64>>,
+    pub disc: Option<Spanned<Vec<RawDisc>>>,
+}
+
+/// `[[disc]]`: an object in the arm's bend plane (`docs/grasp.md`).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDisc {
+    pub centre_x_m: Spanned<f64>,
+    pub centre_z_m: Spanned<f64>,
+    pub radius_m: Spanned<f64>,
 }
 
 #[derive(Debug, Deserialize)]

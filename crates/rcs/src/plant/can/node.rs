@@ -122,6 +122,8 @@ impl ValveNode {
             supply_pressure_kpa: arm.supply_pressure_kpa,
             sections: vec![arm.sections[section.min(arm.sections.len() - 1)].clone()],
             source_text: String::new(),
+            discs: Vec::new(),
+            contact_tolerance_m: arm.contact_tolerance_m,
         };
         let mut p = params;
         p.seed = params.seed.wrapping_add(section as u64);

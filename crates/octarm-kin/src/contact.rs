@@ -42,7 +42,7 @@
 //! (a penetration of 97 % of the radius, far past any accepted grasp).
 
 use crate::error::{KinError, finite};
-use crate::math::{asin, atan2, hypot, sincos, sqrt};
+use crate::math::{asin, atan2, norm2, sincos, sqrt};
 use crate::shape::PlanarShape;
 
 /// Below this curvature (1/m) a section is treated as straight: the arc differs from its
@@ -120,31 +120,40 @@ impl DiscContact {
     }
 }
 
-/// A section placed in the plane: base point, base heading (angle of the tangent from +z
-/// toward +x), signed curvature, length.
+/// A section placed in the plane: base point, unit tangent and bend-side normal at the
+/// base (toward the centre of curvature, or the +curvature side when straight), heading
+/// (angle of the tangent from +z toward +x), signed curvature, length.
 #[derive(Debug, Clone, Copy)]
 struct PlacedArc {
     x_m: f64,
     z_m: f64,
+    tangent: (f64, f64),
+    normal: (f64, f64),
     heading_rad: f64,
     k_per_m: f64,
     len_m: f64,
 }
 
 impl PlacedArc {
-    /// Tangent and bend-side normal (toward the centre of curvature, or the +curvature
-    /// side when straight), as (x, z) pairs.
-    fn frame(&self) -> ((f64, f64), (f64, f64)) {
-        let (s, c) = sincos(self.heading_rad);
-        let side = if self.k_per_m < 0.0 { -1.0 } else { 1.0 };
-        ((s, c), (side * c, -side * s))
+    fn new(x_m: f64, z_m: f64, heading_rad: f64, shape: &PlanarShape) -> Self {
+        let (s, c) = sincos(heading_rad);
+        let k = shape.signed_curvature_per_m;
+        let side = if k < 0.0 { -1.0 } else { 1.0 };
+        Self {
+            x_m,
+            z_m,
+            tangent: (s, c),
+            normal: (side * c, -side * s),
+            heading_rad,
+            k_per_m: k,
+            len_m: shape.length_m,
+        }
     }
 
     /// The point at arc `u` (m) from the base.
     fn point(&self, u: f64) -> (f64, f64) {
-        let ((tx, tz), (nx, nz)) = self.frame();
-        let kappa = self.k_per_m.abs();
-        let th = kappa * u;
+        let ((tx, tz), (nx, nz)) = (self.tangent, self.normal);
+        let th = self.k_per_m.abs() * u;
         let along = u * crate::math::sinc(th);
         let across = u * th * crate::math::versinc(th);
         (
@@ -156,13 +165,12 @@ impl PlacedArc {
     /// The next section's placement.
     fn next(&self, shape: &PlanarShape) -> Self {
         let (x_m, z_m) = self.point(self.len_m);
-        Self {
+        Self::new(
             x_m,
             z_m,
-            heading_rad: self.heading_rad + self.k_per_m * self.len_m,
-            k_per_m: shape.signed_curvature_per_m,
-            len_m: shape.length_m,
-        }
+            self.heading_rad + self.k_per_m * self.len_m,
+            shape,
+        )
     }
 }
 
@@ -198,7 +206,7 @@ fn sweep(arc: &PlacedArc, c: (f64, f64), radius_m: f64, ua: f64, ub: f64) -> f64
 /// One section against one disc.
 fn section_contact(arc: &PlacedArc, disc: &Disc, tolerance_m: f64) -> SectionContact {
     let c = (disc.centre_x_m, disc.centre_z_m);
-    let ((tx, tz), (nx, nz)) = arc.frame();
+    let ((tx, tz), (nx, nz)) = (arc.tangent, arc.normal);
     let (dx, dz) = (c.0 - arc.x_m, c.1 - arc.z_m);
     let t = dx * tx + dz * tz;
     let w = dx * nx + dz * nz;
@@ -207,7 +215,7 @@ fn section_contact(arc: &PlacedArc, disc: &Disc, tolerance_m: f64) -> SectionCon
     let rho = disc.radius_m + tolerance_m;
     let dist_at = |u: f64| {
         let p = arc.point(u);
-        hypot(p.0 - c.0, p.1 - c.1)
+        norm2(p.0 - c.0, p.1 - c.1)
     };
     let ends = dist_at(0.0).min(dist_at(s));
 
@@ -235,7 +243,7 @@ fn section_contact(arc: &PlacedArc, disc: &Disc, tolerance_m: f64) -> SectionCon
         };
     }
 
-    let kd = hypot(kappa * t, 1.0 - kappa * w);
+    let kd = norm2(kappa * t, 1.0 - kappa * w);
     let u_c = atan2(kappa * t, 1.0 - kappa * w) / kappa;
     let q = (2.0 * w - kappa * (t * t + w * w)) / (1.0 + kd);
     let period = 2.0 * core::f64::consts::PI / kappa;
@@ -304,13 +312,7 @@ pub fn disc_contact(
     for s in shapes {
         s.to_spatial().check()?;
     }
-    let mut arc = PlacedArc {
-        x_m: 0.0,
-        z_m: 0.0,
-        heading_rad: 0.0,
-        k_per_m: shapes[0].signed_curvature_per_m,
-        len_m: shapes[0].length_m,
-    };
+    let mut arc = PlacedArc::new(0.0, 0.0, 0.0, &shapes[0]);
     let mut out = DiscContact {
         min_clearance_m: f64::INFINITY,
         ..DiscContact::default()
@@ -339,13 +341,7 @@ pub fn planar_point(shapes: &[PlanarShape], arc_m: f64) -> Result<(f64, f64), Ki
         return Err(KinError::SliceLength);
     };
     finite(arc_m)?;
-    let mut arc = PlacedArc {
-        x_m: 0.0,
-        z_m: 0.0,
-        heading_rad: 0.0,
-        k_per_m: first.signed_curvature_per_m,
-        len_m: first.length_m,
-    };
+    let mut arc = PlacedArc::new(0.0, 0.0, 0.0, first);
     let mut left = arc_m.max(0.0);
     for (i, shape) in shapes.iter().enumerate() {
         shape.to_spatial().check()?;

@@ -80,17 +80,26 @@ fn contact_cost() {
         Disc::new(0.0, 3.5, 0.1),
     ]
     .map(|d| d.expect("disc"));
-    let mut per = [SectionContact::default(); 16];
-    let rounds = 20_000u32;
-    let t0 = std::time::Instant::now();
-    let mut acc = 0.0;
-    for _ in 0..rounds {
-        for d in &discs {
-            let c =
-                disc_contact(std::hint::black_box(&shapes), d, 0.01, &mut per).expect("contact");
-            acc += c.wrap_rad;
+    let far = discs.map(|d| Disc {
+        centre_x_m: d.centre_x_m + 10.0,
+        ..d
+    });
+    for (what, discs) in [("touching the arm", discs), ("clear of the arm", far)] {
+        let mut per = [SectionContact::default(); 16];
+        let rounds = 20_000u32;
+        let mut touching = 0;
+        let t0 = std::time::Instant::now();
+        for _ in 0..rounds {
+            for d in &discs {
+                let c = disc_contact(std::hint::black_box(&shapes), d, 0.01, &mut per)
+                    .expect("contact");
+                touching += c.touching.count_ones();
+            }
         }
+        let per_tick = t0.elapsed() / rounds;
+        println!(
+            "contact, 4 discs x 16 sections, {what}: {per_tick:?} per tick ({} section contacts per tick)",
+            touching / rounds
+        );
     }
-    let per_tick = t0.elapsed() / rounds;
-    println!("contact, 4 discs x 16 sections: {per_tick:?} per tick (checksum {acc:.3})");
 }

@@ -251,7 +251,7 @@ pub struct Stall {
 }
 
 /// How long a push may leave the watched quantity unchanged before it counts as stalled (s).
-const STALL_S: f64 = 1.5;
+pub const STALL_S: f64 = 1.5;
 
 impl Stall {
     /// Call every command with the watched `value`; `pushing`: the stick is deflected.

@@ -235,7 +235,10 @@ mod tests {
 
     fn write_log(path: &Path, records: &[(u64, Rec)]) {
         let mut b = runlog::RunLogBuilder::<runlog::NoRecord>::create_file(path).unwrap();
-        let mut id = |topic, name| b.register_protobuf(topic, name, logschema::DESCRIPTOR_SET).unwrap();
+        let mut id = |topic, name| {
+            b.register_protobuf(topic, name, logschema::DESCRIPTOR_SET)
+                .unwrap()
+        };
         let ids = [
             id(TOPIC_ARM, rcs::Arm::FULL_NAME),
             id(TOPIC_COMMAND, rcs::Command::FULL_NAME),

@@ -78,6 +78,7 @@ topics! {
     Arm => "/rcs/arm",
     Timing => "/rcs/timing",
     Config => "/rcs/config",
+    Contact => "/rcs/contact",
 }
 
 /// One decoded message with its log metadata.

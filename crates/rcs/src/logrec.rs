@@ -12,6 +12,7 @@
 //! | `/rcs/reject` | `octarm.rcs.v1.Reject`: rejected datagram: reason, source, length | each rejected |
 //! | `/rcs/state` | `octarm.rcs.v1.State`: state or fault change, with causes | each change |
 //! | `/rcs/arm` | `octarm.rcs.v1.Arm`: setpoint and measured shape, length setpoints, sensed lengths and pressures, valve commands, tick timing | every tick |
+//! | `/rcs/contact` | `octarm.rcs.v1.Contact`: contact of the measured shape with each configured disc: touching / penetrating section masks, smallest clearance, wrap angle (`docs/grasp.md`) | every tick, when the arm file has discs |
 //! | `/rcs/timing` | `octarm.rcs.v1.Timing`: loop statistics window (and the start-up baseline), link and bus counters | each status interval |
 //! | `/rcs/config` | `octarm.rcs.v1.Config`: both files' text, and the arm's limits as validated | once, at start |
 //! | `/tf` | `foxglove.FrameTransforms`: `base` → `section_i` end frames | `log.scene_rate_hz` |
@@ -183,6 +184,39 @@ pub struct ArmRec {
     pub input: crate::core::TickInput,
 }
 
+/// Most discs a contact record carries (the arm file allows no more).
+pub const MAX_CONTACT_DISCS: usize = crate::config::MAX_DISCS;
+
+/// Per-tick contact of the measured shape with the arm file's discs.
+#[derive(Debug, Clone, Copy)]
+pub struct ContactRec {
+    /// Tick number.
+    pub tick: u64,
+    /// Discs in use (the rest of the arrays is unused).
+    pub discs: u8,
+    /// Per disc: sections touching (bit i = section i).
+    pub touching: [u32; MAX_CONTACT_DISCS],
+    /// Per disc: sections penetrating beyond the tolerance.
+    pub penetrating: [u32; MAX_CONTACT_DISCS],
+    /// Per disc: smallest clearance (m; negative = penetration depth).
+    pub min_clearance_m: [f64; MAX_CONTACT_DISCS],
+    /// Per disc: signed wrap angle (rad).
+    pub wrap_rad: [f64; MAX_CONTACT_DISCS],
+}
+
+/// `/rcs/contact` (only the discs in use).
+#[must_use]
+pub fn contact_message(r: &ContactRec) -> rcs::Contact {
+    let n = usize::from(r.discs).min(MAX_CONTACT_DISCS);
+    rcs::Contact {
+        tick: r.tick,
+        touching_sections: r.touching[..n].to_vec(),
+        penetrating_sections: r.penetrating[..n].to_vec(),
+        min_clearance_m: r.min_clearance_m[..n].to_vec(),
+        wrap_rad: r.wrap_rad[..n].to_vec(),
+    }
+}
+
 /// Timing statistics.
 #[derive(Debug, Clone, Copy)]
 pub struct TimingRec {
@@ -235,6 +269,8 @@ pub enum LogRecord {
     Frames(SceneRec),
     /// `/arm/scene`.
     Scene(SceneRec),
+    /// `/rcs/contact`.
+    Contact(ContactRec),
 }
 
 /// `/rcs/arm`: the per-tick record (only the arm's sections and actuators).
@@ -507,6 +543,7 @@ impl runlog::Record for LogRecord {
             Self::Arm(r) => arm_message(r).encode(out).map_err(|_| PROTOBUF),
             Self::Frames(r) => foxglove::Encode::encode(&r.frames(), out).map_err(|_| PROTOBUF),
             Self::Scene(r) => foxglove::Encode::encode(&r.scene(), out).map_err(|_| PROTOBUF),
+            Self::Contact(r) => contact_message(r).encode(out).map_err(|_| PROTOBUF),
         }
     }
 }
@@ -531,11 +568,12 @@ pub fn channels() -> [(&'static str, Schema); CHANNEL_COUNT] {
         ("/tf", wk(fg::FrameTransforms::get_schema())),
         ("/arm/scene", wk(fg::SceneUpdate::get_schema())),
         (rcs::Config::TOPIC, own_schema(rcs::Config::FULL_NAME)),
+        (rcs::Contact::TOPIC, own_schema(rcs::Contact::FULL_NAME)),
     ]
 }
 
 /// Number of RCS channels.
-pub const CHANNEL_COUNT: usize = 8;
+pub const CHANNEL_COUNT: usize = 9;
 
 /// The `/rcs/config` record (protobuf), made once before the loop starts.
 #[must_use]

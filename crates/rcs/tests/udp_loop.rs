@@ -205,8 +205,8 @@ fn commands_move_the_arm_and_the_log_has_every_channel() {
     let back = runlog::read_back(&path).expect("readable");
     assert!(back.complete, "finished file has summary and footer");
     for (topic, _) in rcs::logrec::channels() {
-        if topic == "/rcs/reject" {
-            continue; // no rejects in this run
+        if topic == "/rcs/reject" || topic == "/rcs/contact" {
+            continue; // no rejects in this run; the shipped arm has no discs
         }
         assert!(
             back.count(topic) > 0,
@@ -214,10 +214,10 @@ fn commands_move_the_arm_and_the_log_has_every_channel() {
             back.channels.keys()
         );
     }
-    assert!(
-        back.channels.contains_key("/rcs/reject"),
-        "reject channel registered"
-    );
+    for topic in ["/rcs/reject", "/rcs/contact"] {
+        assert!(back.channels.contains_key(topic), "{topic} registered");
+        assert_eq!(back.count(topic), 0, "{topic}");
+    }
     assert_eq!(back.channels["/tf"].schema_name, "foxglove.FrameTransforms");
     assert_eq!(
         back.channels["/arm/scene"].schema_name,

@@ -1,9 +1,13 @@
 //! The OCU application loop: sources → operator state → link, display and log.
 //!
-//! One thread, paced by the command period (50 Hz by default, absolute deadlines, no
-//! catch-up burst after a stall). Each iteration: gather input events (gamepad, keyboard,
-//! script), advance the operator state (pure), receive telemetry, send a Hello if due, send
-//! the command if due, redraw or print status, log everything. On the way out — script end,
+//! One thread. Each iteration: gather input events (gamepad, keyboard, script), advance the
+//! operator state (pure), receive telemetry, send a Hello if due, send the command if the
+//! [`CommandPacer`] says so (at once on a change of the intent, rate-limited by
+//! `link.min_command_interval_s`, else as a heartbeat at `link.command_rate_hz`), redraw or
+//! print status, log everything. The loop sleeps until the earliest of: the pacer's next
+//! deadline, the script's next event, the display's next frame, and — with a gamepad in use —
+//! the next pad poll ([`PAD_POLL_PERIOD`]: gilrs has no handle to wait on beside the
+//! display's key wait), so input is read and sent when it happens, not on a 20 ms clock. On the way out — script end,
 //! `q`, SIGINT/SIGTERM, `--duration-s` — a few zero commands with enable released are sent so
 //! the RCS sees a clean stop rather than a watchdog timeout, and the log is finished.
 
@@ -20,16 +24,24 @@ use crate::gamepad::GamepadSource;
 use crate::input::{Action, InputEvent};
 use crate::keyboard::{KeyOutcome, KeyboardSource};
 use crate::link_client::{LinkClient, LinkError, LinkEvent, LinkState};
-use crate::log::{LinkLogEvent, OcuLog, OcuRecord};
+use crate::log::{InputRec, LinkLogEvent, OcuLog, OcuRecord, RunRec};
 use crate::operator::{OperatorConfig, OperatorState};
+use crate::pacer::CommandPacer;
 use crate::script::{Script, ScriptError, ScriptPlayer};
 use crate::time::{Clock, MonoTime, SuspendWatch};
+
+/// How often the loop polls a gamepad in use (gilrs is polled; it has no wait handle the
+/// loop could sleep on beside the display's key wait). Bounds the input-to-send latency of
+/// pad events; costs one short wake-up per period.
+pub const PAD_POLL_PERIOD: Duration = Duration::from_millis(1);
 
 /// How a run is set up (the validated config plus command-line choices).
 #[derive(Debug, Clone)]
 pub struct RunOptions {
     /// The validated configuration (command-line overrides already applied).
     pub config: OcuConfig,
+    /// Where the configuration came from, for the run log (a path, or `<built-in>`).
+    pub config_path: String,
     /// Replay this script instead of (in addition to, with the display) live input.
     pub script: Option<PathBuf>,
     /// No terminal UI; periodic status lines via tracing.
@@ -122,6 +134,10 @@ pub enum AppError {
     /// The link failed.
     #[error(transparent)]
     Link(#[from] LinkError),
+    /// The command pacer's settings are inconsistent (the config validates them; this is for
+    /// configs built in code).
+    #[error("link.min_command_interval_s: {0}")]
+    Pacer(#[from] crate::pacer::PacerError),
     /// The run log could not be created.
     #[error("run log: {0}")]
     Log(#[from] runlog::RunLogError),
@@ -190,11 +206,8 @@ pub fn run(
         tracing::warn!("script: {w}");
     }
     let (key, key_path) = load_key(cfg)?;
-    let mut op_cfg: OperatorConfig = cfg.operator;
-    if script.is_some() {
-        // A script cannot freeze; the RCS watchdog and enable gating still apply.
-        op_cfg.inactivity_timeout = None;
-    }
+    let op_cfg = operator_config(cfg, script.is_some());
+    let mut pacer = CommandPacer::new(cfg.command_period, cfg.min_command_interval)?;
     let mut link = LinkClient::new(
         cfg.bind_address,
         cfg.rcs_address,
@@ -244,12 +257,21 @@ pub fn run(
     }
 
     let start = clock.now();
+    if let Some(l) = &log {
+        l.record(OcuRecord::Run(Box::new(RunRec {
+            config_path: opts.config_path.clone(),
+            config_toml: cfg.source_text.clone(),
+            script: script.is_some(),
+            start_us: start.as_micros(),
+            sections: cfg.sections,
+            mono_origin_ns: clock.mono_ns(MonoTime::ZERO),
+        })));
+    }
     let mut player = script.map(ScriptPlayer::new);
     let mut state = OperatorState::new(&op_cfg, cfg.sections, start);
     let mut latest: Option<Box<Telemetry>> = None;
     let mut view_reach_m = 0.0_f64;
     let mut rcs_fault: Option<link::FaultReason> = None;
-    let mut next_command = start;
     let mut next_draw = start;
     let mut next_status = start;
     let mut show_help = false;
@@ -260,7 +282,8 @@ pub fn run(
             l.record(r);
         }
     };
-    let mut events: Vec<InputEvent> = Vec::new();
+    // (event, when it happened)
+    let mut events: Vec<(InputEvent, MonoTime)> = Vec::new();
     let mut suspend = SuspendWatch::new();
     suspend.observe(clock.suspended());
 
@@ -301,17 +324,25 @@ pub fn run(
             });
         }
 
-        // 1. Input.
+        // 1. Input. The passage of time first (inactivity, re-arm pulse), then the events:
+        // `ocu replay` ticks at each event's time before applying it, as here.
+        advance(&mut state, &op_cfg, now, &record);
         events.clear();
-        events.extend(pad.poll());
-        if let (Some(p), Some(se)) = (&mut player, script_elapsed) {
-            while let Some(e) = p.next_due(se) {
-                events.push(e);
+        events.extend(pad.poll().into_iter().map(|e| (e, now)));
+        if let (Some(p), Some(se), Some(t0)) = (&mut player, script_elapsed, script_start) {
+            while let Some((due, e)) = p.next_due_at(se) {
+                events.push((e, t0.saturating_add(due)));
             }
         }
-        keyboard.tick(now, &mut events);
-        for ev in events.drain(..) {
-            record(OcuRecord::Input(ev.clone()));
+        let mut kev = Vec::new();
+        keyboard.tick(now, &mut kev);
+        events.extend(kev.into_iter().map(|e| (e, now)));
+        for (ev, happened) in events.drain(..) {
+            record(OcuRecord::Input(InputRec {
+                at_us: now.as_micros(),
+                event_us: happened.as_micros(),
+                event: ev.clone(),
+            }));
             match &ev {
                 InputEvent::PadConnected { name } => tracing::info!("gamepad connected: {name}"),
                 InputEvent::PadDisconnected => {
@@ -320,14 +351,6 @@ pub fn run(
                 _ => {}
             }
             state = state.apply(&op_cfg, &ev, now);
-            record(OcuRecord::Operator(state));
-        }
-        let ticked = state.tick(&op_cfg, now);
-        if ticked != state {
-            if ticked.inactive_tripped && !state.inactive_tripped {
-                tracing::warn!("no input for the inactivity timeout: stick zeroed, enable dropped");
-            }
-            state = ticked;
             record(OcuRecord::Operator(state));
         }
 
@@ -340,7 +363,12 @@ pub fn run(
                     if script_start.is_none() {
                         script_start = Some(now);
                     }
-                    record(OcuRecord::Link(LinkLogEvent::Welcomed { section_count }));
+                    // A new session: its first command goes out at once.
+                    pacer.reset();
+                    record(OcuRecord::Link(LinkLogEvent::Welcomed {
+                        section_count,
+                        at_us: now.as_micros(),
+                    }));
                 }
                 LinkEvent::Telemetry(t) => {
                     record(OcuRecord::Telemetry(t.clone()));
@@ -379,18 +407,19 @@ pub fn run(
         }
         link.service(now)?;
 
-        // 3. Command out, at the fixed rate (continues while the stick is still).
-        if now >= next_command {
-            let intent = state.intent(now);
+        // 3. Command out: on a change (rate-limited) or as the heartbeat. A send attempted
+        // before the first Welcome counts too, so the loop does not spin while connecting.
+        let intent = state.intent(now);
+        if let Some(reason) = pacer.due(now, &intent) {
             if let Some(cmd) = link.send_command(&intent, now)? {
-                record(OcuRecord::Command(cmd));
+                record(OcuRecord::Command(cmd, reason));
             }
-            next_command = next_command.saturating_add(cfg.command_period);
-            if next_command <= now {
-                // After a stall: no burst of catch-up commands.
-                next_command = now.saturating_add(cfg.command_period);
-            }
+            pacer.on_sent(now, intent);
         }
+        let next_command = pacer
+            .next_deadline(&state.intent(now))
+            .unwrap_or(now)
+            .max(now);
 
         // 4. Display / status.
         if now >= next_status {
@@ -425,11 +454,16 @@ pub fn run(
                 );
             }
         }
-        let next_wake = next_command.min(if tui.is_some() {
-            next_draw
-        } else {
-            next_command
-        });
+        let mut next_wake = next_command;
+        if tui.is_some() {
+            next_wake = next_wake.min(next_draw);
+        }
+        if let (Some(p), Some(t0)) = (&player, script_start) {
+            next_wake = next_wake.min(t0.saturating_add(p.next_at()));
+        }
+        if pad.unavailable_reason().is_none() {
+            next_wake = next_wake.min(now.saturating_add(PAD_POLL_PERIOD));
+        }
         match &mut tui {
             Some(t) => {
                 if now >= next_draw {
@@ -454,8 +488,15 @@ pub fn run(
                         KeyOutcome::None => {}
                     }
                 }
+                if !kev.is_empty() {
+                    advance(&mut state, &op_cfg, now, &record);
+                }
                 for ev in kev {
-                    record(OcuRecord::Input(ev.clone()));
+                    record(OcuRecord::Input(InputRec {
+                        at_us: now.as_micros(),
+                        event_us: now.as_micros(),
+                        event: ev.clone(),
+                    }));
                     state = state.apply(&op_cfg, &ev, now);
                     record(OcuRecord::Operator(state));
                 }
@@ -465,27 +506,37 @@ pub fn run(
             }
             None => {
                 let wait = next_wake.saturating_since(clock.now());
-                pace(wait.min(Duration::from_millis(50)));
+                if !wait.is_zero() {
+                    pace(wait.min(Duration::from_millis(50)));
+                }
             }
         }
     }
 
-    // Clean stop: release enable, zero the stick, and tell the RCS a few times.
+    // Clean stop: release enable, zero the stick, and tell the RCS a few times. The two
+    // events are logged as inputs (they are the stop's input; `ocu replay` re-feeds them).
     let now = clock.now();
-    state = state.apply(
-        &op_cfg,
-        &InputEvent::Action {
+    advance(&mut state, &op_cfg, now, &record);
+    for ev in [
+        InputEvent::Action {
             action: Action::Enable,
             pressed: false,
         },
-        now,
-    );
-    state = state.apply(&op_cfg, &InputEvent::Stick { x: 0.0, y: 0.0 }, now);
+        InputEvent::Stick { x: 0.0, y: 0.0 },
+    ] {
+        record(OcuRecord::Input(InputRec {
+            at_us: now.as_micros(),
+            event_us: now.as_micros(),
+            event: ev.clone(),
+        }));
+        state = state.apply(&op_cfg, &ev, now);
+    }
     record(OcuRecord::Operator(state));
     for _ in 0..3 {
         let now = clock.now();
+        advance(&mut state, &op_cfg, now, &record);
         if let Some(cmd) = link.send_command(&state.intent(now), now)? {
-            record(OcuRecord::Command(cmd));
+            record(OcuRecord::Command(cmd, crate::pacer::SendReason::Heartbeat));
         }
         pace(cfg.command_period.min(Duration::from_millis(20)));
     }
@@ -518,6 +569,35 @@ pub fn run(
         log_dropped,
         rcs_fault,
     })
+}
+
+/// The operator core's configuration for a run: a script cannot freeze, so the inactivity
+/// rule is off for scripted runs (the RCS watchdog and enable gating still apply).
+/// `ocu replay` rebuilds a session's with this too.
+#[must_use]
+pub fn operator_config(cfg: &OcuConfig, scripted: bool) -> OperatorConfig {
+    let mut op = cfg.operator;
+    if scripted {
+        op.inactivity_timeout = None;
+    }
+    op
+}
+
+/// The passage of time alone (inactivity rule, re-arm pulse), logged if it changed the state.
+fn advance(
+    state: &mut OperatorState,
+    cfg: &OperatorConfig,
+    now: MonoTime,
+    record: &impl Fn(OcuRecord),
+) {
+    let ticked = state.tick(cfg, now);
+    if ticked != *state {
+        if ticked.inactive_tripped && !state.inactive_tripped {
+            tracing::warn!("no input for the inactivity timeout: stick zeroed, enable dropped");
+        }
+        *state = ticked;
+        record(OcuRecord::Operator(*state));
+    }
 }
 
 /// The loop's pacing: a real sleep (at least a fraction of a millisecond, so a loop never

@@ -105,6 +105,7 @@ struct RawLink {
     bind_address: V<String>,
     key_file: V<String>,
     command_rate_hz: V<f64>,
+    min_command_interval_s: V<f64>,
     hello_retry_s: V<f64>,
     telemetry_timeout_s: V<f64>,
 }
@@ -253,8 +254,12 @@ pub struct OcuConfig {
     pub bind_address: SocketAddr,
     /// Key file; `None` = the link crate's default path.
     pub key_file: Option<PathBuf>,
-    /// Command stream period.
+    /// Heartbeat period of the command stream (`link.command_rate_hz`): with no change, a
+    /// command goes out this long after the previous one.
     pub command_period: Duration,
+    /// Least time between two commands (`link.min_command_interval_s`): a change is sent at
+    /// once unless the previous command went out less than this long ago.
+    pub min_command_interval: Duration,
     /// Hello retry period.
     pub hello_retry: Duration,
     /// Link shown down after this long without telemetry.
@@ -271,6 +276,9 @@ pub struct OcuConfig {
     pub display_period: Duration,
     /// Run-log folder.
     pub log_folder: PathBuf,
+    /// The TOML text this configuration was parsed from (the run log keeps it, so that
+    /// `ocu replay` can rebuild the mapping a session ran with).
+    pub source_text: String,
 }
 
 impl Default for OcuConfig {
@@ -518,6 +526,26 @@ impl OcuConfig {
                 "must be at least 2 Hz (the RCS holds after 100 ms without a command)",
             ));
         }
+        let min_interval = ctx.positive(
+            "link.min_command_interval_s",
+            &l.min_command_interval_s,
+            0.001,
+            0.5,
+        )?;
+        if min_interval > 1.0 / rate {
+            let off = l
+                .min_command_interval_s
+                .as_ref()
+                .map_or(0, |s| s.span().start);
+            return Err(ctx.at(
+                "link.min_command_interval_s",
+                off,
+                format!(
+                    "must not exceed the heartbeat period 1 / link.command_rate_hz = {} s",
+                    1.0 / rate
+                ),
+            ));
+        }
         let hello_retry = ctx.positive("link.hello_retry_s", &l.hello_retry_s, 0.5, 60.0)?;
         let telemetry_timeout = ctx.positive(
             "link.telemetry_timeout_s",
@@ -752,6 +780,7 @@ impl OcuConfig {
             bind_address,
             key_file,
             command_period: secs(1.0 / rate),
+            min_command_interval: secs(min_interval),
             hello_retry: secs(hello_retry),
             telemetry_timeout: secs(telemetry_timeout),
             sections,
@@ -782,6 +811,7 @@ impl OcuConfig {
             },
             display_period: secs(1.0 / refresh),
             log_folder: PathBuf::from(log_folder),
+            source_text: ctx.src.to_string(),
         })
     }
 }
@@ -798,12 +828,20 @@ mod tests {
     fn embedded_default_is_valid_and_equals_empty_file() {
         let shipped = parse(DEFAULT_CONFIG_TOML).expect("shipped config valid");
         let empty = parse("").expect("empty config valid");
+        assert_eq!(shipped.source_text, DEFAULT_CONFIG_TOML);
+        let strip = |c: OcuConfig| OcuConfig {
+            source_text: String::new(),
+            ..c
+        };
+        let shipped = strip(shipped);
         assert_eq!(
-            shipped, empty,
+            shipped,
+            strip(empty),
             "every shipped value must equal the built-in default"
         );
         assert_eq!(shipped.operator.mapping, PadMapping::default());
         assert_eq!(shipped.command_period, Duration::from_millis(20));
+        assert_eq!(shipped.min_command_interval, Duration::from_millis(1));
         assert_eq!(shipped.rcs_address.to_string(), "127.0.0.1:47800");
     }
 
@@ -874,6 +912,16 @@ mod tests {
                 2,
             ),
             ("[link]\ncommand_rate_hz = 1.0\n", "link.command_rate_hz", 2),
+            (
+                "[link]\ncommand_rate_hz = 50.0\nmin_command_interval_s = 0.03\n",
+                "link.min_command_interval_s",
+                3,
+            ),
+            (
+                "[link]\nmin_command_interval_s = 0\n",
+                "link.min_command_interval_s",
+                2,
+            ),
             (
                 "[speeds.tuned_sweep]\nmax_length_rate_m_s = 0.01\nlength_rate_m_s = 0.02\n",
                 "speeds.tuned_sweep.length_rate_m_s",

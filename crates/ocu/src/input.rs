@@ -7,10 +7,10 @@
 //! [`InputEvent::Action`] and [`InputEvent::Set`] events directly.
 
 use link::Mode;
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize};
 
 /// A gamepad axis in the standard layout.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PadAxis {
     /// Left stick, right = +1.
@@ -68,7 +68,7 @@ impl PadAxis {
 
 /// A gamepad button in the standard layout (south = A on an Xbox pad, cross on a
 /// PlayStation pad).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PadButton {
     /// A / cross.
@@ -162,7 +162,7 @@ impl PadButton {
 
 /// An operator action, bound to a pad button in the mapping file, to a key in the display,
 /// or named in a script.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Action {
     /// Deadman: motion only while held.
@@ -247,11 +247,11 @@ impl Action {
 }
 
 /// A setting changed directly (from the display or a script) rather than by stepping.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Setting {
     /// Select a synergy mode.
-    Mode(#[serde(serialize_with = "ser_mode")] Mode),
+    Mode(#[serde(serialize_with = "ser_mode", deserialize_with = "de_mode")] Mode),
     /// Set alpha (clamped to the configured range).
     Alpha(f32),
     /// Set the active section mask (bit 0 = base), masked to the arm's sections.
@@ -268,8 +268,10 @@ pub enum Setting {
     Speeds {
         /// The mode (None: the mode in force).
         #[serde(
+            default,
             skip_serializing_if = "Option::is_none",
-            serialize_with = "ser_opt_mode"
+            serialize_with = "ser_opt_mode",
+            deserialize_with = "de_opt_mode"
         )]
         mode: Option<Mode>,
         /// Maximum curvature rate, 1/(m·s).
@@ -290,8 +292,20 @@ fn ser_mode<S: serde::Serializer>(mode: &Mode, s: S) -> Result<S::Ok, S::Error> 
     s.serialize_str(crate::operator::mode_name(*mode))
 }
 
+/// A mode by its config/script name (the inverse of `ser_mode`; the run log is read back
+/// by `ocu replay`).
+fn de_mode<'de, D: Deserializer<'de>>(d: D) -> Result<Mode, D::Error> {
+    let name = String::deserialize(d)?;
+    crate::operator::mode_from_name(&name)
+        .ok_or_else(|| serde::de::Error::custom(format!("unknown mode `{name}`")))
+}
+
+fn de_opt_mode<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Mode>, D::Error> {
+    de_mode(d).map(Some)
+}
+
 /// One input event, whatever its source.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "kind")]
 pub enum InputEvent {
     /// A gamepad connected (or was present at start-up).

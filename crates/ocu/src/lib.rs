@@ -17,7 +17,14 @@
 //!    replaces it by periodic tracing status lines.
 //! 5. **Run log** ([`runlog`] crate via [`log`]): raw input events, operator state, every
 //!    command sent, telemetry received, as MCAP.
-//! 6. **App** ([`app`]): the loop tying the above together; `main.rs` only parses arguments.
+//! 6. **App** ([`app`]): the loop tying the above together, sending a command when the
+//!    operator's intent changes (rate-limited) with the fixed-rate stream kept as a
+//!    heartbeat ([`pacer`]); `main.rs` only parses arguments.
+//! 7. **Log tools**, offline over run logs: [`session`] reads an OCU log back as one
+//!    timeline; [`replay`] (`ocu replay`) re-feeds its input events through the mapping and
+//!    compares the commands; [`latency`] (`ocu latency`) joins it with the RCS's log
+//!    ([`rcs_log`], the only module that decodes the RCS's records) into the
+//!    input-to-valve latency of each stage.
 //!
 //! The pure layers (2, the script parser, the display's drawing from a snapshot) take time
 //! and inputs as arguments, so they are tested without devices, sockets or clocks.
@@ -28,9 +35,14 @@ pub mod display;
 pub mod gamepad;
 pub mod input;
 pub mod keyboard;
+pub mod latency;
 pub mod link_client;
 pub mod log;
 pub mod mapping;
 pub mod operator;
+pub mod pacer;
+pub mod rcs_log;
+pub mod replay;
 pub mod script;
+pub mod session;
 pub mod time;

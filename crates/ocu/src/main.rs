@@ -7,7 +7,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
-use clap::Parser;
+use clap::{Parser, Subcommand};
 use ocu::app::{AppError, RunOptions, run};
 use ocu::config::{ConfigError, DEFAULT_CONFIG_PATH, OcuConfig};
 use ocu::time::SystemClock;
@@ -15,8 +15,11 @@ use ocu::time::SystemClock;
 /// octarm operator control unit: drive the RCS from a gamepad, the keyboard or a script,
 /// through the octopus-inspired grasp synergies, with a live terminal display of the arm.
 #[derive(Debug, Parser)]
-#[command(version, about, after_help = AFTER_HELP)]
+#[command(version, about, after_help = AFTER_HELP, args_conflicts_with_subcommands = true)]
 struct Args {
+    /// Offline tools over run logs (without one, the OCU runs).
+    #[command(subcommand)]
+    tool: Option<Tool>,
     /// OCU config file (mapping, rates, speeds, alpha). Default: config/ocu.toml if it
     /// exists, else the built-in copy of it.
     #[arg(short, long, value_name = "FILE")]
@@ -56,6 +59,31 @@ struct Args {
     check: bool,
 }
 
+/// Offline tools over run logs.
+#[derive(Debug, Subcommand)]
+enum Tool {
+    /// Re-feed a recorded session's raw input events (with their logged times) through the
+    /// mapping and the operator logic, and check that the same commands come out. Prints
+    /// "N commands identical" or the first difference (exit status 4).
+    Replay {
+        /// The OCU run log (logs/ocu-<UTC>.mcap).
+        log: PathBuf,
+        /// Replay under this config instead of the one the session ran with (checks a
+        /// mapping change against the session).
+        #[arg(short, long, value_name = "FILE")]
+        config: Option<PathBuf>,
+    },
+    /// Input-to-valve latency of a run: joins the OCU log with the RCS log of the same run
+    /// (one machine) and prints p50/p99/max of each stage and end to end
+    /// (scripts/latency runs a measurement).
+    Latency {
+        /// The OCU run log.
+        ocu_log: PathBuf,
+        /// The RCS run log of the same run.
+        rcs_log: PathBuf,
+    },
+}
+
 const AFTER_HELP: &str = "\
 Input: a gamepad (hold the enable button to move; mapping in config/ocu.toml), the keyboard \
 in the display (e enable, arrows stick, Tab mode, x e-stop, r re-arm, h all keys, q quit), \
@@ -73,7 +101,8 @@ Exit status:
   1  the run failed (socket, terminal, run log, no answer within --connect-timeout-s)
   2  bad arguments, config, key file or script (the message names file, key and line)
   3  a script run ended, but the RCS faulted during it (or was left in a fault), so the
-     arm did not follow the script";
+     arm did not follow the script
+  4  ocu replay: a command came out differently";
 
 #[derive(Debug, thiserror::Error)]
 enum MainError {
@@ -88,6 +117,56 @@ enum MainError {
          (scripts should start with `0.00 rearm`)"
     )]
     ScriptFault(&'static str),
+    #[error(transparent)]
+    Session(#[from] ocu::session::SessionError),
+    #[error(transparent)]
+    RcsLog(#[from] ocu::rcs_log::RcsLogError),
+    #[error(transparent)]
+    Join(#[from] ocu::latency::JoinError),
+    #[error("{log}: {diff}")]
+    ReplayDiffers {
+        log: PathBuf,
+        diff: ocu::replay::Difference,
+    },
+}
+
+fn run_tool(tool: &Tool) -> Result<(), MainError> {
+    match tool {
+        Tool::Replay { log, config } => {
+            let session = ocu::session::read(log)?;
+            let cfg = match config {
+                Some(p) => OcuConfig::load(p)?,
+                None => OcuConfig::parse(
+                    &session.run.config_toml,
+                    &PathBuf::from(format!(
+                        "{} (/ocu/run: {})",
+                        log.display(),
+                        session.run.config_path
+                    )),
+                )?,
+            };
+            match ocu::replay::replay(&session, &cfg) {
+                ocu::replay::ReplayOutcome::Identical { commands, inputs } => {
+                    println!(
+                        "{commands} commands identical ({inputs} input events re-fed) in {}",
+                        log.display()
+                    );
+                    Ok(())
+                }
+                ocu::replay::ReplayOutcome::Differs(diff) => Err(MainError::ReplayDiffers {
+                    log: log.clone(),
+                    diff,
+                }),
+            }
+        }
+        Tool::Latency { ocu_log, rcs_log } => {
+            let session = ocu::session::read(ocu_log)?;
+            let rcs = ocu::rcs_log::read(rcs_log)?;
+            let report = ocu::latency::join(&session, &rcs)?;
+            println!("{report}");
+            Ok(())
+        }
+    }
 }
 
 fn secs(name: &str, v: Option<f64>) -> Result<Option<Duration>, MainError> {
@@ -121,9 +200,18 @@ fn load(args: &Args) -> Result<OcuConfig, MainError> {
 }
 
 fn run_main(args: &Args) -> Result<(), MainError> {
+    if let Some(tool) = &args.tool {
+        return run_tool(tool);
+    }
     let config = load(args)?;
+    let config_path = match &args.config {
+        Some(p) => p.display().to_string(),
+        None if Path::new(DEFAULT_CONFIG_PATH).exists() => DEFAULT_CONFIG_PATH.to_string(),
+        None => "<built-in config/ocu.toml>".to_string(),
+    };
     let opts = RunOptions {
         config,
+        config_path,
         script: args.script.clone(),
         headless: args.headless,
         no_gamepad: args.no_gamepad,
@@ -204,8 +292,12 @@ fn main() -> ExitCode {
                 MainError::App(
                     AppError::Key { .. } | AppError::Script { .. } | AppError::ScriptRead { .. },
                 ) => 2,
-                MainError::App(_) => 1,
+                MainError::App(_)
+                | MainError::Session(_)
+                | MainError::RcsLog(_)
+                | MainError::Join(_) => 1,
                 MainError::ScriptFault(_) => 3,
+                MainError::ReplayDiffers { .. } => 4,
             })
         }
     }

@@ -22,6 +22,8 @@
 //! | `sweep_side left` / `sweep_side right` | the side the tuned sweep curves toward (default: `[tuned_sweep] side` of the config, the paper's left) |
 //! | `speeds C L` | the maximum speeds of the mode in force at this line: curvature 1/(m·s), length m/s |
 //! | `speeds MODE C L` | the maximum speeds of `MODE`, whatever mode is in force |
+//! | `pad_axis AXIS V` | a raw gamepad axis (`left_stick_x` … `dpad_y`, see `[gamepad]` in `config/ocu.toml`) at V in [-1, 1], **through the mapping** (axis selection, inversion, deadzone) |
+//! | `pad_button BUTTON down` / `pad_button BUTTON up` | a raw gamepad button (`south` … `dpad_right`), through the button mapping |
 //! | `end` | the run ends here (default: one second after the last event); with `--duration-s`, the earlier of the two ends the run |
 //!
 //! **Speeds are per mode**, as on the gamepad: `speeds C L` sets the speeds of the mode in
@@ -51,7 +53,7 @@
 
 use core::time::Duration;
 
-use crate::input::{Action, InputEvent, Setting};
+use crate::input::{Action, InputEvent, PadAxis, PadButton, Setting};
 use crate::operator::{MAX_SECTIONS, mode_from_name};
 
 /// What is wrong with a script line.
@@ -81,6 +83,8 @@ pub enum ScriptErrorKind {
     BadSectionList,
     /// `enable` needs `down` or `up`.
     BadEnableState,
+    /// Not a pad axis or pad button name.
+    UnknownPadInput,
     /// An event after `end`.
     AfterEnd,
 }
@@ -103,7 +107,10 @@ impl core::fmt::Display for ScriptErrorKind {
             Self::BadSectionList => {
                 "expected all, none, or section indices like 0,2 (0 = base, < 16)"
             }
-            Self::BadEnableState => "expected `enable down` or `enable up`",
+            Self::BadEnableState => "expected `down` or `up`",
+            Self::UnknownPadInput => {
+                "unknown pad axis or button (the standard-layout names of config/ocu.toml)"
+            }
             Self::AfterEnd => "event after `end`",
         })
     }
@@ -263,6 +270,44 @@ impl Script {
                         unused_speeds = None;
                     }
                     events.push((t, InputEvent::Stick { x, y }));
+                }
+                "pad_axis" => {
+                    want(2)?;
+                    let axis = PadAxis::from_name(args[0]).ok_or_else(|| ScriptError {
+                        line,
+                        kind: ScriptErrorKind::UnknownPadInput,
+                        text: args[0].to_string(),
+                    })?;
+                    let value = num(args[1], line)?;
+                    if !(-1.0..=1.0).contains(&value) {
+                        return Err(ScriptError {
+                            line,
+                            kind: ScriptErrorKind::OutOfRange,
+                            text: args[1].to_string(),
+                        });
+                    }
+                    unused_speeds = None;
+                    events.push((t, InputEvent::PadAxis { axis, value }));
+                }
+                "pad_button" => {
+                    want(2)?;
+                    let button = PadButton::from_name(args[0]).ok_or_else(|| ScriptError {
+                        line,
+                        kind: ScriptErrorKind::UnknownPadInput,
+                        text: args[0].to_string(),
+                    })?;
+                    let pressed = match args[1] {
+                        "down" => true,
+                        "up" => false,
+                        other => {
+                            return Err(ScriptError {
+                                line,
+                                kind: ScriptErrorKind::BadEnableState,
+                                text: other.to_string(),
+                            });
+                        }
+                    };
+                    events.push((t, InputEvent::PadButton { button, pressed }));
                 }
                 "enable" => {
                     want(1)?;
@@ -452,13 +497,28 @@ impl ScriptPlayer {
     /// The next event due at `elapsed` (time since the run started), if any; call until
     /// `None` each tick.
     pub fn next_due(&mut self, elapsed: Duration) -> Option<InputEvent> {
+        self.next_due_at(elapsed).map(|(_, e)| e)
+    }
+
+    /// As [`Self::next_due`], with the time the event was due at (since the run started).
+    pub fn next_due_at(&mut self, elapsed: Duration) -> Option<(Duration, InputEvent)> {
         let (t, ev) = self.script.events.get(self.next)?;
         if *t <= elapsed {
             self.next += 1;
-            Some(ev.clone())
+            Some((*t, ev.clone()))
         } else {
             None
         }
+    }
+
+    /// When the next event is due (since the run started), or the end if every event is
+    /// played: the loop sleeps until then, so an event goes out when it is due.
+    #[must_use]
+    pub fn next_at(&self) -> Duration {
+        self.script
+            .events
+            .get(self.next)
+            .map_or(self.script.end, |(t, _)| *t)
     }
 
     /// True once every event is played and the end time is reached.
@@ -502,6 +562,29 @@ mod tests {
     }
 
     #[test]
+    fn raw_pad_events_parse() {
+        let s = Script::parse("0 pad_button left_shoulder down\n0.5 pad_axis left_stick_x -0.25\n")
+            .unwrap();
+        assert_eq!(
+            s.events[0].1,
+            InputEvent::PadButton {
+                button: PadButton::LeftShoulder,
+                pressed: true
+            }
+        );
+        assert_eq!(
+            s.events[1],
+            (
+                Duration::from_millis(500),
+                InputEvent::PadAxis {
+                    axis: PadAxis::LeftStickX,
+                    value: -0.25
+                }
+            )
+        );
+    }
+
+    #[test]
     fn errors_carry_line_numbers() {
         let cases = [
             (
@@ -526,6 +609,10 @@ mod tests {
             ("0 enable maybe\n", 1, ScriptErrorKind::BadEnableState),
             ("0 end\n1 stick 0 0\n", 2, ScriptErrorKind::AfterEnd),
             ("0\n", 1, ScriptErrorKind::MissingCommand),
+            ("0 pad_axis left_stik_x 0.5\n", 1, ScriptErrorKind::UnknownPadInput),
+            ("0 pad_axis left_stick_x 2\n", 1, ScriptErrorKind::OutOfRange),
+            ("0 pad_button souht down\n", 1, ScriptErrorKind::UnknownPadInput),
+            ("0 pad_button south pressed\n", 1, ScriptErrorKind::BadEnableState),
         ];
         for (text, line, kind) in cases {
             let e = Script::parse(text).unwrap_err();

@@ -69,6 +69,14 @@ pub trait Clock: Send + Sync {
     fn suspended(&self) -> Duration {
         Duration::ZERO
     }
+
+    /// `t` on the host's system-wide `CLOCK_MONOTONIC`, ns (`None` for clocks that are not
+    /// tied to it). Logged beside the OCU's own times so that its log can be joined with the
+    /// RCS's, whose times are `CLOCK_MONOTONIC` too (one machine: latency measurement).
+    fn mono_ns(&self, t: MonoTime) -> Option<u64> {
+        let _ = t;
+        None
+    }
 }
 
 /// Notices a host suspend from [`Clock::suspended`] jumps (pure, time passed in).
@@ -110,6 +118,7 @@ impl Default for SuspendWatch {
 #[derive(Debug, Clone)]
 pub struct SystemClock {
     origin: std::time::Instant,
+    origin_mono_ns: Option<u64>,
     suspended_at_origin: Duration,
 }
 
@@ -117,10 +126,38 @@ impl SystemClock {
     /// A clock whose origin is now.
     #[must_use]
     pub fn new() -> Self {
+        let origin = std::time::Instant::now();
+        // Rust's `Instant` is CLOCK_MONOTONIC on Linux; read right after it, the two
+        // origins differ by well under the microsecond the OCU's times are counted in.
+        let origin_mono_ns = monotonic_ns();
         Self {
-            origin: std::time::Instant::now(),
+            origin,
+            origin_mono_ns,
             suspended_at_origin: boot_minus_monotonic(),
         }
+    }
+}
+
+/// `CLOCK_MONOTONIC` now, ns (Linux; `None` elsewhere or if it cannot be read).
+fn monotonic_ns() -> Option<u64> {
+    #[cfg(target_os = "linux")]
+    {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `ts` is a valid, writable timespec; clock_gettime only writes it.
+        let rc = unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+        (rc == 0).then(|| {
+            u64::try_from(ts.tv_sec)
+                .unwrap_or(0)
+                .saturating_mul(1_000_000_000)
+                .saturating_add(u64::try_from(ts.tv_nsec).unwrap_or(0))
+        })
+    }
+    #[cfg(not(target_os = "linux"))]
+    {
+        None
     }
 }
 
@@ -168,6 +205,11 @@ impl Clock for SystemClock {
 
     fn suspended(&self) -> Duration {
         boot_minus_monotonic().saturating_sub(self.suspended_at_origin)
+    }
+
+    fn mono_ns(&self, t: MonoTime) -> Option<u64> {
+        self.origin_mono_ns
+            .map(|o| o.saturating_add(t.as_micros().saturating_mul(1000)))
     }
 }
 
@@ -260,6 +302,18 @@ mod tests {
     fn system_clock_reports_no_suspend_while_awake() {
         let c = SystemClock::new();
         assert!(c.suspended() < Duration::from_secs(1));
+    }
+
+    #[test]
+    #[cfg(target_os = "linux")]
+    fn system_clock_maps_onto_clock_monotonic() {
+        let c = SystemClock::new();
+        let before = monotonic_ns().unwrap();
+        let t = c.now();
+        let after = monotonic_ns().unwrap();
+        let m = c.mono_ns(t).unwrap();
+        // µs resolution: the mapped time may sit up to 1 µs before the first reading.
+        assert!(m + 1_000 >= before && m <= after + 1_000, "{before} <= {m} <= {after}");
     }
 
     #[test]

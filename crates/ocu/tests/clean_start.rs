@@ -40,6 +40,7 @@ fn ocu_opts(dir: &std::path::Path, rcs: SocketAddr) -> RunOptions {
     let script = dir.join("short.txt");
     std::fs::write(&script, "0.00 enable up\n1.00 end\n").expect("script");
     RunOptions {
+        config_path: "<test>".to_string(),
         config: OcuConfig {
             rcs_address: rcs,
             bind_address: "127.0.0.1:0".parse().expect("addr"),

@@ -66,6 +66,7 @@ fn script_moves_the_emulated_arm_through_a_real_rcs() {
         ..OcuConfig::default()
     };
     let opts = RunOptions {
+        config_path: "<test>".to_string(),
         config,
         script: Some(script_path),
         headless: true,

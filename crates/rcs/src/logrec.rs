@@ -8,7 +8,7 @@
 //! | `/rcs/command` | accepted command (all fields + receive time) | each accepted |
 //! | `/rcs/reject` | rejected datagram: reason, source, length | each rejected |
 //! | `/rcs/state` | state or fault change: fault reason, the plant's cause in words, the fault an e-stop superseded | each change |
-//! | `/rcs/arm` | per-tick arm state: setpoint and measured shape, length setpoints, sensed lengths and pressures, valve commands, tick timing | every tick |
+//! | `/rcs/arm` | per-tick arm state: setpoint and measured shape, length setpoints, sensed lengths and pressures, valve commands, tick timing, the tick's wake and valve-write times and the command it applied | every tick |
 //! | `/rcs/timing` | loop statistics window (and the start-up baseline) | each status interval |
 //! | `/rcs/config` | the configuration the run used: both files' text, and the arm's limits as validated | once, at start |
 //! | `/tf` | `foxglove.FrameTransforms`: `base` → `section_i` end frames | `log.scene_rate_hz` |
@@ -132,6 +132,14 @@ pub struct ArmRec {
     pub dt_us: u32,
     /// Deadlines skipped before this tick.
     pub missed: u32,
+    /// The tick's wake time (ns, RCS monotonic clock): the `received_mono_ns` of the
+    /// commands it accepted.
+    pub tick_mono_ns: u64,
+    /// When the tick's valve commands had been handed to the plant (ns, monotonic clock,
+    /// read right after the core's tick, whose last step is the valve write).
+    pub valves_written_mono_ns: u64,
+    /// Sequence of the command this tick applied (the newest it accepted), 0 if none.
+    pub command_sequence: u64,
 }
 
 /// Timing statistics.
@@ -225,6 +233,9 @@ struct ArmJson<'a> {
     period_us: u32,
     dt_us: u32,
     missed: u32,
+    tick_mono_ns: u64,
+    valves_written_mono_ns: u64,
+    command_sequence: u64,
 }
 
 impl SceneRec {
@@ -302,6 +313,9 @@ impl runlog::Record for LogRecord {
                         period_us: r.period_us,
                         dt_us: r.dt_us,
                         missed: r.missed,
+                        tick_mono_ns: r.tick_mono_ns,
+                        valves_written_mono_ns: r.valves_written_mono_ns,
+                        command_sequence: r.command_sequence,
                     },
                 )
             }
@@ -427,7 +441,8 @@ const ARM_SCHEMA: &str = r#"{"type":"object","description":"Per-tick arm state; 
 "measured":{"type":"array","items":{"type":"array","items":{"type":"number"}}},
 "length_setpoints_m":{"type":"array","items":{"type":"number"}},"lengths_m":{"type":"array","items":{"type":"number"}},
 "pressures_kpa":{"type":"array","items":{"type":"number"}},"valve_commands":{"type":"array","items":{"type":"number"}},
-"wake_latency_us":{"type":"integer"},"period_us":{"type":"integer"},"dt_us":{"type":"integer"},"missed":{"type":"integer"}}}"#;
+"wake_latency_us":{"type":"integer"},"period_us":{"type":"integer"},"dt_us":{"type":"integer"},"missed":{"type":"integer"},
+"tick_mono_ns":{"type":"integer"},"valves_written_mono_ns":{"type":"integer"},"command_sequence":{"type":"integer","description":"the command applied this tick, 0 if none"}}}"#;
 const TIMING_SCHEMA: &str = r#"{"type":"object","description":"Loop statistics (us) of a window, the whole run, or the start-up baseline","properties":{
 "kind":{"type":"string"},"stats":{"type":"object"},"log_dropped":{"type":"integer"},"rejected":{"type":"integer"},
 "delayed":{"type":"integer"},"valve_write_failures":{"type":"integer"},"sensor_read_failures":{"type":"integer"},

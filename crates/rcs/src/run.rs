@@ -714,6 +714,9 @@ pub fn arm_record<P: Plant>(core: &Core<P>, tick: u64, t: &crate::timing::TickTi
         period_us: sat_u32(t.period_ns / 1000),
         dt_us: sat_u32(t.dt_ns / 1000),
         missed: sat_u32(t.missed),
+        tick_mono_ns: 0,
+        valves_written_mono_ns: 0,
+        command_sequence: 0,
     };
     for (d, s) in rec.setpoint.iter_mut().zip(core.setpoint()) {
         *d = [s.length_m, s.signed_curvature_per_m];

@@ -10,8 +10,10 @@
 //! 3. [`Core::tick_arrivals`]: plant step and read, watchdog and state machine, synergy,
 //!    clamp, shape → lengths, controller, valve write; a state or fault change is logged
 //!    and reported;
-//! 4. the per-tick arm record is enqueued to the run log, the Foxglove transforms and
-//!    scene at `log.scene_rate_hz`;
+//! 4. the per-tick arm record is enqueued to the run log (with the tick's wake time, the
+//!    clock read right after the valve write, and the sequence of the command applied: the
+//!    input-to-valve latency join, docs/performance.md), the Foxglove transforms and scene
+//!    at `log.scene_rate_hz`;
 //! 5. telemetry is filled, signed and sent at `link.telemetry_rate_hz`;
 //! 6. every `loop.status_interval_s` the statistics window is closed, logged and reported;
 //! 7. the work time (wake-up to here) is recorded.
@@ -243,6 +245,8 @@ impl<P: Plant> LoopTick<P> {
             new_session: drained.new_session,
         };
         let out = core.tick_arrivals(now, t.period_ns as f64 * 1e-9, t.dt_s(), arrivals);
+        // The valve write is the core tick's last step: this is when the valves got it.
+        let valves_written = clock.now();
         let d = out.decision;
         if d.changed_from.is_some() || d.fault_changed {
             let prev = d.changed_from.unwrap_or(d.state);
@@ -270,7 +274,11 @@ impl<P: Plant> LoopTick<P> {
                 earlier_fault: d.earlier_fault,
             });
         }
-        log.send(CH_ARM, now, LogRecord::Arm(arm_record(core, tick, t)));
+        let mut arm = arm_record(core, tick, t);
+        arm.tick_mono_ns = now.as_nanos();
+        arm.valves_written_mono_ns = valves_written.as_nanos();
+        arm.command_sequence = drained.command.as_ref().map_or(0, |c| c.sequence);
+        log.send(CH_ARM, now, LogRecord::Arm(arm));
         let scene = tick.is_multiple_of(self.scene_every);
         if scene {
             let rec = scene_record(core, log.unix_ns(now));

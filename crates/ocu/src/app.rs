@@ -256,6 +256,7 @@ pub fn run(
         tracing::info!("gamepad: {why}");
     }
 
+    tight_timer_slack();
     let start = clock.now();
     if let Some(l) = &log {
         l.record(OcuRecord::Run(Box::new(RunRec {
@@ -600,10 +601,26 @@ fn advance(
     }
 }
 
-/// The loop's pacing: a real sleep (at least a fraction of a millisecond, so a loop never
-/// spins). The clock read for all decisions is the `Clock` passed to [`run`].
+/// The loop's pacing: a real sleep of `d` (the loop calls it only with a non-zero wait, so
+/// it never spins). The clock read for all decisions is the `Clock` passed to [`run`].
 fn pace(d: Duration) {
-    std::thread::sleep(d.max(Duration::from_micros(200)));
+    std::thread::sleep(d.max(Duration::from_micros(10)));
+}
+
+/// Ask Linux to wake this thread's sleeps on time: the default timer slack lets a sleep end
+/// up to 50 µs late, which would delay every scripted event and pad poll by as much.
+fn tight_timer_slack() {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: PR_SET_TIMERSLACK takes one integer and changes only this thread's slack.
+        let rc = unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1_u64, 0_u64, 0_u64, 0_u64) };
+        if rc != 0 {
+            tracing::debug!(
+                "timer slack unchanged: {}",
+                std::io::Error::last_os_error()
+            );
+        }
+    }
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -532,6 +532,17 @@ impl OcuConfig {
             0.001,
             0.5,
         )?;
+        if min_interval < 0.0001 {
+            let off = l
+                .min_command_interval_s
+                .as_ref()
+                .map_or(0, |s| s.span().start);
+            return Err(ctx.at(
+                "link.min_command_interval_s",
+                off,
+                format!("must be at least 0.0001 s (10 000 commands/s), got {min_interval}"),
+            ));
+        }
         if min_interval > 1.0 / rate {
             let off = l
                 .min_command_interval_s
@@ -921,6 +932,11 @@ mod tests {
                 "[link]\nmin_command_interval_s = 0\n",
                 "link.min_command_interval_s",
                 2,
+            ),
+            (
+                "[link]\n\nmin_command_interval_s = 0.00001\n",
+                "link.min_command_interval_s",
+                3,
             ),
             (
                 "[speeds.tuned_sweep]\nmax_length_rate_m_s = 0.01\nlength_rate_m_s = 0.02\n",

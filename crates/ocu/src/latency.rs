@@ -186,8 +186,8 @@ impl std::fmt::Display for Report {
         )?;
         writeln!(
             f,
-            "{:<22} {:>7} {:>9} {:>9} {:>9}",
-            "stage (us)", "n", "p50", "p99", "max"
+            "{:<22} {:>7} {:>9} {:>9} {:>9} {:>9}",
+            "stage (us)", "n", "p50", "p90", "p99", "max"
         )?;
         let us = |v: Option<u64>| v.map_or_else(|| "-".to_string(), |x| format!("{:.1}", x as f64 / 1000.0));
         for (name, s) in [
@@ -198,10 +198,11 @@ impl std::fmt::Display for Report {
         ] {
             writeln!(
                 f,
-                "{:<22} {:>7} {:>9} {:>9} {:>9}",
+                "{:<22} {:>7} {:>9} {:>9} {:>9} {:>9}",
                 name,
                 s.samples_ns.len(),
                 us(s.quantile(0.5)),
+                us(s.quantile(0.9)),
                 us(s.quantile(0.99)),
                 us(s.max())
             )?;

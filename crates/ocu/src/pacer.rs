@@ -2,20 +2,27 @@
 //!
 //! A fixed 50 Hz stream makes a stick movement wait up to 20 ms before it even leaves the
 //! OCU. [`CommandPacer`] sends a command as soon as the operator's intent changes, but never
-//! two within `min_interval` (a pad reporting every millisecond must not flood the RCS,
-//! which applies one command per tick anyway), and keeps the fixed-rate stream as a
+//! two changes within `min_interval` (a pad reporting every millisecond must not flood the
+//! RCS, which applies one command per tick anyway), and keeps the fixed-rate stream as a
 //! heartbeat: with no change, a command goes out `heartbeat` after the previous one, so the
 //! RCS's watchdog (docs/protocol.md §8) sees the same stream as before.
 //!
+//! The rate limit counts from the last *change*, not from a heartbeat: a heartbeat that
+//! happened to go out just before the operator moved must not hold the movement back (it
+//! did, by up to `min_interval`, for one event in ten in the first measurement,
+//! docs/performance.md §6). The stream stays bounded: at most one change per
+//! `min_interval` plus one heartbeat per `heartbeat`.
+//!
 //! Rules (time passed in, nothing read here):
 //! 1. nothing sent yet (or after [`CommandPacer::reset`], e.g. a Welcome): send at once;
-//! 2. the intent differs from the last one sent and `min_interval` or more has passed: send
-//!    ([`SendReason::Change`]);
+//! 2. the intent differs from the last one sent and `min_interval` or more has passed since
+//!    the last change (or first) command: send ([`SendReason::Change`]);
 //! 3. `heartbeat` or more since the last send: send ([`SendReason::Heartbeat`]);
 //! 4. otherwise wait until [`CommandPacer::next_deadline`].
 //!
-//! So the gap between two commands is in `[min_interval, heartbeat]` (when the caller
-//! wakes at the deadlines), and a change is sent at most `min_interval` after it happened.
+//! So (when the caller wakes at the deadlines) two commands are never more than `heartbeat`
+//! apart, two change commands never less than `min_interval`, and a change is sent at most
+//! `min_interval` after it happened.
 
 use core::time::Duration;
 
@@ -52,7 +59,10 @@ pub enum PacerError {
 pub struct CommandPacer {
     heartbeat: Duration,
     min_interval: Duration,
+    /// The last command sent: when, and what.
     last: Option<(MonoTime, CommandIntent)>,
+    /// When the last change (or first) command was sent.
+    last_change_at: MonoTime,
 }
 
 impl CommandPacer {
@@ -69,6 +79,7 @@ impl CommandPacer {
             heartbeat,
             min_interval,
             last: None,
+            last_change_at: MonoTime::ZERO,
         })
     }
 
@@ -78,12 +89,11 @@ impl CommandPacer {
         let Some((at, sent)) = &self.last else {
             return Some(SendReason::First);
         };
-        let since = now.saturating_since(*at);
         // A change is named as such even when the heartbeat is due too: `Change` means
         // exactly "differs from the previous command" (the latency join relies on it).
-        if sent != intent && since >= self.min_interval {
+        if sent != intent && now.saturating_since(self.last_change_at) >= self.min_interval {
             Some(SendReason::Change)
-        } else if since >= self.heartbeat {
+        } else if now.saturating_since(*at) >= self.heartbeat {
             Some(SendReason::Heartbeat)
         } else {
             None
@@ -92,6 +102,9 @@ impl CommandPacer {
 
     /// A command with `intent` was sent (or its sending attempted) at `now`.
     pub fn on_sent(&mut self, now: MonoTime, intent: CommandIntent) {
+        if self.last.as_ref().is_none_or(|(_, sent)| *sent != intent) {
+            self.last_change_at = now;
+        }
         self.last = Some((now, intent));
     }
 
@@ -107,7 +120,7 @@ impl CommandPacer {
         Some(if sent == intent {
             at.saturating_add(self.heartbeat)
         } else {
-            at.saturating_add(self.min_interval)
+            self.last_change_at.saturating_add(self.min_interval)
         })
     }
 }
@@ -161,6 +174,15 @@ mod tests {
             Some(SendReason::Change),
             "a change is a change even when the heartbeat is due"
         );
+        p.on_sent(ms(22), intent(0.5));
+        assert_eq!(
+            p.due(ms(22), &intent(0.1)),
+            Some(SendReason::Change),
+            "a heartbeat just sent does not hold a change back"
+        );
+        p.on_sent(ms(22), intent(0.1));
+        assert_eq!(p.due(ms(23), &intent(0.2)), None, "but a change just sent does");
+        assert_eq!(p.next_deadline(&intent(0.2)), Some(ms(24)));
         p.reset();
         assert_eq!(p.due(ms(23), &intent(0.5)), Some(SendReason::First));
         assert_eq!(p.next_deadline(&intent(0.5)), None);
@@ -168,8 +190,9 @@ mod tests {
 
     proptest! {
         /// A loop that wakes at the pacer's deadlines and at every change: gaps between
-        /// sends stay within [min_interval, heartbeat], every change goes out within
-        /// min_interval, and the last command sent carries the final intent.
+        /// sends stay within the heartbeat, gaps between change sends at least
+        /// min_interval, every change goes out within min_interval, and the last command
+        /// sent carries the final intent.
         #[test]
         fn gaps_and_change_delay_are_bounded(
             min_us in 100u64..5_000,
@@ -217,7 +240,16 @@ mod tests {
             }
             for w in sends.windows(2) {
                 let gap = w[1].0 - w[0].0;
-                prop_assert!(gap >= min_us && gap <= hb_us, "gap {gap} us");
+                prop_assert!(gap <= hb_us, "gap {gap} us");
+            }
+            // Change sends: those whose intent differs from the command before.
+            let changes: Vec<u64> = sends
+                .windows(2)
+                .filter(|w| w[0].1 != w[1].1)
+                .map(|w| w[1].0)
+                .collect();
+            for w in changes.windows(2) {
+                prop_assert!(w[1] - w[0] >= min_us, "changes {} us apart", w[1] - w[0]);
             }
             prop_assert_eq!(sends.last().map(|s| s.1), Some(cur));
         }

@@ -615,10 +615,7 @@ fn tight_timer_slack() {
         // SAFETY: PR_SET_TIMERSLACK takes one integer and changes only this thread's slack.
         let rc = unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1_u64, 0_u64, 0_u64, 0_u64) };
         if rc != 0 {
-            tracing::debug!(
-                "timer slack unchanged: {}",
-                std::io::Error::last_os_error()
-            );
+            tracing::debug!("timer slack unchanged: {}", std::io::Error::last_os_error());
         }
     }
 }

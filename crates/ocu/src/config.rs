@@ -257,8 +257,8 @@ pub struct OcuConfig {
     /// Heartbeat period of the command stream (`link.command_rate_hz`): with no change, a
     /// command goes out this long after the previous one.
     pub command_period: Duration,
-    /// Least time between two commands (`link.min_command_interval_s`): a change is sent at
-    /// once unless the previous command went out less than this long ago.
+    /// Least time between two change commands (`link.min_command_interval_s`): a change is
+    /// sent at once unless the previous change went out less than this long ago.
     pub min_command_interval: Duration,
     /// Hello retry period.
     pub hello_retry: Duration,

@@ -90,7 +90,9 @@ impl Report {
     /// Whether the end-to-end p99 meets [`Self::target_ns`].
     #[must_use]
     pub fn meets_target(&self) -> Option<bool> {
-        self.end_to_end.quantile(0.99).map(|p| p <= self.target_ns())
+        self.end_to_end
+            .quantile(0.99)
+            .map(|p| p <= self.target_ns())
     }
 }
 
@@ -145,7 +147,14 @@ pub fn join(ocu: &Session, rcs: &RcsLog) -> Result<Report, JoinError> {
                     r.no_tick += 1;
                     continue;
                 };
-                push_stages(c, event_us, acc_ns, valves_ns, &mono, [&mut s1, &mut s2, &mut s3, &mut s4]);
+                push_stages(
+                    c,
+                    event_us,
+                    acc_ns,
+                    valves_ns,
+                    &mono,
+                    [&mut s1, &mut s2, &mut s3, &mut s4],
+                );
             }
         }
     }
@@ -189,7 +198,9 @@ impl std::fmt::Display for Report {
             "{:<22} {:>7} {:>9} {:>9} {:>9} {:>9}",
             "stage (us)", "n", "p50", "p90", "p99", "max"
         )?;
-        let us = |v: Option<u64>| v.map_or_else(|| "-".to_string(), |x| format!("{:.1}", x as f64 / 1000.0));
+        let us = |v: Option<u64>| {
+            v.map_or_else(|| "-".to_string(), |x| format!("{:.1}", x as f64 / 1000.0))
+        };
         for (name, s) in [
             ("event -> sent", &self.event_to_sent),
             ("sent -> accepted", &self.sent_to_accepted),
@@ -276,13 +287,29 @@ mod tests {
         let rcs = RcsLog {
             loop_rate_hz: 500.0,
             commands: vec![
-                RcsCommand { sequence: 2, sent_at_us: 1_010, received_mono_ns: ns(2_000) },
-                RcsCommand { sequence: 4, sent_at_us: 30_005, received_mono_ns: ns(32_000) },
+                RcsCommand {
+                    sequence: 2,
+                    sent_at_us: 1_010,
+                    received_mono_ns: ns(2_000),
+                },
+                RcsCommand {
+                    sequence: 4,
+                    sent_at_us: 30_005,
+                    received_mono_ns: ns(32_000),
+                },
                 // sequence 5 never arrived
             ],
             ticks: vec![
-                RcsTick { tick_mono_ns: ns(2_000), valves_written_mono_ns: ns(2_030), command_sequence: 2 },
-                RcsTick { tick_mono_ns: ns(32_000), valves_written_mono_ns: ns(32_040), command_sequence: 4 },
+                RcsTick {
+                    tick_mono_ns: ns(2_000),
+                    valves_written_mono_ns: ns(2_030),
+                    command_sequence: 2,
+                },
+                RcsTick {
+                    tick_mono_ns: ns(32_000),
+                    valves_written_mono_ns: ns(32_040),
+                    command_sequence: 4,
+                },
             ],
         };
         let r = join(&session, &rcs).unwrap();

@@ -26,9 +26,9 @@ use runlog::{ChannelId, LogSender, Record, RunLog, RunLogBuilder, RunLogError};
 use serde::{Deserialize, Serialize};
 
 use crate::input::InputEvent;
-use crate::pacer::SendReason;
 use crate::link_client::LinkStats;
 use crate::operator::{OperatorState, mode_name};
+use crate::pacer::SendReason;
 
 /// The run's configuration and clock origin (once).
 pub const TOPIC_RUN: &str = "/ocu/run";

@@ -181,7 +181,11 @@ mod tests {
             "a heartbeat just sent does not hold a change back"
         );
         p.on_sent(ms(22), intent(0.1));
-        assert_eq!(p.due(ms(23), &intent(0.2)), None, "but a change just sent does");
+        assert_eq!(
+            p.due(ms(23), &intent(0.2)),
+            None,
+            "but a change just sent does"
+        );
         assert_eq!(p.next_deadline(&intent(0.2)), Some(ms(24)));
         p.reset();
         assert_eq!(p.due(ms(23), &intent(0.5)), Some(SendReason::First));

@@ -609,10 +609,26 @@ mod tests {
             ("0 enable maybe\n", 1, ScriptErrorKind::BadEnableState),
             ("0 end\n1 stick 0 0\n", 2, ScriptErrorKind::AfterEnd),
             ("0\n", 1, ScriptErrorKind::MissingCommand),
-            ("0 pad_axis left_stik_x 0.5\n", 1, ScriptErrorKind::UnknownPadInput),
-            ("0 pad_axis left_stick_x 2\n", 1, ScriptErrorKind::OutOfRange),
-            ("0 pad_button souht down\n", 1, ScriptErrorKind::UnknownPadInput),
-            ("0 pad_button south pressed\n", 1, ScriptErrorKind::BadEnableState),
+            (
+                "0 pad_axis left_stik_x 0.5\n",
+                1,
+                ScriptErrorKind::UnknownPadInput,
+            ),
+            (
+                "0 pad_axis left_stick_x 2\n",
+                1,
+                ScriptErrorKind::OutOfRange,
+            ),
+            (
+                "0 pad_button souht down\n",
+                1,
+                ScriptErrorKind::UnknownPadInput,
+            ),
+            (
+                "0 pad_button south pressed\n",
+                1,
+                ScriptErrorKind::BadEnableState,
+            ),
         ];
         for (text, line, kind) in cases {
             let e = Script::parse(text).unwrap_err();

@@ -10,7 +10,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use crate::log::{CommandView, InputRec, RunRec, TOPIC_COMMAND, TOPIC_INPUT, TOPIC_LINK, TOPIC_RUN};
+use crate::log::{
+    CommandView, InputRec, RunRec, TOPIC_COMMAND, TOPIC_INPUT, TOPIC_LINK, TOPIC_RUN,
+};
 
 /// One thing that happened in a session.
 #[derive(Debug, Clone, PartialEq)]
@@ -76,16 +78,17 @@ pub enum SessionError {
         source: serde_json::Error,
     },
     /// No `/ocu/run` record.
-    #[error(
-        "{0}: no /ocu/run record (not an OCU log, or one written before replay support)"
-    )]
+    #[error("{0}: no /ocu/run record (not an OCU log, or one written before replay support)")]
     NoRun(PathBuf),
 }
 
 #[derive(Deserialize)]
 #[serde(tag = "event", rename_all = "snake_case")]
 enum LinkFields {
-    Welcomed { section_count: u8, at_us: u64 },
+    Welcomed {
+        section_count: u8,
+        at_us: u64,
+    },
     #[serde(other)]
     Other,
 }

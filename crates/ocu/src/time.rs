@@ -313,7 +313,10 @@ mod tests {
         let after = monotonic_ns().unwrap();
         let m = c.mono_ns(t).unwrap();
         // µs resolution: the mapped time may sit up to 1 µs before the first reading.
-        assert!(m + 1_000 >= before && m <= after + 1_000, "{before} <= {m} <= {after}");
+        assert!(
+            m + 1_000 >= before && m <= after + 1_000,
+            "{before} <= {m} <= {after}"
+        );
     }
 
     #[test]

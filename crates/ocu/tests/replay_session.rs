@@ -71,8 +71,12 @@ fn recorded() -> &'static Path {
             duration: None,
             connect_timeout: Some(Duration::from_secs(20)),
         };
-        let summary = run(&opts, &SystemClock::new(), &Arc::new(AtomicBool::new(false)))
-            .expect("ocu run");
+        let summary = run(
+            &opts,
+            &SystemClock::new(),
+            &Arc::new(AtomicBool::new(false)),
+        )
+        .expect("ocu run");
         handle.stop_and_join().expect("rcs join");
         assert_eq!(summary.log_dropped, 0, "the log must be whole for a replay");
         summary.log_path.expect("ocu log")
@@ -131,7 +135,12 @@ fn a_changed_mapping_is_detected() {
     let dir = tempfile::tempdir().expect("tempdir");
 
     // Inverted x: the first command after the pad's x moved differs in stick_x.
-    let inverted = changed_config(dir.path(), "inv.toml", "invert_x = false", "invert_x = true");
+    let inverted = changed_config(
+        dir.path(),
+        "inv.toml",
+        "invert_x = false",
+        "invert_x = true",
+    );
     let cfg = OcuConfig::load(&inverted).expect("config");
     let ReplayOutcome::Differs(d) = replay(&session, &cfg) else {
         panic!("an inverted x axis went unnoticed");

@@ -227,6 +227,37 @@ fn commands_move_the_arm_and_the_log_has_every_channel() {
     let last: serde_json::Value =
         serde_json::from_slice(&arm.last().expect("some").data).expect("json");
     assert_eq!(last["valve_commands"].as_array().map(Vec::len), Some(9));
+
+    // The latency fields: every tick's valve write follows its wake, ticks advance, and the
+    // sequence a tick applied is an accepted command's, received at that tick's wake.
+    let accepted: std::collections::HashMap<u64, u64> = runlog::read_topic(&path, "/rcs/command")
+        .expect("commands")
+        .iter()
+        .map(|m| {
+            let c: serde_json::Value = serde_json::from_slice(&m.data).expect("json");
+            (
+                c["sequence"].as_u64().expect("sequence"),
+                c["received_mono_ns"].as_u64().expect("received"),
+            )
+        })
+        .collect();
+    let mut prev_wake = 0u64;
+    let mut applied = 0usize;
+    for m in &arm {
+        let a: serde_json::Value = serde_json::from_slice(&m.data).expect("json");
+        let wake = a["tick_mono_ns"].as_u64().expect("tick_mono_ns");
+        let written = a["valves_written_mono_ns"]
+            .as_u64()
+            .expect("valves_written");
+        assert!(wake > prev_wake && written >= wake, "{a}");
+        prev_wake = wake;
+        let seq = a["command_sequence"].as_u64().expect("command_sequence");
+        if seq != 0 {
+            assert_eq!(accepted.get(&seq), Some(&wake), "tick {a}");
+            applied += 1;
+        }
+    }
+    assert!(applied > 20, "{applied} ticks applied a command");
 }
 
 #[test]

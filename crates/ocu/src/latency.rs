@@ -75,8 +75,7 @@ pub struct Report {
 }
 
 impl Report {
-    /// The target of issue 12: p99 end to end ≤ one RCS period + 200 µs. `None` without
-    /// samples.
+    /// The target of issue 12 for the end-to-end p99: one RCS period + 200 µs (ns).
     #[must_use]
     pub fn target_ns(&self) -> u64 {
         let period_ns = if self.loop_rate_hz > 0.0 {
@@ -87,7 +86,7 @@ impl Report {
         period_ns + 200_000
     }
 
-    /// Whether the end-to-end p99 meets [`Self::target_ns`].
+    /// Whether the end-to-end p99 meets [`Self::target_ns`] (`None` without samples).
     #[must_use]
     pub fn meets_target(&self) -> Option<bool> {
         self.end_to_end

@@ -105,6 +105,7 @@ fn record_with_key(
             key_file: Some(key_path.to_path_buf()),
             ..ocu::config::OcuConfig::default()
         },
+        config_path: "<built-in>".to_owned(),
         script: Some(script.to_path_buf()),
         headless: true,
         no_gamepad: true,

@@ -11,7 +11,7 @@
 //! | `/rcs/command` | `octarm.rcs.v1.Command`: accepted command (all fields + receive time) | each accepted |
 //! | `/rcs/reject` | `octarm.rcs.v1.Reject`: rejected datagram: reason, source, length | each rejected |
 //! | `/rcs/state` | `octarm.rcs.v1.State`: state or fault change, with causes | each change |
-//! | `/rcs/arm` | `octarm.rcs.v1.Arm`: setpoint and measured shape, length setpoints, sensed lengths and pressures, valve commands, tick timing | every tick |
+//! | `/rcs/arm` | `octarm.rcs.v1.Arm`: setpoint and measured shape, length setpoints, sensed lengths and pressures, valve commands, tick timing, the tick's time, steps, link input and valve-write time | every tick |
 //! | `/rcs/contact` | `octarm.rcs.v1.Contact`: contact of the measured shape with each configured disc: touching / penetrating section masks, smallest clearance, wrap angle (`docs/grasp.md`) | every tick, when the arm file has discs |
 //! | `/rcs/timing` | `octarm.rcs.v1.Timing`: loop statistics window (and the start-up baseline), link and bus counters | each status interval |
 //! | `/rcs/config` | `octarm.rcs.v1.Config`: both files' text, and the arm's limits as validated | once, at start |
@@ -180,6 +180,9 @@ pub struct ArmRec {
     pub period_ns: u64,
     /// The control step (ns): `period_ns` bounded by the scheduler.
     pub dt_ns: u64,
+    /// When the tick's valve commands had been handed to the plant (ns, monotonic clock,
+    /// read right after the core's tick, whose last step is the valve write).
+    pub valves_written_mono_ns: u64,
     /// What the link delivered to this tick (replay feeds it back).
     pub input: crate::core::TickInput,
 }
@@ -296,6 +299,7 @@ pub fn arm_message(r: &ArmRec) -> rcs::Arm {
         now_ns: r.now_ns,
         period_ns: r.period_ns,
         dt_ns: r.dt_ns,
+        valves_written_mono_ns: r.valves_written_mono_ns,
         command: r.input.command.as_ref().map(applied_command),
         late: r.input.late,
         estop: r.input.estop,

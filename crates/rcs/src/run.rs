@@ -819,6 +819,7 @@ pub fn arm_record<P: Plant>(
         now_ns: now.as_nanos(),
         period_ns: t.period_ns,
         dt_ns: t.dt_ns,
+        valves_written_mono_ns: 0,
         input,
     };
     for (d, s) in rec.setpoint.iter_mut().zip(core.setpoint()) {

@@ -229,6 +229,28 @@ fn commands_move_the_arm_and_the_log_has_every_channel() {
     let last = &arm.last().expect("some").message;
     assert_eq!(last.valve_commands.len(), 9);
     assert_eq!(last.measured_curvature_per_m.len(), 3);
+
+    // The latency fields: every tick's valve write follows its wake, ticks advance, and the
+    // sequence a tick applied is an accepted command's, received at that tick's wake.
+    let accepted: std::collections::HashMap<u64, u64> =
+        logschema::read_topic::<logschema::rcs::Command>(&path)
+            .expect("commands")
+            .iter()
+            .map(|m| (m.message.sequence, m.message.received_mono_ns))
+            .collect();
+    let mut prev_wake = 0u64;
+    let mut applied = 0usize;
+    for m in &arm {
+        let a = &m.message;
+        let (wake, written) = (a.now_ns, a.valves_written_mono_ns);
+        assert!(wake > prev_wake && written >= wake, "{a:?}");
+        prev_wake = wake;
+        if let Some(c) = &a.command {
+            assert_eq!(accepted.get(&c.sequence), Some(&wake), "tick {a:?}");
+            applied += 1;
+        }
+    }
+    assert!(applied > 20, "{applied} ticks applied a command");
 }
 
 #[test]

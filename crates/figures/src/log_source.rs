@@ -65,8 +65,8 @@ pub enum LogSourceError {
     Read {
         /// The log.
         path: PathBuf,
-        /// The reader's error.
-        source: logschema::ReadError,
+        /// The reader's error (boxed: it is large and errors are rare).
+        source: Box<logschema::ReadError>,
     },
     /// A record did not have the expected fields.
     Record {
@@ -112,7 +112,7 @@ impl fmt::Display for LogSourceError {
 impl std::error::Error for LogSourceError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
-            Self::Read { source, .. } => Some(source),
+            Self::Read { source, .. } => Some(source.as_ref()),
             _ => None,
         }
     }
@@ -126,7 +126,7 @@ impl std::error::Error for LogSourceError {
 pub fn read_run(path: &Path) -> Result<Run, LogSourceError> {
     let read = |e| LogSourceError::Read {
         path: path.to_path_buf(),
-        source: e,
+        source: Box::new(e),
     };
     let bad = |topic, sequence, message: String| LogSourceError::Record {
         path: path.to_path_buf(),

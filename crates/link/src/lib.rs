@@ -21,6 +21,7 @@ pub use session::{
     CommandAcceptor, DelayMonitor, Inbound, Outbound, TelemetryReceiver, WelcomeDatagram,
 };
 pub use telemetry::{
-    FaultReason, LinkStatus, LoopStats, PlantIo, RcsState, SectionTelemetry, Telemetry,
+    DiscTelemetry, FaultReason, LinkStatus, LoopStats, PlantIo, RcsState, SectionTelemetry,
+    Telemetry,
 };
-pub use wire::{MAX_DATAGRAM_LEN, MAX_SECTIONS, MessageType};
+pub use wire::{MAX_DATAGRAM_LEN, MAX_DISCS, MAX_SECTIONS, MessageType};

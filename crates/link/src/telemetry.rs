@@ -36,20 +36,23 @@
 //! | 139 | 68 | reject_counts | 17 × u32, per [`RejectReason`] in index order |
 //! | 207 | 12 | tip_m | 3 × f32, m, base frame |
 //! | 219 | 1 | section_count n | u8, 1..=16 |
-//! | 220 | 44·n | sections | n × [`SectionTelemetry`], base first |
-//! | 220+44n | 16 | tag | |
+//! | 220 | 1 | disc_count d | u8, 0..=8 |
+//! | 221 | 44·n | sections | n × [`SectionTelemetry`], base first |
+//! | 221+44n | 28·d | discs | d × [`DiscTelemetry`], in arm-file order |
+//! | 221+44n+28d | 16 | tag | |
 //!
 //! A section record (44 bytes, 11 × f32): `length_m`, `signed_curvature_per_m`,
 //! `actuator_lengths_m[0..3]`, `pressures_kpa[0..3]`, `valve_commands[0..3]`.
-//! Telemetry floats are not range-checked (NaN means "not available"); enum codes are.
+//! Section and state floats are not range-checked (NaN means "not available"); enum codes
+//! are. A disc record (28 bytes) is checked: see [`DiscTelemetry`].
 
 use crate::auth::Authenticator;
 use crate::command::Mode;
 use crate::error::{EmitError, RejectReason};
 use crate::handshake::SessionId;
 use crate::wire::{
-    self, MAX_SECTIONS, MessageType, Reader, SECTION_RECORD_LEN, TELEMETRY_SECTION_COUNT_OFFSET,
-    Writer, check, telemetry_len,
+    self, DISC_RECORD_LEN, MAX_DISCS, MAX_SECTIONS, MessageType, Reader, SECTION_RECORD_LEN,
+    TELEMETRY_DISC_COUNT_OFFSET, TELEMETRY_SECTION_COUNT_OFFSET, Writer, check, telemetry_len,
 };
 
 /// What the RCS is doing.
@@ -215,6 +218,83 @@ impl SectionTelemetry {
     }
 }
 
+/// One disc in the arm's bend plane and the measured shape's contact with it
+/// (`docs/grasp.md`). Wire record, 28 bytes in this order:
+///
+/// | offset | size | field | type / unit, valid range |
+/// |---|---|---|---|
+/// | 0 | 4 | `centre_x_m` | f32, m, finite |
+/// | 4 | 4 | `centre_z_m` | f32, m, finite |
+/// | 8 | 4 | `radius_m` | f32, m, finite, > 0 |
+/// | 12 | 4 | `touching` | u32 section mask, bits 16..32 zero |
+/// | 16 | 4 | `penetrating` | u32 section mask, a subset of `touching` |
+/// | 20 | 4 | `min_clearance_m` | f32, m, finite (< 0: penetrating that deep) |
+/// | 24 | 4 | `wrap_rad` | f32, rad, finite, signed |
+///
+/// A record breaking a rule is rejected (`NonFinite` for a NaN or infinity, `OutOfRange`
+/// otherwise), on parse and on emit.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DiscTelemetry {
+    /// Disc centre x, m (+x is the arm's right).
+    pub centre_x_m: f32,
+    /// Disc centre z, m (+z is along the straight arm).
+    pub centre_z_m: f32,
+    /// Disc radius, m.
+    pub radius_m: f32,
+    /// Bit `i`: section `i` touches the disc (clearance within the RCS's tolerance).
+    pub touching: u32,
+    /// Bit `i`: section `i` penetrates the disc (deeper than the tolerance).
+    pub penetrating: u32,
+    /// The smallest clearance of any section to the disc's rim, m.
+    pub min_clearance_m: f32,
+    /// The signed angle of backbone wrapped around the disc, rad.
+    pub wrap_rad: f32,
+}
+
+impl DiscTelemetry {
+    /// Checks the record's rules (the table above).
+    pub fn check(&self) -> Result<(), RejectReason> {
+        check::finite(self.centre_x_m)?;
+        check::finite(self.centre_z_m)?;
+        check::positive(self.radius_m)?;
+        check::section_mask(self.touching)?;
+        check::section_mask(self.penetrating)?;
+        if self.penetrating & !self.touching != 0 {
+            return Err(RejectReason::OutOfRange);
+        }
+        check::finite(self.min_clearance_m)?;
+        check::finite(self.wrap_rad)?;
+        Ok(())
+    }
+
+    fn write(&self, w: &mut Writer<'_>) {
+        w.f32(self.centre_x_m);
+        w.f32(self.centre_z_m);
+        w.f32(self.radius_m);
+        w.u32(self.touching);
+        w.u32(self.penetrating);
+        w.f32(self.min_clearance_m);
+        w.f32(self.wrap_rad);
+    }
+
+    fn read(r: &mut Reader<'_>) -> Result<Self, RejectReason> {
+        let d = Self {
+            centre_x_m: r.f32()?,
+            centre_z_m: r.f32()?,
+            radius_m: r.f32()?,
+            touching: r.u32()?,
+            penetrating: r.u32()?,
+            min_clearance_m: r.f32()?,
+            wrap_rad: r.f32()?,
+        };
+        d.check()?;
+        Ok(d)
+    }
+}
+
+// The record table above and the length constant must agree.
+const _: () = assert!(DISC_RECORD_LEN == 7 * 4);
+
 /// The RCS control loop's timing statistics.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub struct LoopStats {
@@ -317,6 +397,11 @@ pub struct Telemetry {
     /// Per-section state, base first; entries at and beyond `section_count` are ignored on
     /// emit and zero after parse.
     pub sections: [SectionTelemetry; MAX_SECTIONS],
+    /// Number of valid entries in `discs` (0..=8); only those go on the wire.
+    pub disc_count: u8,
+    /// The arm's discs and the contact with each, in arm-file order; entries at and beyond
+    /// `disc_count` are ignored on emit and zero after parse.
+    pub discs: [DiscTelemetry; MAX_DISCS],
 }
 
 impl Telemetry {
@@ -328,16 +413,33 @@ impl Telemetry {
             .unwrap_or(&[])
     }
 
+    /// The valid discs, `&discs[..disc_count]` (empty if the count is invalid).
+    #[must_use]
+    pub fn active_disc_slice(&self) -> &[DiscTelemetry] {
+        self.discs
+            .get(..usize::from(self.disc_count))
+            .unwrap_or(&[])
+    }
+
     /// Datagram length for this message.
     #[must_use]
     pub fn wire_len(&self) -> usize {
-        telemetry_len(usize::from(self.section_count))
+        telemetry_len(
+            usize::from(self.section_count),
+            usize::from(self.disc_count),
+        )
     }
 
-    /// Sign and write into `out`; returns the length (`telemetry_len(section_count)`).
+    /// Sign and write into `out`; returns the length
+    /// (`telemetry_len(section_count, disc_count)`).
     pub fn emit(&self, auth: &Authenticator, out: &mut [u8]) -> Result<usize, EmitError> {
         check::section_count(self.section_count).map_err(EmitError::InvalidField)?;
+        check::disc_count(self.disc_count).map_err(EmitError::InvalidField)?;
         let sections = self.active_section_slice();
+        let discs = self.active_disc_slice();
+        for d in discs {
+            d.check().map_err(EmitError::InvalidField)?;
+        }
         wire::seal(out, self.wire_len(), MessageType::Telemetry, auth, |w| {
             w.bytes(&self.session.0);
             w.u64(self.sequence);
@@ -388,20 +490,24 @@ impl Telemetry {
                 w.f32(v);
             }
             w.u8(self.section_count);
+            w.u8(self.disc_count);
             for s in sections {
                 s.write(w);
+            }
+            for d in discs {
+                d.write(w);
             }
         })
     }
 
-    /// Check length (against the section count byte), header and tag, then decode. Does not
-    /// check session or sequence: that is [`crate::session::TelemetryReceiver`]'s job.
+    /// Check length (against the section and disc count bytes), header and tag, then
+    /// decode. Does not check session or sequence: that is
+    /// [`crate::session::TelemetryReceiver`]'s job.
     pub fn parse(datagram: &[u8], auth: &Authenticator) -> Result<Self, RejectReason> {
         let expected = |d: &[u8]| {
-            let n = *d.get(TELEMETRY_SECTION_COUNT_OFFSET)?;
-            check::section_count(n)
-                .ok()
-                .map(|n| telemetry_len(usize::from(n)))
+            let n = check::section_count(*d.get(TELEMETRY_SECTION_COUNT_OFFSET)?).ok()?;
+            let k = check::disc_count(*d.get(TELEMETRY_DISC_COUNT_OFFSET)?).ok()?;
+            Some(telemetry_len(usize::from(n), usize::from(k)))
         };
         let mut r = wire::open(datagram, MessageType::Telemetry, expected, auth)?;
         let sweep_right;
@@ -458,7 +564,9 @@ impl Telemetry {
             },
             tip_m: [r.f32()?, r.f32()?, r.f32()?],
             section_count: check::section_count(r.u8()?)?,
+            disc_count: check::disc_count(r.u8()?)?,
             sections: [SectionTelemetry::default(); MAX_SECTIONS],
+            discs: [DiscTelemetry::default(); MAX_DISCS],
             sweep_right: false,
         };
         t.sweep_right = sweep_right;
@@ -466,6 +574,12 @@ impl Telemetry {
             let s = SectionTelemetry::read(&mut r)?;
             if let Some(slot) = t.sections.get_mut(i) {
                 *slot = s;
+            }
+        }
+        for i in 0..usize::from(t.disc_count) {
+            let d = DiscTelemetry::read(&mut r)?;
+            if let Some(slot) = t.discs.get_mut(i) {
+                *slot = d;
             }
         }
         Ok(t)

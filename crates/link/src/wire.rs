@@ -5,7 +5,7 @@
 //! | offset | size | field | value |
 //! |---|---|---|---|
 //! | 0 | 4 | magic | ASCII `OCTL` (`4f 43 54 4c`) |
-//! | 4 | 1 | version | [`VERSION`] (2) |
+//! | 4 | 1 | version | [`VERSION`] (3) |
 //! | 5 | 1 | message type | [`MessageType`] code |
 //! | 6 | … | body | per message type, little-endian |
 //! | len−16 | 16 | tag | first 16 bytes of HMAC-SHA256(key, bytes `0..len−16`) |
@@ -22,7 +22,7 @@ use crate::error::RejectReason;
 /// The four magic bytes every datagram starts with (`OCTL`).
 pub const MAGIC: [u8; 4] = *b"OCTL";
 /// The protocol version this crate speaks.
-pub const VERSION: u8 = 2;
+pub const VERSION: u8 = 3;
 /// Header length: magic, version, message type.
 pub const HEADER_LEN: usize = 6;
 /// Length of the truncated HMAC-SHA256 tag at the end of every datagram.
@@ -31,6 +31,10 @@ pub const TAG_LEN: usize = 16;
 pub const MAX_SECTIONS: usize = 16;
 /// Bytes of one section record in telemetry.
 pub const SECTION_RECORD_LEN: usize = 44;
+/// The most discs telemetry reports contact with (the RCS's arm-file limit).
+pub const MAX_DISCS: usize = 8;
+/// Bytes of one disc (contact) record in telemetry.
+pub const DISC_RECORD_LEN: usize = 28;
 
 /// Length of a `Hello` datagram.
 pub const HELLO_LEN: usize = HEADER_LEN + 16 + 8 + TAG_LEN;
@@ -40,16 +44,20 @@ pub const WELCOME_LEN: usize = HEADER_LEN + 16 + 16 + 1 + TAG_LEN;
 pub const COMMAND_LEN: usize = HEADER_LEN + 67 + TAG_LEN;
 /// Offset of the section count byte in a `Telemetry` datagram.
 pub const TELEMETRY_SECTION_COUNT_OFFSET: usize = 219;
-/// Length of the fixed part of a `Telemetry` datagram (everything but section records).
-pub const TELEMETRY_FIXED_LEN: usize = TELEMETRY_SECTION_COUNT_OFFSET + 1 + TAG_LEN;
-/// Length of a `Telemetry` datagram carrying `section_count` sections.
+/// Offset of the disc count byte in a `Telemetry` datagram (right after the section count).
+pub const TELEMETRY_DISC_COUNT_OFFSET: usize = TELEMETRY_SECTION_COUNT_OFFSET + 1;
+/// Length of the fixed part of a `Telemetry` datagram (everything but section and disc
+/// records).
+pub const TELEMETRY_FIXED_LEN: usize = TELEMETRY_DISC_COUNT_OFFSET + 1 + TAG_LEN;
+/// Length of a `Telemetry` datagram carrying `section_count` sections and `disc_count`
+/// disc records.
 #[must_use]
-pub const fn telemetry_len(section_count: usize) -> usize {
-    TELEMETRY_FIXED_LEN + SECTION_RECORD_LEN * section_count
+pub const fn telemetry_len(section_count: usize, disc_count: usize) -> usize {
+    TELEMETRY_FIXED_LEN + SECTION_RECORD_LEN * section_count + DISC_RECORD_LEN * disc_count
 }
-/// The longest datagram of this protocol version (telemetry with 16 sections): a receive
-/// buffer of this size never truncates a valid datagram.
-pub const MAX_DATAGRAM_LEN: usize = telemetry_len(MAX_SECTIONS);
+/// The longest datagram of this protocol version (telemetry with 16 sections and 8 discs):
+/// a receive buffer of this size never truncates a valid datagram.
+pub const MAX_DATAGRAM_LEN: usize = telemetry_len(MAX_SECTIONS, MAX_DISCS);
 /// The shortest datagram that can pass the header check.
 pub const MIN_DATAGRAM_LEN: usize = HEADER_LEN + TAG_LEN;
 
@@ -277,6 +285,22 @@ pub(crate) mod check {
             Err(RejectReason::OutOfRange)
         }
     }
+
+    pub(crate) fn disc_count(n: u8) -> Result<u8, RejectReason> {
+        if usize::from(n) <= super::MAX_DISCS {
+            Ok(n)
+        } else {
+            Err(RejectReason::OutOfRange)
+        }
+    }
+
+    pub(crate) fn positive(v: f32) -> Result<f32, RejectReason> {
+        if finite(v)? > 0.0 {
+            Ok(v)
+        } else {
+            Err(RejectReason::OutOfRange)
+        }
+    }
 }
 
 /// Run the receive checks up to and including the tag for a datagram that must be of type
@@ -333,9 +357,10 @@ mod tests {
         assert_eq!(HELLO_LEN, 46);
         assert_eq!(WELCOME_LEN, 55);
         assert_eq!(COMMAND_LEN, 89);
-        assert_eq!(TELEMETRY_FIXED_LEN, 236);
-        assert_eq!(telemetry_len(3), 368);
-        assert_eq!(MAX_DATAGRAM_LEN, 940);
+        assert_eq!(TELEMETRY_FIXED_LEN, 237);
+        assert_eq!(telemetry_len(3, 0), 369);
+        assert_eq!(telemetry_len(3, 2), 425);
+        assert_eq!(MAX_DATAGRAM_LEN, 1165);
     }
 
     #[test]

@@ -6,8 +6,8 @@ mod common;
 use common::*;
 use link::wire::{self, COMMAND_LEN, HELLO_LEN, WELCOME_LEN};
 use link::{
-    Authenticator, Command, EmitError, Hello, Key, MAX_DATAGRAM_LEN, RejectReason, SessionId,
-    Telemetry, Welcome,
+    Authenticator, Command, DiscTelemetry, EmitError, Hello, Key, MAX_DATAGRAM_LEN, RejectReason,
+    SessionId, Telemetry, Welcome,
 };
 use proptest::prelude::*;
 
@@ -81,7 +81,7 @@ proptest! {
         let a = auth();
         let mut buf = [0u8; MAX_DATAGRAM_LEN];
         let n = t.emit(&a, &mut buf).expect("emit");
-        prop_assert_eq!(n, wire::telemetry_len(usize::from(t.section_count)));
+        prop_assert_eq!(n, wire::telemetry_len(usize::from(t.section_count), usize::from(t.disc_count)));
         prop_assert_eq!(Telemetry::parse(&buf[..n], &a), Ok(t));
     }
 
@@ -116,9 +116,10 @@ proptest! {
 
     /// Arbitrary bytes behind a valid header reach the length and tag checks.
     #[test]
-    fn arbitrary_bodies_behind_valid_headers_are_rejected(ty in 0u8..=6, body in prop::collection::vec(any::<u8>(), 0..900)) {
+    fn arbitrary_bodies_behind_valid_headers_are_rejected(ty in 0u8..=6, body in prop::collection::vec(any::<u8>(), 0..1200)) {
         let a = auth();
-        let mut d = b"OCTL\x02".to_vec();
+        let mut d = b"OCTL".to_vec();
+        d.push(wire::VERSION);
         d.push(ty);
         d.extend_from_slice(&body);
         for r in parse_all(&d, &a) {
@@ -225,11 +226,11 @@ fn authentic_but_invalid_fields_get_their_own_reasons() {
         ),
         (signed_command(f32_at(69, -1e-9)), RejectReason::OutOfRange),
         (
-            signed_command(|d| d[4] = 1),
+            signed_command(|d| d[4] = wire::VERSION - 1),
             RejectReason::UnsupportedVersion,
         ),
         (
-            signed_command(|d| d[4] = 3),
+            signed_command(|d| d[4] = wire::VERSION + 1),
             RejectReason::UnsupportedVersion,
         ),
         (
@@ -306,6 +307,96 @@ fn telemetry_enum_codes_and_section_count_are_checked() {
     }
 }
 
+/// One valid disc record.
+fn a_disc() -> DiscTelemetry {
+    DiscTelemetry {
+        centre_x_m: 0.1,
+        centre_z_m: 0.3,
+        radius_m: 0.05,
+        touching: 0b110,
+        penetrating: 0b100,
+        min_clearance_m: -0.002,
+        wrap_rad: 1.25,
+    }
+}
+
+#[test]
+fn telemetry_disc_count_and_records_are_checked() {
+    let a = auth();
+    let mut t = Telemetry {
+        section_count: 3,
+        disc_count: 2,
+        ..Telemetry::default()
+    };
+    t.discs[0] = a_disc();
+    t.discs[1] = DiscTelemetry {
+        touching: 0,
+        penetrating: 0,
+        wrap_rad: 0.0,
+        min_clearance_m: 0.4,
+        ..a_disc()
+    };
+    let mut buf = vec![0u8; t.wire_len()];
+    assert_eq!(t.emit(&a, &mut buf), Ok(wire::telemetry_len(3, 2)));
+    assert_eq!(Telemetry::parse(&buf, &a), Ok(t));
+    // Disc count that does not match the length: a length error; beyond 8: no valid length.
+    for k in [0u8, 1, 3, 9, 255] {
+        let mut d = buf.clone();
+        d[wire::TELEMETRY_DISC_COUNT_OFFSET] = k;
+        assert_eq!(
+            Telemetry::parse(&resign(d), &a),
+            Err(RejectReason::BadLength),
+            "k {k}"
+        );
+    }
+    // Each rule of the record, patched into the second record on the wire.
+    let rec = 221 + 44 * 3 + 28;
+    let f = |v: f32| v.to_le_bytes();
+    let cases: [(usize, [u8; 4], RejectReason); 10] = [
+        (0, f(f32::NAN), RejectReason::NonFinite),
+        (4, f(f32::INFINITY), RejectReason::NonFinite),
+        (8, f(0.0), RejectReason::OutOfRange),
+        (8, f(-0.05), RejectReason::OutOfRange),
+        (8, f(f32::NAN), RejectReason::NonFinite),
+        (12, 0x1_0000u32.to_le_bytes(), RejectReason::OutOfRange),
+        (16, 0x1u32.to_le_bytes(), RejectReason::OutOfRange),
+        (16, 0x1_0000u32.to_le_bytes(), RejectReason::OutOfRange),
+        (20, f(f32::NEG_INFINITY), RejectReason::NonFinite),
+        (24, f(f32::NAN), RejectReason::NonFinite),
+    ];
+    for (i, (off, bytes, want)) in cases.iter().enumerate() {
+        let mut d = buf.clone();
+        d[rec + off..rec + off + 4].copy_from_slice(bytes);
+        assert_eq!(Telemetry::parse(&resign(d), &a), Err(*want), "case {i}");
+    }
+    // Emit refuses the same records and counts.
+    let mut bad = t;
+    bad.discs[1].radius_m = 0.0;
+    assert_eq!(
+        bad.emit(&a, &mut [0u8; MAX_DATAGRAM_LEN]),
+        Err(EmitError::InvalidField(RejectReason::OutOfRange))
+    );
+    bad.discs[1] = DiscTelemetry {
+        wrap_rad: f32::NAN,
+        ..a_disc()
+    };
+    assert_eq!(
+        bad.emit(&a, &mut [0u8; MAX_DATAGRAM_LEN]),
+        Err(EmitError::InvalidField(RejectReason::NonFinite))
+    );
+    let bad = Telemetry { disc_count: 9, ..t };
+    assert_eq!(
+        bad.emit(&a, &mut [0u8; MAX_DATAGRAM_LEN]),
+        Err(EmitError::InvalidField(RejectReason::OutOfRange))
+    );
+    // Entries beyond the count are not sent: garbage there does not matter.
+    let mut extra = t;
+    extra.discs[5].radius_m = f32::NAN;
+    let mut buf2 = vec![0u8; t.wire_len()];
+    extra.emit(&a, &mut buf2).expect("emit");
+    assert_eq!(buf2, buf);
+}
+
 #[test]
 fn emit_refuses_what_the_receiver_would_reject() {
     let a = auth();
@@ -347,13 +438,14 @@ fn wrong_direction_types_are_unexpected_not_misread() {
     );
 }
 
-/// The exact length of a datagram of type code `ty` (telemetry: with `n` sections).
-fn exact_len(ty: u8, n: u8) -> usize {
+/// The exact length of a datagram of type code `ty` (telemetry: with `n` sections and `k`
+/// discs).
+fn exact_len(ty: u8, n: u8, k: u8) -> usize {
     match ty {
         1 => HELLO_LEN,
         2 => WELCOME_LEN,
         3 => COMMAND_LEN,
-        _ => wire::telemetry_len(usize::from(n)),
+        _ => wire::telemetry_len(usize::from(n), usize::from(k)),
     }
 }
 
@@ -368,13 +460,15 @@ proptest! {
     fn signed_arbitrary_bodies_never_panic_and_round_trip_when_accepted(
         ty in 1u8..=4,
         n in 1u8..=16,
+        k in 0u8..=8,
         body in prop::collection::vec(any::<u8>(), MAX_DATAGRAM_LEN),
         // Bias the enum/flag bytes towards valid codes so the accept path is reached too.
         small in prop::collection::vec(0u8..8, 4),
     ) {
         let a = auth();
-        let len = exact_len(ty, n);
-        let mut d = b"OCTL\x02".to_vec();
+        let len = exact_len(ty, n, k);
+        let mut d = b"OCTL".to_vec();
+        d.push(wire::VERSION);
         d.push(ty);
         d.extend_from_slice(&body[..len - 6]);
         match ty {
@@ -396,6 +490,18 @@ proptest! {
                 d[56] = small[2] % 5;
                 d[106] = small[3] % 4;
                 d[219] = n;
+                d[220] = k;
+                // Make some disc records valid so that the accept path is reached: radius
+                // 1 m, masks 0, clearance and wrap 0.
+                if small[3] < 4 {
+                    let first = 221 + 44 * usize::from(n);
+                    for rec in d[first..len - 16].chunks_exact_mut(28) {
+                        rec[..4].fill(0);
+                        rec[4..8].fill(0);
+                        rec[8..12].copy_from_slice(&1.0f32.to_le_bytes());
+                        rec[12..28].fill(0);
+                    }
+                }
             }
             _ => {}
         }

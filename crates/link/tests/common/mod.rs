@@ -2,8 +2,8 @@
 #![allow(dead_code)]
 
 use link::{
-    Command, CommandFlags, FaultReason, Key, LinkStatus, LoopStats, MAX_SECTIONS, Mode, PlantIo,
-    RcsState, RejectReason, SectionTelemetry, SessionId, Telemetry,
+    Command, CommandFlags, DiscTelemetry, FaultReason, Key, LinkStatus, LoopStats, MAX_DISCS,
+    MAX_SECTIONS, Mode, PlantIo, RcsState, RejectReason, SectionTelemetry, SessionId, Telemetry,
 };
 use proptest::prelude::*;
 
@@ -85,6 +85,28 @@ pub fn section(f: impl Strategy<Value = f32> + Clone) -> impl Strategy<Value = S
     })
 }
 
+prop_compose! {
+    /// A valid disc record (finite, radius > 0, penetrating ⊆ touching).
+    pub fn disc()(
+        centre in (finite_f32(), finite_f32()),
+        radius_m in prop_oneof![Just(f32::MIN_POSITIVE), 1.0e-6f32..1.0e3],
+        touching in mask(),
+        pen in mask(),
+        min_clearance_m in finite_f32(),
+        wrap_rad in -20.0f32..20.0,
+    ) -> DiscTelemetry {
+        DiscTelemetry {
+            centre_x_m: centre.0,
+            centre_z_m: centre.1,
+            radius_m,
+            touching,
+            penetrating: touching & pen,
+            min_clearance_m,
+            wrap_rad,
+        }
+    }
+}
+
 /// Telemetry whose float fields come from `f` (finite for equality tests, any bits for
 /// byte-level tests).
 pub fn telemetry_with(
@@ -113,12 +135,15 @@ pub fn telemetry_with(
             prop::collection::vec(section(f.clone()), usize::from(n)),
         )
     });
-    (head, secs).prop_map(|(h, (n, secs))| {
+    let discs = prop::collection::vec(disc(), 0..=MAX_DISCS);
+    (head, secs, discs).prop_map(|(h, (n, secs), disc_list)| {
         let (session, times, state, fault, mode, masks, direct_section, rates, stats, tip, extra) =
             h;
         let (commands_late, io, reject_counts) = extra;
         let mut sections = [SectionTelemetry::default(); MAX_SECTIONS];
         sections[..secs.len()].copy_from_slice(&secs);
+        let mut discs = [DiscTelemetry::default(); MAX_DISCS];
+        discs[..disc_list.len()].copy_from_slice(&disc_list);
         Telemetry {
             session: SessionId(session),
             sequence: times[0],
@@ -161,6 +186,8 @@ pub fn telemetry_with(
             tip_m: [tip.0, tip.1, tip.2],
             section_count: n,
             sections,
+            disc_count: disc_list.len() as u8,
+            discs,
         }
     })
 }

@@ -21,7 +21,7 @@ KEY = bytes(range(32))
 NONCE = bytes(range(0xA0, 0xB0))
 SESSION = bytes(range(0xC0, 0xD0))
 HERE = pathlib.Path(__file__).parent
-VERSION = 2
+VERSION = 3
 N_REJECT_REASONS = 17
 # Reject-reason indices (docs/protocol.md section 6 table).
 BAD_TAG, REPLAYED = 5, 14
@@ -51,7 +51,7 @@ def command(seq, sent, mode, flags, direct, sx, sy, active, tuned, wrap, alpha, 
 
 
 def telemetry(seq, t, last, echo, state, fault, mode, direct, masks, alpha, kdot, ldot,
-              stats, rejected, link, io, rejects, tip, sections):
+              stats, rejected, link, io, rejects, tip, sections, discs=()):
     body = SESSION + struct.pack("<QQQQ", seq, t, last, echo)
     body += struct.pack("<BBBB", state, fault, mode, direct)
     body += struct.pack("<III", *masks)
@@ -61,10 +61,12 @@ def telemetry(seq, t, last, echo, state, fault, mode, direct, masks, alpha, kdot
     assert len(rejects) == N_REJECT_REASONS
     body += struct.pack(f"<{N_REJECT_REASONS}I", *rejects)
     body += struct.pack("<fff", *tip)
-    body += bytes([len(sections)])
+    body += bytes([len(sections), len(discs)])
     for s in sections:
         assert len(s) == 11
         body += struct.pack("<11f", *s)
+    for cx, cz, r, touching, penetrating, clearance, wrap in discs:
+        body += struct.pack("<fffIIff", cx, cz, r, touching, penetrating, clearance, wrap)
     return sign(header(4) + body)
 
 
@@ -77,6 +79,9 @@ for i in range(3):
     f = float(i)
     v5_sections.append([0.25 + 0.0625 * f, 2.0 - 2.0 * f, 0.25, 0.25 + 0.0625 * f, 0.3125,
                         100.0 + f, 150.5, 0.0, 0.5, 0.25, 1.0])
+# (centre_x_m, centre_z_m, radius_m, touching, penetrating, min_clearance_m, wrap_rad)
+v5_discs = [(0.125, 0.5, 0.0625, 0b110, 0b100, -0.001953125, 1.5),
+            (-0.25, 0.375, 0.03125, 0, 0, 0.125, 0.0)]
 
 vectors = {
     "v1_hello": hello(NONCE, 1_000_000),
@@ -91,7 +96,7 @@ vectors = {
     "v5_telemetry": telemetry(7, 5_000_000, 1, 1_020_000, 2, 0, 1, 2, (0b111, 0b100, 0b110),
                               1.5, 2.0, 0.0625, (2000, 2150, 4800, 3, 90), 12,
                               (0, 2, 1_500), (4, 1, 60_000, 45_000, 2, 3), V5_REJECTS,
-                              (0.125, -0.5, 0.75), v5_sections),
+                              (0.125, -0.5, 0.75), v5_sections, v5_discs),
     # state 4 = Fault, fault 3 = EStop; link_flags 3 = commands_late + sweep_right; NaN = n/a
     "v6_telemetry": telemetry(8, 5_600_000, 2, 1_040_000, 4, 3, 0, 0, (1, 0, 0),
                               0.0, 0.5, 0.0, (0, 0, 0, 0, 0), 0, (3, 7, 150_000), (0, 0, 0, 0, 0, 0),
@@ -156,7 +161,7 @@ def pack(ty, size, value):
     return bytes(value)
 
 
-def build_from_doc(msg_type, heading, values, sections=()):
+def build_from_doc(msg_type, heading, values, sections=(), discs=()):
     out = b"OCTL" + bytes([VERSION, msg_type])
     for off, size, field, ty in doc_table(heading):
         if field == "tag":
@@ -169,6 +174,15 @@ def build_from_doc(msg_type, heading, values, sections=()):
                     assert roff == len(rec), (rfield, roff)
                     vals = s[rfield.split("[")[0]]
                     rec += struct.pack(f"<{rsize // 4}f", *(vals if isinstance(vals, list) else [vals]))
+                out += rec
+            continue
+        if field == "discs":
+            rec_rows = doc_table("Disc record")
+            for d in discs:
+                rec = b""
+                for roff, rsize, rfield, ty in rec_rows:
+                    assert roff == len(rec), (rfield, roff)
+                    rec += pack(ty, rsize, d[rfield])
                 out += rec
             continue
         assert off == len(out), f"{heading}: {field} at {off}, expected {len(out)}"
@@ -189,7 +203,7 @@ def cmd_values(seq, sent, mode, flags, direct, sx, sy, act, tun, wrap, alpha, kd
 
 
 def tel_values(seq, t, last, echo, state, fault, mode, direct, masks, alpha, kdot, ldot,
-               stats, rejected, link, io, rejects, tip, n):
+               stats, rejected, link, io, rejects, tip, n, d):
     return {"session": SESSION, "sequence": seq, "rcs_time_us": t,
             "last_applied_command": last, "echo_sent_at_us": echo, "state": state,
             "fault": fault, "mode": mode, "direct_section": direct,
@@ -202,7 +216,12 @@ def tel_values(seq, t, last, echo, state, fault, mode, direct, masks, alpha, kdo
             "valve_write_failures": io[0], "sensor_read_failures": io[1],
             "bus_rx_frames": io[2], "bus_tx_frames": io[3], "bus_timeouts": io[4],
             "bus_errors": io[5],
-            "reject_counts": rejects, "tip_m": tip, "section_count": n}
+            "reject_counts": rejects, "tip_m": tip, "section_count": n, "disc_count": d}
+
+
+def disc(v):
+    return dict(zip(["centre_x_m", "centre_z_m", "radius_m", "touching", "penetrating",
+                     "min_clearance_m", "wrap_rad"], v))
 
 
 from_doc = {
@@ -213,14 +232,14 @@ from_doc = {
     "v5_telemetry": build_from_doc(4, "### 4.4 Telemetry", tel_values(
         7, 5_000_000, 1, 1_020_000, 2, 0, 1, 2, (7, 4, 6), 1.5, 2.0, 0.0625,
         (2000, 2150, 4800, 3, 90), 12, (0, 2, 1_500), (4, 1, 60_000, 45_000, 2, 3), V5_REJECTS,
-        (0.125, -0.5, 0.75), 3), [sec(s) for s in v5_sections]),
+        (0.125, -0.5, 0.75), 3, 2), [sec(s) for s in v5_sections], [disc(d) for d in v5_discs]),
     "v6_telemetry": build_from_doc(4, "### 4.4 Telemetry", tel_values(
         8, 5_600_000, 2, 1_040_000, 4, 3, 0, 0, (1, 0, 0), 0.0, 0.5, 0.0, (0, 0, 0, 0, 0), 0,
         (3, 7, 150_000), (0, 0, 0, 0, 0, 0), V6_REJECTS,
-        (0.0, 0.0, 0.2), 1), [sec([0.2, nan, 0.2, 0.2, 0.2, nan, nan, nan, 0.0, 0.0, 0.0])]),
+        (0.0, 0.0, 0.2), 1, 0), [sec([0.2, nan, 0.2, 0.2, 0.2, nan, nan, nan, 0.0, 0.0, 0.0])]),
 }
 lengths = {"v1_hello": 46, "v2_welcome": 55, "v3_command": 89, "v4_command": 89,
-           "v5_telemetry": 236 + 44 * 3, "v6_telemetry": 236 + 44}
+           "v5_telemetry": 237 + 44 * 3 + 28 * 2, "v6_telemetry": 237 + 44}
 for name, d in from_doc.items():
     check(f"{name} rebuilt from the section 4 tables", d == vectors[name],
           f"doc tables give {d.hex()}")

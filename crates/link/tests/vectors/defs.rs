@@ -1,7 +1,8 @@
 // Shared definitions of the test-vector messages (included by tests/vectors.rs).
 use link::{
-    Command, CommandFlags, FaultReason, Hello, LinkStatus, LoopStats, MAX_SECTIONS, Mode, PlantIo,
-    RcsState, RejectReason, SectionTelemetry, SessionId, Telemetry, Welcome,
+    Command, CommandFlags, DiscTelemetry, FaultReason, Hello, LinkStatus, LoopStats, MAX_DISCS,
+    MAX_SECTIONS, Mode, PlantIo, RcsState, RejectReason, SectionTelemetry, SessionId, Telemetry,
+    Welcome,
 };
 
 pub const NONCE: [u8; 16] = [
@@ -134,6 +135,31 @@ pub fn v5_telemetry() -> Telemetry {
         tip_m: [0.125, -0.5, 0.75],
         section_count: 3,
         sections,
+        // Disc 0: sections 1 and 2 touch, section 2 penetrates 2^-9 m deep, wrapped 1.5 rad;
+        // disc 1: clear of the arm.
+        disc_count: 2,
+        discs: {
+            let mut d = [DiscTelemetry::default(); MAX_DISCS];
+            d[0] = DiscTelemetry {
+                centre_x_m: 0.125,
+                centre_z_m: 0.5,
+                radius_m: 0.0625,
+                touching: 0b110,
+                penetrating: 0b100,
+                min_clearance_m: -0.001_953_125,
+                wrap_rad: 1.5,
+            };
+            d[1] = DiscTelemetry {
+                centre_x_m: -0.25,
+                centre_z_m: 0.375,
+                radius_m: 0.03125,
+                touching: 0,
+                penetrating: 0,
+                min_clearance_m: 0.125,
+                wrap_rad: 0.0,
+            };
+            d
+        },
     }
 }
 
@@ -175,5 +201,7 @@ pub fn v6_telemetry() -> Telemetry {
         tip_m: [0.0, 0.0, 0.2],
         section_count: 1,
         sections,
+        disc_count: 0,
+        discs: [DiscTelemetry::default(); MAX_DISCS],
     }
 }

@@ -21,7 +21,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use link::{FaultReason, RcsState, SectionTelemetry, Telemetry};
+use link::{DiscTelemetry, FaultReason, RcsState, SectionTelemetry, Telemetry};
 use octarm_kin::forward;
 use runlog::{ChannelId, LogSender, LogStats, RunLog, RunLogBuilder, RunLogError};
 
@@ -765,6 +765,44 @@ pub fn fill_telemetry<P: Plant>(
             pressures_kpa: [0, 1, 2].map(|j| r[a(j)].pressure_kpa as f32),
             valve_commands: [0, 1, 2].map(|j| v[a(j)] as f32),
         };
+    }
+    fill_contacts(t, core);
+}
+
+// The arm file allows no more discs than one telemetry message carries.
+const _: () = assert!(crate::config::MAX_DISCS <= link::MAX_DISCS);
+
+/// A finite f64 as the nearest finite f32 (saturating, so a disc far away in f64 does not
+/// become an infinity the receiver would reject); NaN, which the core never produces, as 0.
+fn finite_f32(v: f64) -> f32 {
+    if v.is_nan() {
+        0.0
+    } else {
+        v.clamp(-f64::from(f32::MAX), f64::from(f32::MAX)) as f32
+    }
+}
+
+/// The discs and this tick's contact with each, in the form telemetry checks: finite,
+/// radius > 0 even after rounding to f32, penetrating ⊆ touching, 16-bit masks.
+fn fill_contacts<P: Plant>(t: &mut Telemetry, core: &Core<P>) {
+    const MASK: u32 = (1 << link::MAX_SECTIONS) - 1;
+    t.disc_count = 0;
+    for (slot, (disc, c)) in t
+        .discs
+        .iter_mut()
+        .zip(core.discs().iter().zip(core.contacts()))
+    {
+        let touching = c.touching & MASK;
+        *slot = DiscTelemetry {
+            centre_x_m: finite_f32(disc.centre_x_m),
+            centre_z_m: finite_f32(disc.centre_z_m),
+            radius_m: finite_f32(disc.radius_m).max(f32::MIN_POSITIVE),
+            touching,
+            penetrating: c.penetrating & touching,
+            min_clearance_m: finite_f32(c.min_clearance_m),
+            wrap_rad: finite_f32(c.wrap_rad),
+        };
+        t.disc_count += 1;
     }
 }
 

@@ -4,12 +4,14 @@
 //! the tip toward it, and the core's figures are exactly `octarm_kin::contact` applied
 //! to the measured shape of the same tick.
 
-use link::{Command, CommandFlags, Mode};
+use link::{Authenticator, Command, CommandFlags, Key, MAX_DATAGRAM_LEN, Mode, Telemetry};
 use octarm_kin::contact::{SectionContact, disc_contact};
 use rcs::config::{BUILTIN_RCS_TOML, PlantConfig, RcsConfig};
 use rcs::core::Core;
+use rcs::net::LinkCounters;
 use rcs::plant::emulated::EmulatedPlant;
-use rcs::timing::Timestamp;
+use rcs::run::fill_telemetry;
+use rcs::timing::{StatsSnapshot, Timestamp};
 
 fn arm_with_disc() -> String {
     // Right of the tip section (its base at z = 0.645 m at mid-stroke), radius 0.17 m.
@@ -49,6 +51,9 @@ fn contact_follows_the_measured_shape_every_tick() {
         }
     };
     let mut per = [SectionContact::default(); 3];
+    let auth = Authenticator::new(&Key::from_bytes([7; 32]));
+    let mut telemetry = Telemetry::default();
+    let mut buf = [0u8; MAX_DATAGRAM_LEN];
     let mut max_wrap: f64 = 0.0;
     let mut first_touch = None;
     for k in 1..=3000u64 {
@@ -63,6 +68,25 @@ fn contact_follows_the_measured_shape_every_tick() {
             disc_contact(core.measured(), &cfg.arm.discs[0], 0.006, &mut per).expect("contact");
         assert_eq!(core.contacts()[0], expect, "tick {k}");
         assert_eq!(core.section_contacts(0).expect("disc 0"), &per[..]);
+        // Telemetry carries the disc and the same contact, and a receiver accepts it.
+        fill_telemetry(
+            &mut telemetry,
+            &core,
+            k * 2000,
+            &StatsSnapshot::default(),
+            &LinkCounters::default(),
+        );
+        let n = telemetry.emit(&auth, &mut buf).expect("telemetry emits");
+        let got = Telemetry::parse(&buf[..n], &auth).expect("and parses");
+        assert_eq!(got.disc_count, 1);
+        let d = got.discs[0];
+        assert_eq!((d.centre_x_m, d.centre_z_m, d.radius_m), (0.25, 0.75, 0.17));
+        assert_eq!(
+            (d.touching, d.penetrating),
+            (expect.touching, expect.penetrating)
+        );
+        assert_eq!(d.min_clearance_m, expect.min_clearance_m as f32, "tick {k}");
+        assert_eq!(d.wrap_rad, expect.wrap_rad as f32, "tick {k}");
         if k == 10 {
             assert_eq!(
                 expect.touching, 0,

@@ -1,12 +1,13 @@
 //! The display rendered with ratatui's TestBackend: the arm and every panel are there.
 
-use link::{FaultReason, RcsState, SectionTelemetry, Telemetry};
+use link::{DiscTelemetry, FaultReason, RcsState, SectionTelemetry, Telemetry};
 use ocu::display::{PadStatus, Snapshot, draw};
 use ocu::link_client::{LinkMonitor, LinkState};
 use ocu::operator::{OperatorConfig, OperatorState};
 use ocu::time::MonoTime;
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
+use ratatui::style::Color;
 use std::time::Duration;
 
 fn text(term: &Terminal<TestBackend>) -> String {
@@ -275,4 +276,83 @@ fn the_tuned_sweep_side_is_shown() {
     snap.operator.sweep_right = true;
     term.draw(|f| draw(f, &snap)).unwrap();
     assert!(text(&term).contains("right bends RIGHT"));
+}
+
+/// Telemetry of the arm with a penetrated disc on its right and a clear one on its left.
+fn telemetry_with_discs() -> Telemetry {
+    let mut t = telemetry(RcsState::Moving, FaultReason::None);
+    t.disc_count = 2;
+    t.discs[0] = DiscTelemetry {
+        centre_x_m: 0.3,
+        centre_z_m: 0.6,
+        radius_m: 0.1,
+        touching: 0b110,
+        penetrating: 0b100,
+        min_clearance_m: -0.004,
+        wrap_rad: 1.0,
+    };
+    t.discs[1] = DiscTelemetry {
+        centre_x_m: -0.4,
+        centre_z_m: 0.3,
+        radius_m: 0.05,
+        touching: 0,
+        penetrating: 0,
+        min_clearance_m: 0.3,
+        wrap_rad: 0.0,
+    };
+    t
+}
+
+#[test]
+fn discs_are_drawn_in_the_arm_panel_with_their_contact() {
+    let mut term = Terminal::new(TestBackend::new(120, 36)).unwrap();
+    term.draw(|f| draw(f, &snapshot(Some(telemetry_with_discs()))))
+        .unwrap();
+    let s = text(&term);
+    if std::env::var_os("OCU_PRINT_DISPLAY").is_some() {
+        println!("{s}");
+    }
+    assert!(
+        s.contains("disc 0: touching 1,2 · penetrating 2 (4.0 mm) · wrap +57.3°"),
+        "{s}"
+    );
+    assert!(s.contains("disc 1: clear by 0.300 m · wrap +0.0°"), "{s}");
+    // The rims: red (penetrated) right of the base column, grey (clear) left of it, both
+    // inside the arm panel (the left 66 columns).
+    let buf = term.backend().buffer();
+    let cols_with = |colour: Color| -> Vec<u16> {
+        (0..buf.area.height)
+            .flat_map(|y| (1..65).map(move |x| (x, y)))
+            .filter(|&(x, y)| {
+                let c = &buf[(x, y)];
+                c.fg == colour
+                    && c.symbol()
+                        .chars()
+                        .all(|ch| ('\u{2801}'..='\u{28ff}').contains(&ch))
+            })
+            .map(|(x, _)| x)
+            .collect()
+    };
+    let red = cols_with(Color::Red);
+    let grey = cols_with(Color::DarkGray);
+    assert!(
+        !red.is_empty() && red.iter().all(|&x| x > 33),
+        "red rim at {red:?}\n{s}"
+    );
+    assert!(grey.iter().any(|&x| x < 30), "grey rim at {grey:?}\n{s}");
+    // Without discs there is no disc line and no red.
+    term.draw(|f| {
+        draw(
+            f,
+            &snapshot(Some(telemetry(RcsState::Moving, FaultReason::None))),
+        )
+    })
+    .unwrap();
+    assert!(!text(&term).contains("disc 0"));
+    // Small terminals with discs do not panic.
+    for (w, h) in [(20, 8), (1, 1), (40, 6)] {
+        let mut term = Terminal::new(TestBackend::new(w, h)).unwrap();
+        term.draw(|f| draw(f, &snapshot(Some(telemetry_with_discs()))))
+            .unwrap();
+    }
 }

@@ -3,20 +3,22 @@
 //! The canvas shows the arm's bend plane with the base at the origin, the backbone leaving
 //! it along +z (up on the screen) and +x (right bends, positive curvature) to the right.
 //! Points come from octarm-kin's backbone sampling by incremental rotation
-//! ([`octarm_kin::sample::sample_sections`]).
+//! ([`octarm_kin::sample::sample_sections`]). The arm file's discs are drawn on the same
+//! canvas in the same metres, with one contact line per disc under it ([`super::contact`]).
 
 use link::SectionTelemetry;
 use octarm_kin::PlanarShape;
 use octarm_kin::forward::total_length_m;
 use octarm_kin::sample::{Point, sample_sections};
 use ratatui::Frame;
-use ratatui::layout::Rect;
+use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::{Color, Style};
 use ratatui::symbols::Marker;
 use ratatui::text::Span;
 use ratatui::widgets::canvas::{Canvas, Line as CanvasLine};
 use ratatui::widgets::{Block, Borders, Paragraph};
 
+use super::contact::{OUTLINE_SEGMENTS, contact_line, disc_colour, disc_outline};
 use super::{SECTION_COLOURS, Snapshot};
 
 /// Points sampled per section.
@@ -95,16 +97,35 @@ pub fn draw_arm(frame: &mut Frame<'_>, area: Rect, snap: &Snapshot) {
         None => " Arm (bend plane, base at bottom) ".to_string(),
     };
     let block = Block::default().borders(Borders::ALL).title(title);
+    let inner = block.inner(area);
+    frame.render_widget(block, area);
+    // One contact line per disc under the canvas (as many as fit, the canvas keeps 3 rows).
+    let discs = t.active_disc_slice();
+    let text_rows = (discs.len() as u16).min(inner.height.saturating_sub(3));
+    let [area, text_area] =
+        Layout::vertical([Constraint::Min(0), Constraint::Length(text_rows)]).areas(inner);
+    let text: Vec<ratatui::text::Line<'_>> = discs
+        .iter()
+        .enumerate()
+        .take(usize::from(text_rows))
+        .map(|(i, d)| {
+            ratatui::text::Line::styled(contact_line(i, d), Style::new().fg(disc_colour(d)))
+        })
+        .collect();
+    frame.render_widget(Paragraph::new(text), text_area);
+    let rims: Vec<_> = discs
+        .iter()
+        .map(|d| (disc_outline(d, OUTLINE_SEGMENTS), disc_colour(d)))
+        .collect();
     let op = snap.operator;
     // Terminal cells are about twice as tall as wide: widen x so the arm is not squashed.
-    let aspect = if area.height > 2 {
-        f64::from(area.width.saturating_sub(2)) / (2.0 * f64::from(area.height - 2))
+    let aspect = if area.height > 0 {
+        f64::from(area.width) / (2.0 * f64::from(area.height))
     } else {
         1.0
     };
     let x_half = reach * aspect.max(0.2);
     let canvas = Canvas::default()
-        .block(block)
         .marker(Marker::Braille)
         .x_bounds([-x_half, x_half])
         .y_bounds([-reach * 0.5, reach])
@@ -117,6 +138,11 @@ pub fn draw_arm(frame: &mut Frame<'_>, area: Rect, snap: &Snapshot) {
                 0.0,
                 Color::DarkGray,
             ));
+            for (rim, colour) in &rims {
+                for w in rim.windows(2) {
+                    ctx.draw(&CanvasLine::new(w[0].0, w[0].1, w[1].0, w[1].1, *colour));
+                }
+            }
             for (i, pts) in lines.iter().enumerate() {
                 let colour = SECTION_COLOURS[i % SECTION_COLOURS.len()];
                 for w in pts.windows(2) {

@@ -7,7 +7,9 @@
 //! Panels, after the paper's GUI (Fig. 2):
 //! - **Arm**: the planar backbone from telemetry (octarm-kin forward kinematics), one colour
 //!   per section, each section labelled with its index and marks `A` active, `T` tuned,
-//!   `W` wrapping, `>` the section cursor;
+//!   `W` wrapping, `>` the section cursor; the arm file's discs (grey clear, yellow
+//!   touched, red penetrated) with a line per disc: sections touching and penetrating, wrap
+//!   angle in degrees;
 //! - **Mode**: the mode list like the paper's drop-down, the selected one highlighted;
 //! - **Speeds** of the selected mode (requested, and what the RCS has in force);
 //! - **Alpha** as a slider (gauge over the configured range);
@@ -17,6 +19,7 @@
 //! - **Help** (`h`): every key, drawn over the arm and side panels.
 
 pub mod arm;
+pub mod contact;
 pub mod terminal;
 
 use link::{FaultReason, RcsState, Telemetry};

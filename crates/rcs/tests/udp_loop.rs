@@ -21,8 +21,13 @@ struct Rcs {
 }
 
 fn start(log: bool) -> Rcs {
+    start_with_discs(log, Vec::new())
+}
+
+fn start_with_discs(log: bool, discs: Vec<octarm_kin::contact::Disc>) -> Rcs {
     let dir = tempfile::tempdir().expect("tempdir");
     let mut cfg = RcsConfig::builtin().expect("valid");
+    cfg.arm.discs = discs;
     cfg.link.bind = "127.0.0.1:0".parse().expect("addr");
     cfg.link.key_file = Some(dir.path().join("link.key"));
     cfg.log.dir = dir.path().join("logs");
@@ -251,6 +256,33 @@ fn commands_move_the_arm_and_the_log_has_every_channel() {
         }
     }
     assert!(applied > 20, "{applied} ticks applied a command");
+}
+
+/// A disc right of the tip section (as in contact_sim.rs): telemetry carries it, clear while
+/// the arm is straight, then touched by the tip section and wrapped as it curls right.
+#[test]
+fn telemetry_carries_the_contact_with_a_disc() {
+    let disc = octarm_kin::contact::Disc::new(0.25, 0.75, 0.17).expect("disc");
+    let rcs = start_with_discs(false, vec![disc]);
+    let mut ocu = Ocu::connect(rcs.handle.local_addr, &rcs.key);
+    let t = ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
+        t.state == RcsState::Armed
+    });
+    assert_eq!(t.disc_count, 1);
+    let d = t.discs[0];
+    assert_eq!((d.centre_x_m, d.centre_z_m, d.radius_m), (0.25, 0.75, 0.17));
+    assert_eq!(
+        (d.touching, d.penetrating),
+        (0, 0),
+        "straight arm is clear: {d:?}"
+    );
+    assert!(d.min_clearance_m > 0.0, "{d:?}");
+    let t = ocu.drive_until(Some(cmd(1.0, 0.0, true)), WAIT, |t| {
+        t.discs[0].touching & 0b100 != 0 && t.discs[0].wrap_rad > 0.1
+    });
+    assert_eq!(t.disc_count, 1);
+    assert!(t.discs[0].min_clearance_m <= 0.01, "{:?}", t.discs[0]);
+    rcs.handle.stop_and_join().expect("clean stop");
 }
 
 #[test]

@@ -1050,3 +1050,16 @@ pub(crate) fn command_record(c: &link::Command, from: SocketAddr, now: Timestamp
         rearm: c.flags.rearm,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::finite_f32;
+
+    #[test]
+    fn contact_figures_reach_telemetry_finite() {
+        assert_eq!(finite_f32(0.25), 0.25);
+        assert_eq!(finite_f32(1e300), f32::MAX);
+        assert_eq!(finite_f32(-1e300), -f32::MAX);
+        assert_eq!(finite_f32(f64::NAN), 0.0);
+    }
+}

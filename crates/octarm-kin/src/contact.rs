@@ -190,7 +190,7 @@ fn sweep(arc: &PlacedArc, c: (f64, f64), radius_m: f64, ua: f64, ub: f64) -> f64
     let turn = arc.k_per_m.abs() * len;
     let by_turn = turn / (core::f64::consts::PI / 4.0);
     let by_len = len / (0.25 * radius_m);
-    let n = by_turn.max(by_len).ceil().clamp(1.0, MAX_PIECES as f64) as usize;
+    let n = crate::math::ceil(by_turn.max(by_len)).clamp(1.0, MAX_PIECES as f64) as usize;
     let step = len / n as f64;
     let mut prev = arc.point(ua);
     let mut total = 0.0;

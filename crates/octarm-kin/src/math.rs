@@ -2,7 +2,7 @@
 //! finite and continuous through zero curvature.
 
 #[cfg(not(feature = "std"))]
-pub(crate) use libm::{asin, atan2, cos, hypot, sin, sincos, sqrt};
+pub(crate) use libm::{asin, atan2, ceil, cos, hypot, sin, sincos, sqrt};
 
 // With `std`, the platform's float functions (usually faster than `libm`'s portable ones).
 #[cfg(feature = "std")]
@@ -14,6 +14,11 @@ pub(crate) fn atan2(y: f64, x: f64) -> f64 {
 #[inline]
 pub(crate) fn asin(x: f64) -> f64 {
     x.asin()
+}
+#[cfg(feature = "std")]
+#[inline]
+pub(crate) fn ceil(x: f64) -> f64 {
+    x.ceil()
 }
 #[cfg(feature = "std")]
 #[inline]

@@ -153,55 +153,19 @@ fn frames() -> Vec<serde_json::Value> {
     out
 }
 
+#[path = "tools/pyvenv.rs"]
+mod pyvenv;
+
 #[test]
 fn eds_and_dbc_agree_with_the_code_by_independent_tools() {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("pyvenv-canbus");
-    let py = dir.join("bin/python");
-    if !py.exists() {
-        let ok = Command::new("python3")
-            .args(["-m", "venv"])
-            .arg(&dir)
-            .status()
-            .expect("python3 must be installed (Debian: python3-venv)");
-        assert!(ok.success(), "python3 -m venv failed");
-    }
-    let have = Command::new(&py)
-        .args(["-c", "import canopen, cantools"])
-        .status()
-        .expect("venv python");
-    if !have.success() {
-        let out = Command::new(&py)
-            .args([
-                "-m",
-                "pip",
-                "install",
-                "-q",
-                "--disable-pip-version-check",
-                "canopen==2.4.1",
-                "cantools==45.1",
-            ])
-            .output()
-            .expect("pip");
-        if !out.status.success() {
-            let err = String::from_utf8_lossy(&out.stderr);
-            let unreachable = [
-                "Could not find a version",
-                "No matching distribution",
-                "Failed to establish",
-                "Temporary failure in name resolution",
-                "Network is unreachable",
-                "ConnectTimeout",
-                "ReadTimeout",
-            ];
-            if unreachable.iter().any(|m| err.contains(m)) {
-                eprintln!(
-                    "SKIPPED: PyPI cannot be reached, EDS/DBC not checked with canopen/cantools:\n{err}"
-                );
-                return;
-            }
-            panic!("pip install canopen cantools failed:\n{err}");
-        }
-    }
+    let Some(py) = pyvenv::venv_python(
+        "pyvenv-canbus",
+        "canopen, cantools",
+        &["canopen==2.4.1", "cantools==45.1"],
+        "EDS/DBC (canopen, cantools)",
+    ) else {
+        return;
+    };
     let dump = serde_json::json!({"od": od_dump(), "frames": frames()});
     let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("eds_dbc_dump.json");
     std::fs::write(&path, serde_json::to_vec_pretty(&dump).expect("json")).expect("write dump");

@@ -3,7 +3,7 @@
 //! topic counts; arm records bit for bit). In a venv under the target folder; skipped,
 //! saying so, only when PyPI cannot be reached; any other failure fails.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -12,60 +12,17 @@ use std::time::Duration;
 use rcs::config::RcsConfig;
 use rcs::run::{RunOptions, plant_from_config, prepare};
 
-/// The venv's python, or `None` (said why) when PyPI cannot be reached.
-fn venv_python() -> Option<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("pyvenv-mcap");
-    let py = dir.join("bin/python");
-    if !py.exists() {
-        let ok = Command::new("python3")
-            .args(["-m", "venv"])
-            .arg(&dir)
-            .status()
-            .expect("python3 must be installed (Debian: python3-venv)");
-        assert!(ok.success(), "python3 -m venv failed");
-    }
-    let have = Command::new(&py)
-        .args(["-c", "import mcap, mcap_protobuf"])
-        .output()
-        .expect("venv python");
-    if have.status.success() {
-        return Some(py);
-    }
-    let out = Command::new(&py)
-        .args([
-            "-m",
-            "pip",
-            "install",
-            "-q",
-            "--disable-pip-version-check",
-            "mcap==1.6.0",
-            "mcap-protobuf-support==0.6.0",
-        ])
-        .output()
-        .expect("pip");
-    if out.status.success() {
-        return Some(py);
-    }
-    let err = String::from_utf8_lossy(&out.stderr);
-    let unreachable = [
-        "Could not find a version",
-        "No matching distribution",
-        "Failed to establish",
-        "Temporary failure in name resolution",
-        "Network is unreachable",
-        "ConnectTimeout",
-        "ReadTimeout",
-    ];
-    if unreachable.iter().any(|m| err.contains(m)) {
-        eprintln!("SKIPPED: PyPI cannot be reached, the log is not checked with mcap:\n{err}");
-        return None;
-    }
-    panic!("pip install mcap mcap-protobuf-support failed:\n{err}");
-}
+#[path = "tools/pyvenv.rs"]
+mod pyvenv;
 
 #[test]
 fn python_mcap_decodes_the_log_from_its_own_schemas() {
-    let Some(py) = venv_python() else {
+    let Some(py) = pyvenv::venv_python(
+        "pyvenv-mcap",
+        "mcap, mcap_protobuf",
+        &["mcap==1.6.0", "mcap-protobuf-support==0.6.0"],
+        "the log (PyPI mcap)",
+    ) else {
         return;
     };
     let dir = tempfile::tempdir().expect("tempdir");

@@ -1,0 +1,28 @@
+//! A planar discrete Cosserat rod for the octarm plant: PyElastica's formulation reduced
+//! to the bend plane, position-Verlet stepping with its stability limit computed from
+//! the parameters and respected by sub-steps, analytic damping, gravity with a buoyancy
+//! factor, penalty contact with regularised Coulomb friction against fixed or free discs
+//! (cylinders normal to the bend plane), and pneumatic extensors behind valves.
+//!
+//! - [`cosserat`]: the rod and its integrator ([`Rod`]);
+//! - [`disc`]: discs and the contact law ([`Disc`]);
+//! - [`pneumatic`]: valves, static map, sensed actuator path lengths ([`PneumaticArm`]);
+//! - [`params`]: parameters and their validation ([`RodParams`], [`RodError`]).
+//!
+//! No clock, socket or file; every buffer is allocated when the rod is built, so
+//! stepping never allocates; the result is a pure function of the parameters and the
+//! sequence of inputs and dt. The model, units and validation are specified in
+//! `docs/physics.md`.
+
+#![warn(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub mod disc;
+pub mod params;
+pub mod pneumatic;
+pub mod cosserat;
+
+pub use disc::Disc;
+pub use params::{Clamp, RodError, RodParams, SHEAR_CORRECTION};
+pub use pneumatic::{PneumaticArm, SectionSpec, ValveParams};
+pub use cosserat::{MAX_DISCS, MAX_ELEMENTS, Rod};

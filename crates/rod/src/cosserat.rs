@@ -212,7 +212,8 @@ impl Rod {
         for j in 0..self.n {
             let l = self.l0[j];
             let m_node = self.mass[j].min(self.mass[j + 1]);
-            let mut w2 = 4.0 * (p.youngs_modulus_pa + ag) / (rho * l * l) + 4.0 * ag / (rho * r * r);
+            let mut w2 =
+                4.0 * (p.youngs_modulus_pa + ag) / (rho * l * l) + 4.0 * ag / (rho * r * r);
             if with_contact {
                 w2 += k / m_node;
                 let c = p.contact_damping_n_s_per_m + 2.0 * p.friction_damping_n_s_per_m;
@@ -253,13 +254,32 @@ impl Rod {
         }
         let dt = dt_s.min(10.0);
         let steps = (dt / self.max_substep_s).ceil().max(1.0) as usize;
-        let h = dt / steps as f64;
-        self.resync_directors();
-        for _ in 0..steps {
-            self.step(h);
-        }
+        self.steps_of(dt / steps as f64, steps);
         self.time_s += dt;
         steps
+    }
+
+    /// `steps` position-Verlet steps of exactly `h` seconds each, as [`Rod::advance`]
+    /// takes them, with no stability check (for fixed-step comparisons: keep
+    /// `h <= max_substep_s()`). Non-positive or non-finite `h` does nothing.
+    pub fn advance_steps(&mut self, h: f64, steps: usize) {
+        if !(h > 0.0) || !h.is_finite() || steps == 0 {
+            return;
+        }
+        self.steps_of(h, steps);
+        self.time_s += h * steps as f64;
+    }
+
+    fn steps_of(&mut self, h: f64, steps: usize) {
+        self.resync_directors();
+        // Position Verlet with the half drifts of consecutive steps fused into one.
+        let damp = (-self.p.damping_per_s * h).exp();
+        self.drift(0.5 * h);
+        for k in 0..steps {
+            self.compute_forces();
+            self.kick(h, damp);
+            self.drift(if k + 1 == steps { 0.5 * h } else { h });
+        }
     }
 
     /// Recomputes each element's cos θ, sin θ from θ (the steps update them
@@ -278,13 +298,24 @@ impl Rod {
         let half = 0.5 * h;
         self.drift(half);
         self.compute_forces();
-        let damp = (-self.p.damping_per_s * h).exp();
-        for i in 0..=self.n {
-            self.vx[i] = (self.vx[i] + h * self.fx[i] * self.inv_m[i]) * damp;
-            self.vz[i] = (self.vz[i] + h * self.fz[i] * self.inv_m[i]) * damp;
+        self.kick(h, (-self.p.damping_per_s * h).exp());
+        self.drift(half);
+    }
+
+    /// Velocities from forces over `h`, then damping and the clamp.
+    fn kick(&mut self, h: f64, damp: f64) {
+        for (((v, f), im), (w, fz)) in self
+            .vx
+            .iter_mut()
+            .zip(&self.fx)
+            .zip(&self.inv_m)
+            .zip(self.vz.iter_mut().zip(&self.fz))
+        {
+            *v = (*v + h * f * im) * damp;
+            *w = (*w + h * fz * im) * damp;
         }
-        for j in 0..self.n {
-            self.w[j] = (self.w[j] + h * self.tau[j] * self.inv_j[j]) * damp;
+        for ((w, t), ij) in self.w.iter_mut().zip(&self.tau).zip(&self.inv_j) {
+            *w = (*w + h * t * ij) * damp;
         }
         for (k, d) in self.discs.iter_mut().enumerate() {
             if let Some(m) = d.mass_kg {
@@ -292,11 +323,6 @@ impl Rod {
                 d.vz_m_per_s += h * self.disc_fz[k] / m;
             }
         }
-        self.apply_clamp();
-        self.drift(half);
-    }
-
-    fn apply_clamp(&mut self) {
         self.vx[0] = 0.0;
         self.vz[0] = 0.0;
         if self.p.clamp == Clamp::FirstElement {
@@ -305,16 +331,26 @@ impl Rod {
     }
 
     fn drift(&mut self, h: f64) {
-        for i in 1..=self.n {
-            self.x[i] += h * self.vx[i];
-            self.z[i] += h * self.vz[i];
+        for ((x, v), (z, w)) in self
+            .x
+            .iter_mut()
+            .zip(&self.vx)
+            .zip(self.z.iter_mut().zip(&self.vz))
+            .skip(1)
+        {
+            *x += h * v;
+            *z += h * w;
         }
-        for j in 0..self.n {
-            let d = h * self.w[j];
-            self.th[j] += d;
-            let (c, s) = rotate(self.c[j], self.s[j], d);
-            self.c[j] = c;
-            self.s[j] = s;
+        for (((th, w), c), s) in self
+            .th
+            .iter_mut()
+            .zip(&self.w)
+            .zip(self.c.iter_mut())
+            .zip(self.s.iter_mut())
+        {
+            let d = h * w;
+            *th += d;
+            (*c, *s) = rotate(*c, *s, d);
         }
         for d in &mut self.discs {
             if d.is_free() {
@@ -327,39 +363,62 @@ impl Rod {
     fn compute_forces(&mut self) {
         let n = self.n;
         let (gx, gz) = self.p.planar_gravity_m_per_s2();
-        for i in 0..=n {
-            self.fx[i] = self.mass[i] * gx + self.ext_fx[i];
-            self.fz[i] = self.mass[i] * gz + self.ext_fz[i];
-        }
         // Stretch and shear: lab-frame internal force and shear couple per element.
-        for j in 0..n {
-            let ax = (self.x[j + 1] - self.x[j]) * self.inv_l0[j];
-            let az = (self.z[j + 1] - self.z[j]) * self.inv_l0[j];
-            let (c, s) = (self.c[j], self.s[j]);
+        let (x0, x1) = (&self.x[..n], &self.x[1..]);
+        let (z0, z1) = (&self.z[..n], &self.z[1..]);
+        for (j, (((nx, nz), tau), ((c, s), sig0))) in self
+            .nx
+            .iter_mut()
+            .zip(self.nz.iter_mut())
+            .zip(self.tau.iter_mut())
+            .zip(self.c.iter().zip(&self.s).zip(&self.sig0))
+            .enumerate()
+        {
+            let il = self.inv_l0[j];
+            let ax = (x1[j] - x0[j]) * il;
+            let az = (z1[j] - z0[j]) * il;
             let s1 = ax * c - az * s;
             let s3 = ax * s + az * c - 1.0;
             let n1 = self.ga[j] * s1;
-            let n3 = self.ea[j] * (s3 - self.sig0[j]);
-            self.nx[j] = n1 * c + n3 * s;
-            self.nz[j] = n3 * c - n1 * s;
-            self.tau[j] = self.l0[j] * (n1 * (1.0 + s3) - n3 * s1);
+            let n3 = self.ea[j] * (s3 - sig0);
+            *nx = n1 * c + n3 * s;
+            *nz = n3 * c - n1 * s;
+            *tau = self.l0[j] * (n1 * (1.0 + s3) - n3 * s1);
         }
-        self.fx[0] += self.nx[0];
-        self.fz[0] += self.nz[0];
-        for i in 1..n {
-            self.fx[i] += self.nx[i] - self.nx[i - 1];
-            self.fz[i] += self.nz[i] - self.nz[i - 1];
+        // Node i: gravity, external load, +N_i − N_{i−1}.
+        for (((f, g), (m, e)), (a, b)) in self.fx[1..n]
+            .iter_mut()
+            .zip(self.fz[1..n].iter_mut())
+            .zip(
+                self.mass[1..n]
+                    .iter()
+                    .zip(self.ext_fx[1..n].iter().zip(&self.ext_fz[1..n])),
+            )
+            .zip(self.nx.windows(2).zip(self.nz.windows(2)))
+        {
+            *f = m * gx + e.0 + a[1] - a[0];
+            *g = m * gz + e.1 + b[1] - b[0];
         }
-        self.fx[n] -= self.nx[n - 1];
-        self.fz[n] -= self.nz[n - 1];
-        // Bend: bond k between element k-1 (base frame for k = 0) and element k.
-        let m_base = self.kb[0] * (self.th[0] - self.phi0[0]);
-        self.tau[0] -= m_base;
-        for k in 1..n {
-            let m = self.kb[k] * (self.th[k] - self.th[k - 1] - self.phi0[k]);
-            self.tau[k] -= m;
-            self.tau[k - 1] += m;
+        self.fx[0] = self.mass[0] * gx + self.ext_fx[0] + self.nx[0];
+        self.fz[0] = self.mass[0] * gz + self.ext_fz[0] + self.nz[0];
+        self.fx[n] = self.mass[n] * gx + self.ext_fx[n] - self.nx[n - 1];
+        self.fz[n] = self.mass[n] * gz + self.ext_fz[n] - self.nz[n - 1];
+        // Bend: bond k between element k-1 (base frame for k = 0) and element k; the
+        // moments go to the scratch `nx` (free again), then onto the elements.
+        let m = &mut self.nx;
+        m[0] = self.kb[0] * (self.th[0] - self.phi0[0]);
+        for (((mk, kb), phi0), th) in m[1..]
+            .iter_mut()
+            .zip(&self.kb[1..])
+            .zip(&self.phi0[1..])
+            .zip(self.th.windows(2))
+        {
+            *mk = kb * (th[1] - th[0] - phi0);
         }
+        for (tau, mm) in self.tau.iter_mut().zip(m.windows(2)) {
+            *tau += mm[1] - mm[0];
+        }
+        self.tau[n - 1] -= m[n - 1];
         self.tau[n - 1] += self.tip_moment_nm;
         if !self.discs.is_empty() {
             self.contact_forces();
@@ -472,6 +531,22 @@ impl Rod {
     #[must_use]
     pub fn angles_rad(&self) -> &[f64] {
         &self.th
+    }
+
+    /// Internal force of element `j` in the lab frame `(x, z)` (N), of the last force
+    /// evaluation; at rest, element 0's is the base reaction (every external load).
+    #[must_use]
+    pub fn internal_force_n(&self, j: usize) -> Option<(f64, f64)> {
+        if j >= self.n {
+            return None;
+        }
+        // `nx` holds the bend moments after the force pass; recompute from the state.
+        let ax = (self.x[j + 1] - self.x[j]) * self.inv_l0[j];
+        let az = (self.z[j + 1] - self.z[j]) * self.inv_l0[j];
+        let (s, c) = self.th[j].sin_cos();
+        let n1 = self.ga[j] * (ax * c - az * s);
+        let n3 = self.ea[j] * (ax * s + az * c - 1.0 - self.sig0[j]);
+        Some((n1 * c + n3 * s, n3 * c - n1 * s))
     }
 
     /// Normal contact force per element (N), summed over the discs, of the last step.

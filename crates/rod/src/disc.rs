@@ -157,8 +157,12 @@ pub(crate) fn ground_force(disc: &Disc, g_plane: (f64, f64), g_normal: f64) -> (
     };
     let (vx, vz) = (disc.vx_m_per_s, disc.vz_m_per_s);
     let v = (vx * vx + vz * vz).sqrt();
-    let f = (disc.ground_friction_damping_n_s_per_m * v)
-        .min(disc.ground_friction * m * g_normal.abs());
-    let (ux, uz) = if v > 0.0 { (vx / v, vz / v) } else { (0.0, 0.0) };
+    let f =
+        (disc.ground_friction_damping_n_s_per_m * v).min(disc.ground_friction * m * g_normal.abs());
+    let (ux, uz) = if v > 0.0 {
+        (vx / v, vz / v)
+    } else {
+        (0.0, 0.0)
+    };
     (m * g_plane.0 - f * ux, m * g_plane.1 - f * uz)
 }

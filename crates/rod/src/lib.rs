@@ -17,12 +17,12 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod cosserat;
 pub mod disc;
 pub mod params;
 pub mod pneumatic;
-pub mod cosserat;
 
+pub use cosserat::{MAX_DISCS, MAX_ELEMENTS, Rod};
 pub use disc::Disc;
 pub use params::{Clamp, RodError, RodParams, SHEAR_CORRECTION};
 pub use pneumatic::{PneumaticArm, SectionSpec, ValveParams};
-pub use cosserat::{MAX_DISCS, MAX_ELEMENTS, Rod};

@@ -145,7 +145,10 @@ impl RodParams {
         non_negative("contact_stiffness_n_per_m", self.contact_stiffness_n_per_m)?;
         non_negative("contact_damping_n_s_per_m", self.contact_damping_n_s_per_m)?;
         non_negative("friction_coefficient", self.friction_coefficient)?;
-        non_negative("friction_damping_n_s_per_m", self.friction_damping_n_s_per_m)?;
+        non_negative(
+            "friction_damping_n_s_per_m",
+            self.friction_damping_n_s_per_m,
+        )?;
         positive("stability_fraction", self.stability_fraction)?;
         if self.stability_fraction > 1.0 {
             return Err(RodError::NotPositive("stability_fraction (<= 1)"));

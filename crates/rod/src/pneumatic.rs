@@ -25,8 +25,8 @@
 //!   bond's rest turn plus the elastic part of the turn split in proportion to the two
 //!   half elements' rest lengths.
 
-use crate::params::{Clamp, RodError, RodParams, positive};
 use crate::cosserat::Rod;
+use crate::params::{Clamp, RodError, RodParams, positive};
 
 /// Largest valve integration sub-step (s), as the emulator.
 pub const MAX_VALVE_SUBSTEP_S: f64 = 1e-3;
@@ -132,7 +132,10 @@ impl PneumaticArm {
         }
         positive("supply_pressure_kpa", valves.supply_pressure_kpa)?;
         positive("valve_time_constant_s", valves.valve_time_constant_s)?;
-        positive("valve_flow_limit_kpa_per_s", valves.valve_flow_limit_kpa_per_s)?;
+        positive(
+            "valve_flow_limit_kpa_per_s",
+            valves.valve_flow_limit_kpa_per_s,
+        )?;
         if !(valves.stroke_gain_error > -1.0 && valves.stroke_gain_error.is_finite()) {
             return Err(RodError::NotFinite("stroke_gain_error"));
         }
@@ -146,7 +149,9 @@ impl PneumaticArm {
                 return Err(RodError::NotPositive("length_max_m - length_min_m"));
             }
             let d = s.actuator_radius_m;
-            let m = s.actuator_angles_rad.map(|a| [1.0, -d * a.cos(), -d * a.sin()]);
+            let m = s
+                .actuator_angles_rad
+                .map(|a| [1.0, -d * a.cos(), -d * a.sin()]);
             let inv = inverse3(m).ok_or(RodError::NotFinite("actuator angles"))?;
             let rest_length_m = 0.5 * (s.length_min_m + s.length_max_m);
             secs.push(Section {

@@ -22,7 +22,8 @@ fn ramp_moment(rod: &mut Rod, m: f64, ramp_s: f64, t_s: f64) {
     let steps = (t_s / 1e-3).round() as usize;
     for k in 0..steps {
         let t = k as f64 * 1e-3;
-        rod.set_tip_moment(m * (t / ramp_s).min(1.0)).expect("moment");
+        rod.set_tip_moment(m * (t / ramp_s).min(1.0))
+            .expect("moment");
         rod.advance(1e-3);
     }
 }
@@ -59,7 +60,10 @@ fn base_frame_clamp_rests_on_the_arc_itself() {
     let (x, z) = rod.tip();
     let r = 1.0 / core::f64::consts::FRAC_PI_2;
     // Closed form: tip (R, R) for a quarter circle of radius 2/π; polygon of 40 chords.
-    assert!((x - r).abs() < 2e-3 && (z - r).abs() < 2e-3, "tip ({x}, {z}) vs {r}");
+    assert!(
+        (x - r).abs() < 2e-3 && (z - r).abs() < 2e-3,
+        "tip ({x}, {z}) vs {r}"
+    );
 }
 
 #[test]
@@ -138,9 +142,15 @@ fn the_computed_limit_is_stable_and_well_beyond_it_is_not() {
         rod.tip()
     };
     let (x, z) = tip_after(limit);
-    assert!(x.abs() < 1.0 && (z - 1.0).abs() < 0.5, "stable at the limit: {x} {z}");
+    assert!(
+        x.abs() < 1.0 && (z - 1.0).abs() < 0.5,
+        "stable at the limit: {x} {z}"
+    );
     let (x, z) = tip_after(2.0 * 2.5e-4);
-    assert!(!(x.abs() < 10.0 && z.abs() < 10.0), "should blow up: {x} {z}");
+    assert!(
+        !(x.abs() < 10.0 && z.abs() < 10.0),
+        "should blow up: {x} {z}"
+    );
 }
 
 #[test]
@@ -171,7 +181,11 @@ fn fixed_disc_stops_the_rod_and_pushes_back() {
         let d = ((x - 0.2).powi(2) + (z - 0.8).powi(2)).sqrt();
         assert!(d > 0.15 - 0.01, "node at ({x}, {z}) inside the disc");
     }
-    assert!(rod.disc_contact_force_n(0) > 1.0, "{}", rod.disc_contact_force_n(0));
+    assert!(
+        rod.disc_contact_force_n(0) > 1.0,
+        "{}",
+        rod.disc_contact_force_n(0)
+    );
     assert!(rod.contact_forces_n().iter().sum::<f64>() > 1.0);
 }
 

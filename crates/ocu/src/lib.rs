@@ -32,6 +32,12 @@
 pub mod app;
 pub mod config;
 pub mod display;
+// The gamepad source needs gilrs and so the system's libudev; without the `gamepad`
+// feature the OCU builds anywhere (keyboard and script input) and says why no pad works.
+#[cfg(feature = "gamepad")]
+pub mod gamepad;
+#[cfg(not(feature = "gamepad"))]
+#[path = "gamepad_disabled.rs"]
 pub mod gamepad;
 pub mod input;
 pub mod keyboard;

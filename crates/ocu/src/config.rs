@@ -11,6 +11,7 @@ use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use config_error::{Ctx, opt_in, opt_pos_at_most};
 use serde::Deserialize;
 use toml::Spanned;
 
@@ -24,52 +25,7 @@ pub const DEFAULT_CONFIG_TOML: &str = include_str!("../../../config/ocu.toml");
 /// The default config path, relative to the working directory.
 pub const DEFAULT_CONFIG_PATH: &str = "config/ocu.toml";
 
-/// A configuration error, naming file, key and line.
-#[derive(Debug, thiserror::Error)]
-pub enum ConfigError {
-    /// The file could not be read.
-    #[error("cannot read config file {path}: {source}")]
-    Read {
-        /// The file.
-        path: PathBuf,
-        /// The OS error.
-        source: std::io::Error,
-    },
-    /// Syntax, type or value error at a place in the file.
-    #[error("{path}:{line}:{column}: key `{key}`: {message}")]
-    Invalid {
-        /// The file.
-        path: PathBuf,
-        /// Dotted key, e.g. `gamepad.deadzone` (or the table, if the key is unknown).
-        key: String,
-        /// 1-based line.
-        line: usize,
-        /// 1-based column.
-        column: usize,
-        /// What is wrong.
-        message: String,
-    },
-}
-
-impl ConfigError {
-    /// The dotted key the error is about (if any).
-    #[must_use]
-    pub fn key(&self) -> Option<&str> {
-        match self {
-            ConfigError::Invalid { key, .. } => Some(key),
-            ConfigError::Read { .. } => None,
-        }
-    }
-
-    /// The 1-based line the error is about (if any).
-    #[must_use]
-    pub fn line(&self) -> Option<usize> {
-        match self {
-            ConfigError::Invalid { line, .. } => Some(*line),
-            ConfigError::Read { .. } => None,
-        }
-    }
-}
+pub use config_error::ConfigError;
 
 type V<T> = Option<Spanned<T>>;
 
@@ -292,119 +248,25 @@ impl Default for OcuConfig {
     }
 }
 
-struct Ctx<'a> {
-    path: &'a Path,
-    src: &'a str,
+/// Checks of the OCU's own value kinds (addresses, pad axes and buttons).
+trait OcuChecks {
+    fn addr(&self, key: &str, v: &V<String>, default: &str) -> Result<SocketAddr, ConfigError>;
+    fn axis(&self, key: &str, v: &V<NameOrIndex>, default: PadAxis)
+    -> Result<PadAxis, ConfigError>;
+    fn button(&self, key: &str, s: &Spanned<NameOrIndex>)
+    -> Result<Option<PadButton>, ConfigError>;
 }
 
-fn line_col(src: &str, offset: usize) -> (usize, usize) {
-    let mut offset = offset.min(src.len());
-    while !src.is_char_boundary(offset) {
-        offset -= 1;
-    }
-    let before = &src[..offset];
-    let line = before.matches('\n').count() + 1;
-    let col = before
-        .rfind('\n')
-        .map_or(before.len(), |nl| before.len() - nl - 1)
-        + 1;
-    (line, col)
-}
-
-/// The dotted key written at (or just before) byte `offset`: the last `[table]` header
-/// before that line plus the line's own `key =`, for errors the TOML parser reports
-/// without a key.
-fn key_at(src: &str, offset: usize) -> String {
-    let (line_no, _) = line_col(src, offset);
-    let mut table = String::new();
-    let mut key = String::new();
-    for (i, line) in src.lines().enumerate() {
-        let t = line.trim();
-        if i + 1 > line_no {
-            break;
-        }
-        if t.starts_with('[') {
-            table = t.trim_matches(|c| c == '[' || c == ']').trim().to_string();
-            key.clear();
-        } else if i + 1 == line_no
-            && let Some((k, _)) = t.split_once('=')
-        {
-            key = k.trim().to_string();
-        }
-    }
-    match (table.is_empty(), key.is_empty()) {
-        (true, true) => "<top level>".to_string(),
-        (true, false) => key,
-        (false, true) => table,
-        (false, false) => format!("{table}.{key}"),
-    }
-}
-
-impl Ctx<'_> {
-    fn at(&self, key: &str, offset: usize, message: impl Into<String>) -> ConfigError {
-        let (line, column) = line_col(self.src, offset);
-        ConfigError::Invalid {
-            path: self.path.to_path_buf(),
-            key: key.to_string(),
-            line,
-            column,
-            message: message.into(),
-        }
-    }
-
-    fn f64_in(
-        &self,
-        key: &str,
-        v: &V<f64>,
-        default: f64,
-        lo: f64,
-        hi: f64,
-    ) -> Result<f64, ConfigError> {
-        match v {
-            None => Ok(default),
-            Some(s) => {
-                let x = *s.get_ref();
-                if x.is_finite() && x >= lo && x <= hi {
-                    Ok(x)
-                } else {
-                    Err(self.at(
-                        key,
-                        s.span().start,
-                        // Bounds may come from f32 constants: print them as f32 so 0.9
-                        // does not read 0.8999999761581421.
-                        format!(
-                            "must be a number in [{}, {}], got {x}",
-                            lo as f32, hi as f32
-                        ),
-                    ))
-                }
-            }
-        }
-    }
-
-    fn positive(&self, key: &str, v: &V<f64>, default: f64, hi: f64) -> Result<f64, ConfigError> {
-        let x = self.f64_in(key, v, default, 0.0, hi)?;
-        if x > 0.0 {
-            Ok(x)
-        } else {
-            let off = v.as_ref().map_or(0, |s| s.span().start);
-            Err(self.at(
-                key,
-                off,
-                format!("must be greater than 0 (and at most {hi})"),
-            ))
-        }
-    }
-
+impl OcuChecks for Ctx<'_> {
     fn addr(&self, key: &str, v: &V<String>, default: &str) -> Result<SocketAddr, ConfigError> {
         match v {
             None => default
                 .parse()
-                .map_err(|_| self.at(key, 0, "bad built-in default address")),
+                .map_err(|_| self.at(key, 0..0, "bad built-in default address")),
             Some(s) => s.get_ref().parse().map_err(|e| {
                 self.at(
                     key,
-                    s.span().start,
+                    s.span(),
                     format!("`{}` is not an IP:port socket address ({e})", s.get_ref()),
                 )
             }),
@@ -428,7 +290,7 @@ impl Ctx<'_> {
         found.ok_or_else(|| {
             self.at(
                 key,
-                s.span().start,
+                s.span(),
                 format!(
                     "unknown axis {}; expected one of {} or an index 0..={}",
                     show(s.get_ref()),
@@ -457,7 +319,7 @@ impl Ctx<'_> {
                 let names: Vec<&str> = PadButton::ALL.iter().map(|b| b.name()).collect();
                 Err(self.at(
                     key,
-                    s.span().start,
+                    s.span(),
                     format!(
                         "unknown button {}; expected one of {}, an index 0..={}, or \"\" (unbound)",
                         show(s.get_ref()),
@@ -490,24 +352,21 @@ fn secs(x: f64) -> Duration {
 impl OcuConfig {
     /// Read and validate a config file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = config_error::read(path)?;
         Self::parse(&text, path)
     }
 
     /// Validate config text; `path` is only used in error messages.
     pub fn parse(text: &str, path: &Path) -> Result<Self, ConfigError> {
-        let ctx = Ctx { path, src: text };
-        let raw: RawConfig = toml::from_str(text).map_err(|e| {
-            let off = e.span().map_or(0, |s| s.start);
-            ctx.at(&key_at(text, off), off, e.message().trim().to_string())
-        })?;
-        Self::validate(&ctx, &raw)
+        let ctx = Ctx {
+            file: path,
+            src: text,
+        };
+        let raw: RawConfig = ctx.parse()?;
+        Self::validate(ctx, &raw)
     }
 
-    fn validate(ctx: &Ctx<'_>, raw: &RawConfig) -> Result<Self, ConfigError> {
+    fn validate(ctx: Ctx<'_>, raw: &RawConfig) -> Result<Self, ConfigError> {
         let l = &raw.link;
         let rcs_address = ctx.addr("link.rcs_address", &l.rcs_address, "127.0.0.1:47800")?;
         let bind_address = ctx.addr("link.bind_address", &l.bind_address, "0.0.0.0:0")?;
@@ -517,26 +376,30 @@ impl OcuConfig {
             .map(|s| s.get_ref().trim().to_string())
             .filter(|s| !s.is_empty())
             .map(PathBuf::from);
-        let rate = ctx.positive("link.command_rate_hz", &l.command_rate_hz, 50.0, 1000.0)?;
+        let rate = opt_pos_at_most(
+            ctx,
+            "link.command_rate_hz",
+            l.command_rate_hz.as_ref(),
+            50.0,
+            1000.0,
+        )?;
         if rate < 2.0 {
-            let off = l.command_rate_hz.as_ref().map_or(0, |s| s.span().start);
+            let off = l.command_rate_hz.as_ref().map_or(0..0, |s| s.span());
             return Err(ctx.at(
                 "link.command_rate_hz",
                 off,
                 "must be at least 2 Hz (the RCS holds after 100 ms without a command)",
             ));
         }
-        let min_interval = ctx.positive(
+        let min_interval = opt_pos_at_most(
+            ctx,
             "link.min_command_interval_s",
-            &l.min_command_interval_s,
+            l.min_command_interval_s.as_ref(),
             0.001,
             0.5,
         )?;
         if min_interval < 0.0001 {
-            let off = l
-                .min_command_interval_s
-                .as_ref()
-                .map_or(0, |s| s.span().start);
+            let off = l.min_command_interval_s.as_ref().map_or(0..0, |s| s.span());
             return Err(ctx.at(
                 "link.min_command_interval_s",
                 off,
@@ -544,10 +407,7 @@ impl OcuConfig {
             ));
         }
         if min_interval > 1.0 / rate {
-            let off = l
-                .min_command_interval_s
-                .as_ref()
-                .map_or(0, |s| s.span().start);
+            let off = l.min_command_interval_s.as_ref().map_or(0..0, |s| s.span());
             return Err(ctx.at(
                 "link.min_command_interval_s",
                 off,
@@ -557,10 +417,17 @@ impl OcuConfig {
                 ),
             ));
         }
-        let hello_retry = ctx.positive("link.hello_retry_s", &l.hello_retry_s, 0.5, 60.0)?;
-        let telemetry_timeout = ctx.positive(
+        let hello_retry = opt_pos_at_most(
+            ctx,
+            "link.hello_retry_s",
+            l.hello_retry_s.as_ref(),
+            0.5,
+            60.0,
+        )?;
+        let telemetry_timeout = opt_pos_at_most(
+            ctx,
             "link.telemetry_timeout_s",
-            &l.telemetry_timeout_s,
+            l.telemetry_timeout_s.as_ref(),
             1.0,
             60.0,
         )?;
@@ -574,7 +441,7 @@ impl OcuConfig {
                 } else {
                     return Err(ctx.at(
                         "arm.sections",
-                        s.span().start,
+                        s.span(),
                         format!("must be 1..={MAX_SECTIONS}, got {n}"),
                     ));
                 }
@@ -590,24 +457,26 @@ impl OcuConfig {
         let axis_x = ctx.axis("gamepad.axis_x", &g.axis_x, PadAxis::LeftStickX)?;
         let axis_y = ctx.axis("gamepad.axis_y", &g.axis_y, PadAxis::LeftStickY)?;
         if axis_x == axis_y {
-            let off = g.axis_y.as_ref().map_or(0, |s| s.span().start);
+            let off = g.axis_y.as_ref().map_or(0..0, |s| s.span());
             return Err(ctx.at(
                 "gamepad.axis_y",
                 off,
                 format!("the same axis ({}) cannot be both x and y", axis_x.name()),
             ));
         }
-        let dz = ctx.f64_in(
+        let dz = opt_in(
+            ctx,
             "gamepad.deadzone",
-            &g.deadzone,
+            g.deadzone.as_ref(),
             0.1,
             0.0,
             f64::from(crate::mapping::deadzone::MAX_DEADZONE),
         )?;
         let deadzone = Deadzone::new(dz as f32).unwrap_or_default();
-        let inactivity = ctx.f64_in(
+        let inactivity = opt_in(
+            ctx,
             "gamepad.inactivity_timeout_s",
-            &g.inactivity_timeout_s,
+            g.inactivity_timeout_s.as_ref(),
             2.0,
             0.0,
             3600.0,
@@ -615,7 +484,7 @@ impl OcuConfig {
 
         let mut buttons = [None; Action::ALL.len()];
         // (button, action, offset if written in the file)
-        let mut seen: Vec<(PadButton, &str, Option<usize>)> = Vec::new();
+        let mut seen: Vec<(PadButton, &str, Option<std::ops::Range<usize>>)> = Vec::new();
         for (action, default) in crate::mapping::DEFAULT_BUTTONS {
             let key = format!("buttons.{}", action.name());
             let written = raw.buttons.get(action);
@@ -624,17 +493,17 @@ impl OcuConfig {
                 Some(s) => ctx.button(&key, s)?,
             };
             if let Some(b) = button {
-                let off = written.as_ref().map(|s| s.span().start);
+                let off = written.as_ref().map(|s| s.span());
                 if let Some((_, other, other_off)) = seen.iter().find(|(sb, _, _)| *sb == b) {
                     // Report at the binding written in the file (the later one if both are).
                     let (at_key, at_off, other_desc) = match (off, other_off) {
                         (Some(o), _) => (key.clone(), o, format!("`{other}`")),
                         (None, Some(o)) => (
                             format!("buttons.{other}"),
-                            *o,
+                            o.clone(),
                             format!("`{}` (its default; rebind it too)", action.name()),
                         ),
-                        (None, None) => (key.clone(), 0, format!("`{other}`")),
+                        (None, None) => (key.clone(), 0..0, format!("`{other}`")),
                     };
                     return Err(ctx.at(
                         &at_key,
@@ -663,7 +532,7 @@ impl OcuConfig {
                     &g.axis_y
                 }
                 .as_ref()
-                .map_or(0, |s| s.span().start);
+                .map_or(0..0, |s| s.span());
                 return Err(ctx.at(
                     key,
                     off,
@@ -673,20 +542,21 @@ impl OcuConfig {
         }
 
         let a = &raw.alpha;
-        let amin = ctx.f64_in("alpha.min", &a.min, 0.0, 0.0, 1000.0)?;
-        let amax = ctx.f64_in("alpha.max", &a.max, 5.0, 0.0, 1000.0)?;
+        let amin = opt_in(ctx, "alpha.min", a.min.as_ref(), 0.0, 0.0, 1000.0)?;
+        let amax = opt_in(ctx, "alpha.max", a.max.as_ref(), 5.0, 0.0, 1000.0)?;
         if amax < amin {
-            let off = a.max.as_ref().map_or(0, |s| s.span().start);
+            let off = a.max.as_ref().map_or(0..0, |s| s.span());
             return Err(ctx.at(
                 "alpha.max",
                 off,
                 format!("must be at least alpha.min ({amin}), got {amax}"),
             ));
         }
-        let astep = ctx.positive("alpha.step", &a.step, 0.5, 1000.0)?;
-        let ainit = ctx.f64_in(
+        let astep = opt_pos_at_most(ctx, "alpha.step", a.step.as_ref(), 0.5, 1000.0)?;
+        let ainit = opt_in(
+            ctx,
             "alpha.initial",
-            &a.initial,
+            a.initial.as_ref(),
             1.0_f64.clamp(amin, amax),
             amin,
             amax,
@@ -694,7 +564,7 @@ impl OcuConfig {
         let range = synergy::AlphaRange::new(amin, amax, astep).map_err(|e| {
             ctx.at(
                 "alpha",
-                a.min.as_ref().map_or(0, |s| s.span().start),
+                a.min.as_ref().map_or(0..0, |s| s.span()),
                 format!("{e}"),
             )
         })?;
@@ -707,7 +577,7 @@ impl OcuConfig {
                 other => {
                     return Err(ctx.at(
                         "tuned_sweep.side",
-                        v.span().start,
+                        v.span(),
                         format!("must be \"left\" or \"right\", got \"{other}\""),
                     ));
                 }
@@ -715,9 +585,16 @@ impl OcuConfig {
         };
 
         let sp = &raw.speeds;
-        let step_factor = ctx.f64_in("speeds.step_factor", &sp.step_factor, 1.25, 1.0, 10.0)?;
+        let step_factor = opt_in(
+            ctx,
+            "speeds.step_factor",
+            sp.step_factor.as_ref(),
+            1.25,
+            1.0,
+            10.0,
+        )?;
         if step_factor <= 1.0 {
-            let off = sp.step_factor.as_ref().map_or(0, |s| s.span().start);
+            let off = sp.step_factor.as_ref().map_or(0..0, |s| s.span());
             return Err(ctx.at("speeds.step_factor", off, "must be greater than 1"));
         }
         let mut speeds = [ModeSpeeds {
@@ -734,30 +611,34 @@ impl OcuConfig {
                 _ => &sp.tuned_sweep,
             };
             let k = |f: &str| format!("speeds.{}.{f}", mode_name(*mode));
-            let cap_c = ctx.f64_in(
+            let cap_c = opt_in(
+                ctx,
                 &k("max_curvature_rate_per_m_s"),
-                &r.max_curvature_rate_per_m_s,
+                r.max_curvature_rate_per_m_s.as_ref(),
                 8.0,
                 0.0,
                 1000.0,
             )?;
-            let cap_l = ctx.f64_in(
+            let cap_l = opt_in(
+                ctx,
                 &k("max_length_rate_m_s"),
-                &r.max_length_rate_m_s,
+                r.max_length_rate_m_s.as_ref(),
                 0.08,
                 0.0,
                 10.0,
             )?;
-            let c = ctx.f64_in(
+            let c = opt_in(
+                ctx,
                 &k("curvature_rate_per_m_s"),
-                &r.curvature_rate_per_m_s,
+                r.curvature_rate_per_m_s.as_ref(),
                 2.0_f64.min(cap_c),
                 0.0,
                 cap_c,
             )?;
-            let l = ctx.f64_in(
+            let l = opt_in(
+                ctx,
                 &k("length_rate_m_s"),
-                &r.length_rate_m_s,
+                r.length_rate_m_s.as_ref(),
                 0.02_f64.min(cap_l),
                 0.0,
                 cap_l,
@@ -773,16 +654,35 @@ impl OcuConfig {
         }
 
         let kb = &raw.keyboard;
-        let hold = ctx.positive("keyboard.hold_timeout_s", &kb.hold_timeout_s, 0.6, 10.0)?;
-        let deflection = ctx.f64_in("keyboard.deflection", &kb.deflection, 1.0, 0.0, 1.0)?;
-        let refresh = ctx.positive("display.refresh_hz", &raw.display.refresh_hz, 20.0, 240.0)?;
+        let hold = opt_pos_at_most(
+            ctx,
+            "keyboard.hold_timeout_s",
+            kb.hold_timeout_s.as_ref(),
+            0.6,
+            10.0,
+        )?;
+        let deflection = opt_in(
+            ctx,
+            "keyboard.deflection",
+            kb.deflection.as_ref(),
+            1.0,
+            0.0,
+            1.0,
+        )?;
+        let refresh = opt_pos_at_most(
+            ctx,
+            "display.refresh_hz",
+            raw.display.refresh_hz.as_ref(),
+            20.0,
+            240.0,
+        )?;
         let log_folder = raw
             .log
             .folder
             .as_ref()
             .map_or_else(|| "logs".to_string(), |s| s.get_ref().clone());
         if log_folder.trim().is_empty() {
-            let off = raw.log.folder.as_ref().map_or(0, |s| s.span().start);
+            let off = raw.log.folder.as_ref().map_or(0..0, |s| s.span());
             return Err(ctx.at("log.folder", off, "must not be empty"));
         }
 

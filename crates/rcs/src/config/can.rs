@@ -13,9 +13,9 @@ use canopen::od;
 use canopen::pdo::{self, MapEntry};
 use toml::Spanned;
 
-use super::error::Ctx;
 use super::raw::RawSocketCan;
 use super::{ConfigError, EmulatedConfig, MAX_SECTIONS};
+use config_error::{Ctx, int};
 
 /// A network interface name (Linux: at most 15 bytes), stored inline so that the plant
 /// configuration stays `Copy`.
@@ -246,28 +246,6 @@ impl SocketCanConfig {
             manager_heartbeat_hz: hb_hz,
         }
     }
-}
-
-fn int<T: TryFrom<i64>>(
-    ctx: Ctx<'_>,
-    key: &str,
-    v: Option<&Spanned<i64>>,
-    default: T,
-    lo: i64,
-    hi: i64,
-) -> Result<T, ConfigError> {
-    let Some(v) = v else { return Ok(default) };
-    let x = *v.get_ref();
-    if (lo..=hi).contains(&x)
-        && let Ok(t) = T::try_from(x)
-    {
-        return Ok(t);
-    }
-    Err(ctx.at(
-        key,
-        v.span(),
-        format!("must be an integer within [{lo}, {hi}], got {x}"),
-    ))
 }
 
 /// Validates `[plant.socketcan]` for an arm of `sections` sections driven at `loop_hz`.

@@ -16,7 +16,6 @@
 //! built-in defaults are exactly the shipped files.
 
 pub mod can;
-mod error;
 #[allow(missing_docs)]
 pub mod raw;
 
@@ -28,8 +27,8 @@ use octarm_kin::contact::Disc;
 use octarm_kin::{LengthRange, SectionGeometry};
 use toml::Spanned;
 
-pub use error::ConfigError;
-use error::Ctx;
+pub use config_error::ConfigError;
+use config_error::{Ctx, opt_in, opt_int, pos, read};
 
 /// The shipped RCS file, compiled in.
 pub const BUILTIN_RCS_TOML: &str = include_str!("../../../../config/rcs.toml");
@@ -520,73 +519,8 @@ impl ArmConfig {
     }
 }
 
-fn read(path: &Path) -> Result<String, ConfigError> {
-    std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
-        path: path.to_path_buf(),
-        source,
-    })
-}
-
 fn parse<T: serde::de::DeserializeOwned>(file: &Path, src: &str) -> Result<T, ConfigError> {
-    toml::from_str(src).map_err(|e| Ctx { file, src }.toml_error(&e))
-}
-
-/// A finite value > 0.
-fn pos(ctx: Ctx<'_>, key: &str, v: &Spanned<f64>) -> Result<f64, ConfigError> {
-    let x = *v.get_ref();
-    if x.is_finite() && x > 0.0 {
-        Ok(x)
-    } else {
-        Err(ctx.at(
-            key,
-            v.span(),
-            format!("must be a finite number > 0, got {x}"),
-        ))
-    }
-}
-
-/// An optional finite value in `[lo, hi]`, `default` when absent.
-fn opt_in(
-    ctx: Ctx<'_>,
-    key: &str,
-    v: Option<&Spanned<f64>>,
-    default: f64,
-    lo: f64,
-    hi: f64,
-) -> Result<f64, ConfigError> {
-    let Some(v) = v else { return Ok(default) };
-    let x = *v.get_ref();
-    if x.is_finite() && x >= lo && x <= hi {
-        Ok(x)
-    } else {
-        Err(ctx.at(
-            key,
-            v.span(),
-            format!("must be within [{lo}, {hi}], got {x}"),
-        ))
-    }
-}
-
-/// An optional integer in `[lo, hi]`.
-fn opt_int(
-    ctx: Ctx<'_>,
-    key: &str,
-    v: Option<&Spanned<i64>>,
-    default: i64,
-    lo: i64,
-    hi: i64,
-) -> Result<i64, ConfigError> {
-    let Some(v) = v else { return Ok(default) };
-    let x = *v.get_ref();
-    if (lo..=hi).contains(&x) {
-        Ok(x)
-    } else {
-        Err(ctx.at(
-            key,
-            v.span(),
-            format!("must be an integer within [{lo}, {hi}], got {x}"),
-        ))
-    }
+    Ctx { file, src }.parse()
 }
 
 /// Mode names as they appear under `[synergy.speed_caps]`, in mode-code order.

@@ -210,19 +210,19 @@ fn whole(c: &mut Criterion) {
             let accepted = rig.body.accepted();
             let s = &mut rig.samples;
             s.sort_unstable();
-            let q = |f: f64| {
-                s.get(((s.len() as f64 * f) as usize).min(s.len().saturating_sub(1)))
-                    .map_or(0.0, |&v| v as f64 / 1000.0)
-            };
-            notes.push(format!(
-                "whole/{name}/{n}: per-tick median {:.2} us, p90 {:.2} us, p99 {:.2} us over {} timed ticks; {ticks} ticks, {accepted} commands accepted, {} ticks without a command, {dropped} log records dropped, {} telemetry datagrams received",
-                q(0.5),
-                q(0.9),
-                q(0.99),
-                s.len(),
-                rig.missed_commands,
-                rig.ocu.telemetry_received(),
-            ));
+            // A benchmark left out by a criterion filter timed nothing: no note.
+            if let (Some(p50), Some(p90), Some(p99)) = (
+                quantile_us(s, 0.5),
+                quantile_us(s, 0.9),
+                quantile_us(s, 0.99),
+            ) {
+                notes.push(format!(
+                    "whole/{name}/{n}: per-tick median {p50:.2} us, p90 {p90:.2} us, p99 {p99:.2} us over {} timed ticks; {ticks} ticks, {accepted} commands accepted, {} ticks without a command, {dropped} log records dropped, {} telemetry datagrams received",
+                    s.len(),
+                    rig.missed_commands,
+                    rig.ocu.telemetry_received(),
+                ));
+            }
             if let Some(l) = rig.log.take() {
                 let _ = l.finish();
             }
@@ -232,6 +232,14 @@ fn whole(c: &mut Criterion) {
     for n in notes {
         println!("{n}");
     }
+}
+
+/// The `f` quantile (0..1) of sorted nanosecond samples, in µs; `None` when nothing was
+/// timed (the benchmark was left out by a criterion filter).
+fn quantile_us(sorted_ns: &[u64], f: f64) -> Option<f64> {
+    let last = sorted_ns.len().checked_sub(1)?;
+    let i = ((sorted_ns.len() as f64 * f) as usize).min(last);
+    Some(sorted_ns[i] as f64 / 1000.0)
 }
 
 /// An in-memory link: an acceptor with a current session and the OCU end that feeds it.
@@ -306,12 +314,14 @@ fn parts(c: &mut Criterion) {
                 })
             });
             samples.sort_unstable();
-            println!(
-                "part/net_drain/{n}: per-drain median {:.2} us, p99 {:.2} us over {} timed drains; {missed} drains found no command",
-                samples[samples.len() / 2] as f64 / 1000.0,
-                samples[samples.len() * 99 / 100] as f64 / 1000.0,
-                samples.len()
-            );
+            if let (Some(p50), Some(p99)) =
+                (quantile_us(&samples, 0.5), quantile_us(&samples, 0.99))
+            {
+                println!(
+                    "part/net_drain/{n}: per-drain median {p50:.2} us, p99 {p99:.2} us over {} timed drains; {missed} drains found no command",
+                    samples.len()
+                );
+            }
 
             // telemetry_send: fill + sign + sendto to the peer of the drain above.
             let (core, _) = moving_core(&cfg);
@@ -510,11 +520,13 @@ fn parts(c: &mut Criterion) {
                     black_box(tx.send(ids[3], k, LogRecord::Arm(rec)))
                 })
             });
-            println!(
-                "part/log_enqueue/{n}: {} records sent, {} dropped (queue full: the writer thread was behind)",
-                k,
-                tx.dropped()
-            );
+            if k > 0 {
+                println!(
+                    "part/log_enqueue/{n}: {} records sent, {} dropped (queue full: the writer thread was behind)",
+                    k,
+                    tx.dropped()
+                );
+            }
             drop(tx);
             let _ = log.finish();
         }

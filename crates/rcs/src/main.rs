@@ -178,6 +178,7 @@ fn replay(
                 None => {
                     let on = match v.plant {
                         ReplayPlant::Emulated => "a fresh emulated plant",
+                        ReplayPlant::Rod => "a fresh Cosserat-rod plant",
                         ReplayPlant::RecordedSensors => "the logged sensor readings",
                     };
                     println!(
@@ -258,7 +259,9 @@ fn run(args: &Args) -> Result<(), RunError> {
         // Only a plant without hardware is built for the check: opening the CAN bus
         // would start the valve nodes.
         let plant = match cfg.plant {
-            rcs::config::PlantConfig::Emulated(_) => Some(plant_from_config(&cfg)?),
+            rcs::config::PlantConfig::Emulated(_) | rcs::config::PlantConfig::Rod(_) => {
+                Some(plant_from_config(&cfg)?)
+            }
             _ => None,
         };
         println!("{}", rcs::run::check(&cfg, plant)?);

@@ -86,6 +86,9 @@ pub enum RunError {
     /// Plant and arm do not match.
     #[error(transparent)]
     Core(#[from] CoreError),
+    /// The rod plant refused its parameters (validated already: not expected).
+    #[error("rod plant: {0}")]
+    Rod(rod::RodError),
     /// The loop thread could not be started or panicked.
     #[error("control loop thread: {0}")]
     Thread(String),
@@ -95,6 +98,9 @@ pub enum RunError {
 pub fn plant_from_config(cfg: &RcsConfig) -> Result<Box<dyn Plant + Send>, RunError> {
     match cfg.plant {
         PlantConfig::Emulated(e) => Ok(Box::new(EmulatedPlant::new(&cfg.arm, e))),
+        PlantConfig::Rod(r) => Ok(Box::new(
+            crate::plant::rod::RodPlant::new(&cfg.arm, &r).map_err(RunError::Rod)?,
+        )),
         #[cfg(target_os = "linux")]
         PlantConfig::SocketCan(c) => {
             use crate::plant::can::{CanOpenPlant, linux};
@@ -152,6 +158,7 @@ pub fn check<P: Plant>(cfg: &RcsConfig, plant: Option<P>) -> Result<String, RunE
                 c.interface
             ),
             PlantConfig::Emulated(_) => "emulated (not built)".to_string(),
+            PlantConfig::Rod(_) => "Cosserat rod (not built)".to_string(),
         },
     };
     let key_path = match cfg.link.key_file.clone() {

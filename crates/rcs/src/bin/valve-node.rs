@@ -121,6 +121,9 @@ mod linux {
         let bus = match cfg.plant {
             PlantConfig::SocketCan(c) => c,
             PlantConfig::Emulated(e) => SocketCanConfig::default_for(cfg.arm.section_count(), e),
+            PlantConfig::Rod(r) => {
+                SocketCanConfig::default_for(cfg.arm.section_count(), r.emulated)
+            }
         };
         Ok((cfg, bus))
     }

@@ -16,6 +16,7 @@
 //! built-in defaults are exactly the shipped files.
 
 pub mod can;
+pub mod rod;
 #[allow(missing_docs)]
 pub mod raw;
 
@@ -83,8 +84,20 @@ pub struct ArmConfig {
     /// Objects in the bend plane whose contact with the arm is computed each tick
     /// (`[[disc]]`, at most [`MAX_DISCS`]; `docs/grasp.md`).
     pub discs: Vec<Disc>,
+    /// Per disc (same order), how the rod plant moves it: `mass_kg` and ground `friction`
+    /// (absent mass: fixed). The other plants ignore it.
+    pub disc_bodies: Vec<DiscBody>,
     /// Contact tolerance (m, `contact_tolerance_m`, default [`DEFAULT_CONTACT_TOLERANCE_M`]).
     pub contact_tolerance_m: f64,
+}
+
+/// A disc's body for the rod plant (`mass_kg`, `friction` of a `[[disc]]`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DiscBody {
+    /// Mass (kg); `None`: the disc is fixed.
+    pub mass_kg: Option<f64>,
+    /// Coulomb friction coefficient against the ground plane (default 0).
+    pub friction: f64,
 }
 
 /// Most `[[disc]]` tables an arm file may have.
@@ -236,6 +249,8 @@ pub enum PlantConfig {
     Emulated(EmulatedConfig),
     /// Real valves: CANopen CiA 401 nodes on a CAN bus (SocketCAN on Linux).
     SocketCan(can::SocketCanConfig),
+    /// The emulator's valves and sensors on a Cosserat rod with gravity and contact.
+    Rod(rod::RodPlantConfig),
 }
 
 /// Per-actuator PI gains.
@@ -479,6 +494,7 @@ impl ArmConfig {
             None => DEFAULT_CONTACT_TOLERANCE_M,
         };
         let mut discs = Vec::new();
+        let mut disc_bodies = Vec::new();
         if let Some(list) = &raw.disc {
             if list.get_ref().len() > MAX_DISCS {
                 return Err(ctx.at(
@@ -506,6 +522,13 @@ impl ArmConfig {
                     Disc::new(x, z, r)
                         .map_err(|e| ctx.at(&k("radius_m"), d.radius_m.span(), e.to_string()))?,
                 );
+                let mass_kg = match &d.mass_kg {
+                    Some(m) => Some(pos(ctx, &k("mass_kg"), m)?),
+                    None => None,
+                };
+                let friction =
+                    config_error::opt_in(ctx, &k("friction"), d.friction.as_ref(), 0.0, 0.0, 10.0)?;
+                disc_bodies.push(DiscBody { mass_kg, friction });
             }
         }
         Ok(Self {
@@ -514,6 +537,7 @@ impl ArmConfig {
             sections,
             source_text: src.to_string(),
             discs,
+            disc_bodies,
             contact_tolerance_m,
         })
     }
@@ -802,6 +826,14 @@ fn validate(
         None => PlantConfig::Emulated(emulated),
         Some(kind) => match kind.get_ref().as_str() {
             "emulated" => PlantConfig::Emulated(emulated),
+            "rod" => PlantConfig::Rod(rod::validate(
+                ctx,
+                &p.rod,
+                &arm,
+                1.0 / loop_.rate_hz,
+                kind.span(),
+                emulated,
+            )?),
             "socketcan" => PlantConfig::SocketCan(can::validate(
                 ctx,
                 &p.socketcan,
@@ -814,7 +846,7 @@ fn validate(
                 return Err(ctx.at(
                     "plant.kind",
                     kind.span(),
-                    format!("must be \"emulated\" or \"socketcan\", got \"{other}\""),
+                    format!("must be \"emulated\", \"rod\" or \"socketcan\", got \"{other}\""),
                 ));
             }
         },

@@ -78,6 +78,8 @@ pub struct RawPlant {
     pub emulated: RawEmulated,
     #[serde(default)]
     pub socketcan: RawSocketCan,
+    #[serde(default)]
+    pub rod: super::rod::RawRod,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -170,6 +172,8 @@ pub struct RawDisc {
     pub centre_x_m: Spanned<f64>,
     pub centre_z_m: Spanned<f64>,
     pub radius_m: Spanned<f64>,
+    pub mass_kg: Option<Spanned<f64>>,
+    pub friction: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -3,13 +3,14 @@
 //! The loop writes valve commands, advances the plant by the tick's dt (hardware ignores
 //! it, the emulator integrates with it), reads sensed pressures and actuator lengths,
 //! and asks for faults. It cannot see past this trait: the emulator
-//! ([`emulated::EmulatedPlant`]), the fault injector ([`faulty::FaultyPlant`]) and, in
+//! ([`emulated::EmulatedPlant`]), the Cosserat-rod plant ([`rod::RodPlant`]), the fault injector ([`faulty::FaultyPlant`]) and, in
 //! the hardware issue, the SocketCAN driver are interchangeable.
 
 pub mod can;
 pub mod emulated;
 pub mod faulty;
 pub mod rng;
+pub mod rod;
 
 use core::fmt;
 

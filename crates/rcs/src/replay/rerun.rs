@@ -110,6 +110,8 @@ pub enum ReplayPlant {
     /// A fresh emulated plant of the logged configuration (same seed): the plant model is
     /// re-run too.
     Emulated,
+    /// A fresh Cosserat-rod plant of the logged configuration (same seed).
+    Rod,
     /// The logged sensor readings, in order ([`RecordedPlant`]): the control path only.
     RecordedSensors,
 }
@@ -310,6 +312,20 @@ pub fn verify(rec: &Recording) -> Result<Verified, ReplayError> {
             })?;
             Ok(Verified {
                 plant: ReplayPlant::Emulated,
+                ticks,
+                divergence,
+            })
+        }
+        PlantConfig::Rod(r) => {
+            let plant = crate::plant::rod::RodPlant::new(&cfg.arm, &r)
+                .map_err(|_| ReplayError::NotEmulated { plant: rec.plant.clone() })?;
+            let mut divergence = None;
+            let ticks = run_on(rec, &cfg, plant, |r| {
+                divergence = compare(&r);
+                divergence.is_none()
+            })?;
+            Ok(Verified {
+                plant: ReplayPlant::Rod,
                 ticks,
                 divergence,
             })

@@ -123,6 +123,7 @@ impl ValveNode {
             sections: vec![arm.sections[section.min(arm.sections.len() - 1)].clone()],
             source_text: String::new(),
             discs: Vec::new(),
+            disc_bodies: Vec::new(),
             contact_tolerance_m: arm.contact_tolerance_m,
         };
         let mut p = params;

@@ -1,0 +1,130 @@
+//! The Cosserat-rod plant ([`RodPlant`]): the `rod` crate's pneumatic arm behind the
+//! [`Plant`] trait, with the emulator's sensor noise.
+//!
+//! Valves, static map and start state are the emulator's (`rod::PneumaticArm`
+//! reproduces them operation for operation); the arm's mechanics are a planar Cosserat
+//! rod with gravity and contact against the arm file's discs (fixed, or free with
+//! `mass_kg`). The sensors read the true pressures and the actuators' path lengths along
+//! the deformed rod plus the emulator's noise from the same seeded [`SplitMix64`], drawn
+//! in the same order (per actuator: pressure, then length). `docs/physics.md` is the
+//! model's specification.
+
+use rod::{Disc, PneumaticArm, RodError, SectionSpec, ValveParams};
+
+use super::rng::SplitMix64;
+use super::{Plant, PlantFault, Reading};
+use crate::config::ArmConfig;
+use crate::config::rod::RodPlantConfig;
+
+/// The rod plant.
+#[derive(Debug, Clone)]
+pub struct RodPlant {
+    arm: PneumaticArm,
+    cfg: RodPlantConfig,
+    rng: SplitMix64,
+    lengths_m: Vec<f64>,
+}
+
+impl RodPlant {
+    /// The plant of `arm` (its sections and discs) with `cfg`, at rest in its start state.
+    pub fn new(arm: &ArmConfig, cfg: &RodPlantConfig) -> Result<Self, RodError> {
+        let sections: Vec<SectionSpec> = arm
+            .sections
+            .iter()
+            .map(|s| {
+                let g = &s.geometry;
+                let r = g.length_limits();
+                SectionSpec {
+                    actuator_radius_m: g.actuator_radius_m(),
+                    actuator_angles_rad: g.actuator_angles_rad(),
+                    length_min_m: r.min_m,
+                    length_max_m: r.max_m,
+                    full_stroke_pressure_kpa: s.full_stroke_pressure_kpa,
+                }
+            })
+            .collect();
+        let e = cfg.emulated;
+        let valves = ValveParams {
+            supply_pressure_kpa: arm.supply_pressure_kpa,
+            valve_time_constant_s: e.valve_time_constant_s,
+            valve_flow_limit_kpa_per_s: e.valve_flow_limit_kpa_per_s,
+            stroke_gain_error: e.stroke_gain_error,
+            initial_stroke_fraction: e.initial_stroke_fraction,
+        };
+        let mut pa = PneumaticArm::new(cfg.rod, cfg.elements_per_section, &sections, valves)?;
+        for (i, d) in arm.discs.iter().enumerate() {
+            let body = arm.disc_bodies.get(i).copied().unwrap_or_default();
+            pa.rod_mut().add_disc(Disc::free(
+                d.centre_x_m,
+                d.centre_z_m,
+                d.radius_m,
+                body.mass_kg,
+                body.friction,
+            )?)?;
+        }
+        Ok(Self {
+            lengths_m: vec![0.0; pa.actuator_count()],
+            arm: pa,
+            cfg: *cfg,
+            rng: SplitMix64::new(e.seed),
+        })
+    }
+
+    /// The simulated arm (rod, discs, pressures).
+    #[must_use]
+    pub fn arm(&self) -> &PneumaticArm {
+        &self.arm
+    }
+}
+
+impl Plant for RodPlant {
+    fn actuator_count(&self) -> usize {
+        self.arm.actuator_count()
+    }
+
+    fn write_valves(&mut self, valve_commands: &[f64]) -> Result<(), PlantFault> {
+        self.arm
+            .write_commands(valve_commands)
+            .map_err(|_| PlantFault::SliceLength)
+    }
+
+    fn advance(&mut self, dt_s: f64) {
+        self.arm.advance(dt_s);
+    }
+
+    fn read(&mut self, out: &mut [Reading]) -> Result<(), PlantFault> {
+        if out.len() != self.arm.actuator_count() {
+            return Err(PlantFault::SliceLength);
+        }
+        self.arm
+            .actuator_lengths_m(&mut self.lengths_m)
+            .map_err(|_| PlantFault::SliceLength)?;
+        let (np, nl) = (self.cfg.emulated.pressure_noise_kpa, self.cfg.emulated.length_noise_m);
+        for ((o, p), l) in out
+            .iter_mut()
+            .zip(self.arm.pressures_kpa())
+            .zip(&self.lengths_m)
+        {
+            o.pressure_kpa = p + np * self.rng.normal();
+            o.length_m = l + nl * self.rng.normal();
+        }
+        Ok(())
+    }
+
+    fn fault(&self) -> Option<PlantFault> {
+        None
+    }
+
+    fn describe(&self) -> String {
+        let r = self.arm.rod();
+        format!(
+            "Cosserat rod ({} valves, {} elements, {} discs, E {} Pa, sub-step {:.2e} s, seed {})",
+            self.arm.actuator_count(),
+            r.elements(),
+            r.discs().len(),
+            self.cfg.rod.youngs_modulus_pa,
+            r.max_substep_s(),
+            self.cfg.emulated.seed
+        )
+    }
+}

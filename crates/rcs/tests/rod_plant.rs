@@ -36,7 +36,10 @@ fn shipped_rod_config_is_valid_and_bad_values_are_named() {
     assert_eq!(c.arm.disc_bodies[1].mass_kg, None);
 
     let line_of = |text: &str, needle: &str| {
-        text.lines().position(|l| l.starts_with(needle)).expect("line") + 1
+        text.lines()
+            .position(|l| l.starts_with(needle))
+            .expect("line")
+            + 1
     };
     let bad = ROD_TOML.replace("youngs_modulus_pa = 1.0e7", "youngs_modulus_pa = -1.0");
     let e = err(&bad, ARM_TOML);
@@ -44,13 +47,26 @@ fn shipped_rod_config_is_valid_and_bad_values_are_named() {
     assert_eq!(e.line(), Some(line_of(&bad, "youngs_modulus_pa")));
 
     let bad = ROD_TOML.replace("[0.0, -9.80665, 0.0]", "[0.0, -9.80665]");
-    assert_eq!(err(&bad, ARM_TOML).key(), Some("plant.rod.gravity_m_per_s2"));
+    assert_eq!(
+        err(&bad, ARM_TOML).key(),
+        Some("plant.rod.gravity_m_per_s2")
+    );
 
     let bad = ROD_TOML.replace("elements_per_section = 8", "elements_per_section = 0");
-    assert_eq!(err(&bad, ARM_TOML).key(), Some("plant.rod.elements_per_section"));
+    assert_eq!(
+        err(&bad, ARM_TOML).key(),
+        Some("plant.rod.elements_per_section")
+    );
 
-    let bad = ROD_TOML.replace("stability_fraction = 0.5", "stability_fraction = 0.5\ntypo = 1");
-    assert!(err(&bad, ARM_TOML).key().is_some_and(|k| k.contains("typo")));
+    let bad = ROD_TOML.replace(
+        "stability_fraction = 0.5",
+        "stability_fraction = 0.5\ntypo = 1",
+    );
+    assert!(
+        err(&bad, ARM_TOML)
+            .key()
+            .is_some_and(|k| k.contains("typo"))
+    );
 
     // So stiff that a 2 ms tick would need more than 2000 sub-steps.
     let bad = ROD_TOML
@@ -77,7 +93,9 @@ fn rod_plant_valves_are_the_emulators_bit_for_bit() {
     let mut rod = RodPlant::new(&c.arm, &r).expect("rod plant");
     let mut emu = EmulatedPlant::new(&c.arm, r.emulated);
     for k in 0..400 {
-        let u: Vec<f64> = (0..9).map(|i| ((k * (i + 1)) as f64 * 0.013).sin().abs()).collect();
+        let u: Vec<f64> = (0..9)
+            .map(|i| ((k * (i + 1)) as f64 * 0.013).sin().abs())
+            .collect();
         rod.write_valves(&u).expect("write");
         emu.write_valves(&u).expect("write");
         let dt = if k % 50 == 7 { 0.0131 } else { 0.002 };

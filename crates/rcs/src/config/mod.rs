@@ -16,9 +16,9 @@
 //! built-in defaults are exactly the shipped files.
 
 pub mod can;
-pub mod rod;
 #[allow(missing_docs)]
 pub mod raw;
+pub mod rod;
 
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};

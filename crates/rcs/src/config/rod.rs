@@ -56,7 +56,14 @@ pub(crate) fn validate(
     emulated: EmulatedConfig,
 ) -> Result<RodPlantConfig, ConfigError> {
     let f = |key: &str, v: &Option<Spanned<f64>>, default: f64, lo: f64, hi: f64| {
-        opt_in(ctx, &format!("plant.rod.{key}"), v.as_ref(), default, lo, hi)
+        opt_in(
+            ctx,
+            &format!("plant.rod.{key}"),
+            v.as_ref(),
+            default,
+            lo,
+            hi,
+        )
     };
     let elements_per_section: usize = int(
         ctx,
@@ -102,7 +109,13 @@ pub(crate) fn validate(
             0.0,
             1e6,
         )?,
-        friction_coefficient: f("friction_coefficient", &r.friction_coefficient, 0.5, 0.0, 10.0)?,
+        friction_coefficient: f(
+            "friction_coefficient",
+            &r.friction_coefficient,
+            0.5,
+            0.0,
+            10.0,
+        )?,
         friction_damping_n_s_per_m: f(
             "friction_damping_n_s_per_m",
             &r.friction_damping_n_s_per_m,
@@ -123,10 +136,7 @@ pub(crate) fn validate(
     let h = plant.arm().rod().max_substep_s();
     let per_tick = (period_s / h).ceil();
     if !(per_tick <= MAX_SUBSTEPS_PER_TICK as f64) {
-        let span = r
-            .youngs_modulus_pa
-            .as_ref()
-            .map_or(kind_span, |v| v.span());
+        let span = r.youngs_modulus_pa.as_ref().map_or(kind_span, |v| v.span());
         return Err(ctx.at(
             "plant.rod.youngs_modulus_pa",
             span,

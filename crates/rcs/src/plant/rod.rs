@@ -99,7 +99,10 @@ impl Plant for RodPlant {
         self.arm
             .actuator_lengths_m(&mut self.lengths_m)
             .map_err(|_| PlantFault::SliceLength)?;
-        let (np, nl) = (self.cfg.emulated.pressure_noise_kpa, self.cfg.emulated.length_noise_m);
+        let (np, nl) = (
+            self.cfg.emulated.pressure_noise_kpa,
+            self.cfg.emulated.length_noise_m,
+        );
         for ((o, p), l) in out
             .iter_mut()
             .zip(self.arm.pressures_kpa())

@@ -317,8 +317,11 @@ pub fn verify(rec: &Recording) -> Result<Verified, ReplayError> {
             })
         }
         PlantConfig::Rod(r) => {
-            let plant = crate::plant::rod::RodPlant::new(&cfg.arm, &r)
-                .map_err(|_| ReplayError::NotEmulated { plant: rec.plant.clone() })?;
+            let plant = crate::plant::rod::RodPlant::new(&cfg.arm, &r).map_err(|_| {
+                ReplayError::NotEmulated {
+                    plant: rec.plant.clone(),
+                }
+            })?;
             let mut divergence = None;
             let ticks = run_on(rec, &cfg, plant, |r| {
                 divergence = compare(&r);

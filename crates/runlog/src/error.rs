@@ -83,4 +83,13 @@ pub enum RunLogError {
         /// The operating system's reason.
         source: io::Error,
     },
+    /// A log file failed its integrity checks (see [`crate::Integrity`]): nothing at or after
+    /// the damage is used.
+    #[error("log file {} is corrupted: {corruption}", path.display())]
+    Corrupted {
+        /// The log file.
+        path: PathBuf,
+        /// Where and why.
+        corruption: Box<crate::Corruption>,
+    },
 }

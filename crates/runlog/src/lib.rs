@@ -94,8 +94,8 @@ mod writer;
 
 pub use error::RunLogError;
 pub use read::{
-    ReadBack, ReadMessage, TopicSummary, read_back, read_back_bytes, read_topic, read_topic_bytes,
-    read_topics,
+    Corruption, Integrity, ReadBack, ReadMessage, TopicSummary, read_back, read_back_bytes,
+    read_checked, read_topic, read_topic_bytes, read_topics,
 };
 pub use time::{unix_time_ns, unix_time_ns_of, utc_stamp, utc_stamp_from_unix_secs};
 pub use writer::{

@@ -129,16 +129,24 @@ pub enum ReadError {
     },
 }
 
-/// Every readable `M` of a log file, in file order (for an unfinished file, up to its torn
-/// end, as [`runlog::read_topic`]). A topic absent from the file gives an empty list.
+/// Every `M` of a log file, in file order (for an unfinished file, up to its last intact
+/// chunk, as [`runlog::read_topic`]; a corrupted file is an error). A topic absent from the
+/// file gives an empty list. One pass over the file.
 ///
 /// # Errors
-/// [`ReadError::Log`] if the file cannot be read, [`ReadError::WrongSchema`] if the topic is
-/// there with another schema, [`ReadError::Decode`] naming the first bad message.
+/// [`ReadError::Log`] if the file cannot be read or is corrupted
+/// ([`runlog::RunLogError::Corrupted`]), [`ReadError::WrongSchema`] if the topic is there
+/// with another schema, [`ReadError::Decode`] naming the first bad message.
 pub fn read_topic<M: LogTopic>(path: impl AsRef<Path>) -> Result<Vec<Decoded<M>>, ReadError> {
     let path = path.as_ref();
     let shown = || path.display().to_string();
-    let back = runlog::read_back(path)?;
+    let (back, messages) = runlog::read_checked(path, &[M::TOPIC])?;
+    if let runlog::Integrity::Corrupted(corruption) = back.integrity {
+        return Err(ReadError::Log(runlog::RunLogError::Corrupted {
+            path: path.to_path_buf(),
+            corruption: Box::new(corruption),
+        }));
+    }
     let Some(summary) = back.channels.get(M::TOPIC) else {
         return Ok(Vec::new());
     };
@@ -151,7 +159,7 @@ pub fn read_topic<M: LogTopic>(path: impl AsRef<Path>) -> Result<Vec<Decoded<M>>
             expected: M::FULL_NAME,
         });
     }
-    runlog::read_topic(path, M::TOPIC)?
+    messages
         .into_iter()
         .map(|m| {
             M::decode(m.data.as_slice())

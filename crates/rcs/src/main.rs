@@ -132,7 +132,8 @@ fn load(args: &Args) -> Result<RcsConfig, RunError> {
     Ok(cfg)
 }
 
-/// `rcs replay`: exit 0 identical (or what-if done), 1 a difference, 2 bad input.
+/// `rcs replay`: exit 0 identical (or what-if done; also for a log cut short, up to its last
+/// intact chunk), 1 a difference, 2 bad input, 3 a corrupted log (nothing replayed).
 fn replay(
     log: &std::path::Path,
     config: Option<&std::path::Path>,
@@ -144,6 +145,10 @@ fn replay(
     use rcs::replay::{ReplayPlant, RunSummary, verify, verify_from_sensors, what_if_logged};
     let rec = match rcs::replay::Recording::read(log) {
         Ok(r) => r,
+        Err(e @ rcs::replay::ReadError::Corrupted { .. }) => {
+            eprintln!("rcs replay: error: {e}");
+            return ExitCode::from(3);
+        }
         Err(e) => {
             eprintln!("rcs replay: error: {e}");
             return ExitCode::from(2);
@@ -155,9 +160,12 @@ fn replay(
             "the log lacks tick {g} (records dropped): ticks 1..={} can be replayed",
             g - 1
         ),
-        (None, true) => format!("finished log, {replayable} ticks"),
+        (None, true) => format!("finished log, intact (every CRC checked), {replayable} ticks"),
         (None, false) => {
-            format!("log cut short (not finished): {replayable} ticks up to its last flush")
+            format!(
+                "log cut short (not finished, no footer): {replayable} ticks up to its last \
+                 intact chunk"
+            )
         }
     };
     println!("{}: {extent}", log.display());

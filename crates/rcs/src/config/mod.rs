@@ -220,6 +220,12 @@ pub struct EmulatedConfig {
     pub pressure_noise_kpa: f64,
     /// Standard deviation of length sensor noise (m).
     pub length_noise_m: f64,
+    /// Resolution of the pressure readings (kPa): each reading is the nearest whole multiple
+    /// of it, as the CAN nodes' 0.1 kPa counts (default 0.1; 0 = not quantised).
+    pub pressure_resolution_kpa: f64,
+    /// Resolution of the length readings (m): as the CAN nodes' 0.1 mm counts (default
+    /// 0.0001; 0 = not quantised).
+    pub length_resolution_m: f64,
     /// Where every actuator starts, as a fraction of its stroke: 0 = fully contracted
     /// (`length_min_m`, vented, no curvature feasible), 0.5 = mid-stroke (the default: a
     /// straight, pre-pressurised arm that can bend either way, like the paper's), 1 = full
@@ -852,6 +858,22 @@ fn validate(
             "plant.emulated.length_noise_m",
             e.length_noise_m.as_ref(),
             0.0002,
+            0.0,
+            0.01,
+        )?,
+        pressure_resolution_kpa: opt_in(
+            ctx,
+            "plant.emulated.pressure_resolution_kpa",
+            e.pressure_resolution_kpa.as_ref(),
+            0.1,
+            0.0,
+            10.0,
+        )?,
+        length_resolution_m: opt_in(
+            ctx,
+            "plant.emulated.length_resolution_m",
+            e.length_resolution_m.as_ref(),
+            0.0001,
             0.0,
             0.01,
         )?,

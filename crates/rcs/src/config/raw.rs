@@ -90,6 +90,8 @@ pub struct RawEmulated {
     pub stroke_gain_error: Option<Spanned<f64>>,
     pub pressure_noise_kpa: Option<Spanned<f64>>,
     pub length_noise_m: Option<Spanned<f64>>,
+    pub pressure_resolution_kpa: Option<Spanned<f64>>,
+    pub length_resolution_m: Option<Spanned<f64>>,
     pub initial_stroke_fraction: Option<Spanned<f64>>,
 }
 

@@ -15,7 +15,10 @@
 //!   pre-pressurised arm as in the paper (which curls from straight at once). 0 = fully
 //!   contracted and vented, where no curvature is feasible.
 //! - **Sensors**: true pressure and length plus Gaussian-like noise from a seeded
-//!   [`SplitMix64`], so a run is deterministic for a seed and a sequence of dt.
+//!   [`SplitMix64`], so a run is deterministic for a seed and a sequence of dt, then
+//!   quantised as the CAN nodes' counts: the reading is `round(v / r) · r` for the
+//!   resolution `r` (`pressure_resolution_kpa`, default 0.1 kPa; `length_resolution_m`,
+//!   default 0.1 mm; `r = 0` leaves it unquantised), rounding half away from zero.
 //!
 //! [`EmulatedPlant::advance`] integrates in sub-steps of at most 1 ms with the exact
 //! exponential update, so a long dt (a scheduling stall) is integrated accurately and
@@ -127,6 +130,16 @@ impl EmulatedPlant {
     }
 }
 
+/// `v` as the nearest whole multiple of `resolution` (a sensor's count times its scaling);
+/// `v` itself when `resolution` is 0.
+fn quantise(v: f64, resolution: f64) -> f64 {
+    if resolution > 0.0 {
+        (v / resolution).round() * resolution
+    } else {
+        v
+    }
+}
+
 impl Plant for EmulatedPlant {
     fn actuator_count(&self) -> usize {
         self.actuators.len()
@@ -161,9 +174,13 @@ impl Plant for EmulatedPlant {
             return Err(PlantFault::SliceLength);
         }
         let (np, nl) = (self.params.pressure_noise_kpa, self.params.length_noise_m);
+        let (rp, rl) = (
+            self.params.pressure_resolution_kpa,
+            self.params.length_resolution_m,
+        );
         for (o, a) in out.iter_mut().zip(&self.actuators) {
-            o.pressure_kpa = a.pressure_kpa + np * self.rng.normal();
-            o.length_m = a.length_m + nl * self.rng.normal();
+            o.pressure_kpa = quantise(a.pressure_kpa + np * self.rng.normal(), rp);
+            o.length_m = quantise(a.length_m + nl * self.rng.normal(), rl);
         }
         Ok(())
     }

@@ -78,6 +78,25 @@ pub enum ReadError {
         /// Why.
         source: runlog::RunLogError,
     },
+    /// The file is not an MCAP file at all (e.g. a configuration file given by mistake).
+    #[error("{path}: not an MCAP file (no MCAP magic at its start): give a run log (.mcap)")]
+    NotMcap {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The log failed its integrity checks: nothing is replayed.
+    #[error(
+        "{path}: corrupted log, not replayed: {corruption}; the last tick before it is {}",
+        last_tick.map_or_else(|| "none (no tick was read)".to_owned(), |t| t.to_string())
+    )]
+    Corrupted {
+        /// The log.
+        path: PathBuf,
+        /// Where and why (chunk, byte offset).
+        corruption: Box<runlog::Corruption>,
+        /// The last tick read from intact chunks before the damage.
+        last_tick: Option<u64>,
+    },
     /// A record the replay needs is missing.
     #[error("{path}: no {what} in this log (is it an RCS log of this version?)")]
     Missing {
@@ -151,10 +170,28 @@ fn command(c: &rcs::AppliedCommand) -> Result<Command, String> {
 impl Recording {
     /// Reads `path` (also a file cut short: up to its last complete chunk).
     pub fn read(path: &Path) -> Result<Self, ReadError> {
-        let back = runlog::read_back(path).map_err(|source| ReadError::Log {
+        let log_error = |source| ReadError::Log {
             path: path.to_path_buf(),
             source,
-        })?;
+        };
+        let back = runlog::read_back(path).map_err(log_error)?;
+        if let runlog::Integrity::Corrupted(corruption) = back.integrity {
+            if corruption.place == "start magic" {
+                return Err(ReadError::NotMcap {
+                    path: path.to_path_buf(),
+                });
+            }
+            let (_, arms) = runlog::read_checked(path, &["/rcs/arm"]).map_err(log_error)?;
+            let last_tick = arms.iter().rev().find_map(|m| {
+                use prost::Message as _;
+                rcs::Arm::decode(m.data.as_slice()).ok().map(|a| a.tick)
+            });
+            return Err(ReadError::Corrupted {
+                path: path.to_path_buf(),
+                corruption: Box::new(corruption),
+                last_tick,
+            });
+        }
         let config = logschema::read_topic::<rcs::Config>(path)?;
         let Some(c) = config.into_iter().next().map(|d| d.message) else {
             return Err(ReadError::Missing {

@@ -110,6 +110,8 @@ pub struct CommandRec {
     pub estop: bool,
     /// Re-arm flag.
     pub rearm: bool,
+    /// Written by a what-if replay (`from` and `sent_at_us` mean nothing then).
+    pub replayed: bool,
 }
 
 /// A rejected datagram.
@@ -185,6 +187,8 @@ pub struct ArmRec {
     pub valves_written_mono_ns: u64,
     /// What the link delivered to this tick (replay feeds it back).
     pub input: crate::core::TickInput,
+    /// Written by a what-if replay (the wake and valve-write times mean nothing then).
+    pub replayed: bool,
 }
 
 /// Most discs a contact record carries (the arm file allows no more).
@@ -304,6 +308,7 @@ pub fn arm_message(r: &ArmRec) -> rcs::Arm {
         late: r.input.late,
         estop: r.input.estop,
         new_session: r.input.new_session,
+        replayed: r.replayed,
     }
 }
 
@@ -329,7 +334,11 @@ fn applied_command(c: &link::Command) -> rcs::AppliedCommand {
 pub fn command_message(r: &CommandRec) -> rcs::Command {
     rcs::Command {
         received_mono_ns: r.received_mono_ns,
-        from: r.from.to_string(),
+        from: if r.replayed {
+            "replay".to_owned()
+        } else {
+            r.from.to_string()
+        },
         sequence: r.sequence,
         sent_at_us: r.sent_at_us,
         mode: r.mode.to_owned(),
@@ -345,6 +354,7 @@ pub fn command_message(r: &CommandRec) -> rcs::Command {
         enable: r.enable,
         estop: r.estop,
         rearm: r.rearm,
+        replayed: r.replayed,
     }
 }
 

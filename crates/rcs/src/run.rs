@@ -859,6 +859,7 @@ pub fn arm_record<P: Plant>(
         dt_ns: t.dt_ns,
         valves_written_mono_ns: 0,
         input,
+        replayed: false,
     };
     for (d, s) in rec.setpoint.iter_mut().zip(core.setpoint()) {
         *d = [s.length_m, s.signed_curvature_per_m];
@@ -1048,6 +1049,7 @@ pub(crate) fn command_record(c: &link::Command, from: SocketAddr, now: Timestamp
         enable: c.flags.enable,
         estop: c.flags.estop,
         rearm: c.flags.rearm,
+        replayed: false,
     }
 }
 

@@ -210,6 +210,19 @@ fn what_if_on_other_gains_differs_writes_a_log_and_that_log_replays() {
     assert_eq!(replayed.ticks.len(), rec.ticks.len(), "nothing dropped");
     let v = verify(&replayed).expect("the what-if log replays");
     assert_eq!(v.divergence, None);
+    // A full log: the 3D view's transforms and scene, the commands, each marked replayed.
+    let back = runlog::read_back(&new_log).expect("read");
+    assert!(back.complete);
+    let scenes = back.count("/arm/scene");
+    assert!(scenes > 10 && back.count("/tf") == scenes, "{scenes} scenes");
+    let commands = logschema::read_topic::<logschema::rcs::Command>(&new_log).expect("cmd");
+    let applied = rec.ticks.iter().filter(|t| t.input.command.is_some()).count();
+    assert_eq!(commands.len(), applied, "one command record per applied command");
+    assert!(commands.iter().all(|c| c.message.replayed && c.message.from == "replay"));
+    let arms = logschema::read_topic::<logschema::rcs::Arm>(&new_log).expect("arm");
+    assert!(arms.iter().all(|a| a.message.replayed && a.message.wake_latency_us == 0));
+    let live = logschema::read_topic::<logschema::rcs::Arm>(&path).expect("arm");
+    assert!(live.iter().all(|a| !a.message.replayed), "a live log is not marked");
 
     // Another section count is refused, naming both.
     let mut six = config(dir.path(), &[]);

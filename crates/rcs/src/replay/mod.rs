@@ -39,9 +39,17 @@ use std::path::PathBuf;
 
 use crate::config::RcsConfig;
 use crate::logrec::{LogRecord, StateRec};
-use crate::run::{CH_ARM, CH_STATE, RunError, arm_record, open_log};
+use crate::run::{
+    CH_ARM, CH_COMMAND, CH_CONTACT, CH_SCENE, CH_STATE, CH_TF, RunError, arm_record,
+    command_record, contact_record, open_log, scene_record,
+};
 use crate::state::{Fault, State};
 use crate::timing::{TickTiming, Timestamp};
+
+/// The `from` of a what-if log's `/rcs/command` records (the replay has no sender; the
+/// record is marked `replayed` and its `from` written as "replay").
+const REPLAY_FROM: std::net::SocketAddr =
+    std::net::SocketAddr::V4(std::net::SocketAddrV4::new(std::net::Ipv4Addr::UNSPECIFIED, 0));
 
 /// A what-if replay that also wrote its own run log.
 #[derive(Debug)]
@@ -64,8 +72,10 @@ pub enum WhatIfError {
 }
 
 /// [`what_if`], writing the replayed run to a log `<other.log.dir>/replay-<UTC>.mcap` with
-/// the same records as a live run's (configuration, per-tick arm state, state changes), its
-/// times those of the original ticks.
+/// the records of a live run — configuration, per-tick arm state, the commands applied,
+/// state changes, contact, and the 3D view's transforms and scene at the live cadence — its
+/// times those of the original ticks. Records a live loop alone can fill are marked
+/// `replayed` (docs/log-format.md); there is no `/rcs/timing` (no loop was timed).
 pub fn what_if_logged(rec: &Recording, other: &RcsConfig) -> Result<WhatIfRun, WhatIfError> {
     let log = if other.log.enabled {
         let plant = format!("what-if replay of {}", rec.path.display());
@@ -83,6 +93,7 @@ pub fn what_if_logged(rec: &Recording, other: &RcsConfig) -> Result<WhatIfRun, W
     let mono0 = rec.ticks.first().map_or(0, |t| t.now_ns);
     let at = |now_ns: u64| unix0.saturating_add(now_ns.saturating_sub(mono0));
     let mut state = State::Idle;
+    let scene_every = ((other.loop_.rate_hz / other.log.scene_rate_hz).round() as u64).max(1);
     let sender = log.as_ref().map(|(l, ids)| (l.sender(), *ids));
     let what_if = what_if(rec, other, |r| {
         let Some((tx, ids)) = &sender else { return };
@@ -111,8 +122,24 @@ pub fn what_if_logged(rec: &Recording, other: &RcsConfig) -> Result<WhatIfRun, W
             missed: 0,
             dt_ns: t.dt_ns,
         };
-        let arm = arm_record(core, t.tick, now, &timing, t.input);
+        if let Some(c) = &t.input.command {
+            let mut cmd = command_record(c, REPLAY_FROM, now);
+            cmd.replayed = true;
+            tx.send_waiting(ids[CH_COMMAND], at(t.now_ns), LogRecord::Command(cmd));
+        }
+        let mut arm = arm_record(core, t.tick, now, &timing, t.input);
+        arm.replayed = true;
         tx.send_waiting(ids[CH_ARM], at(t.now_ns), LogRecord::Arm(arm));
+        if !core.discs().is_empty() {
+            let contact = contact_record(core, t.tick);
+            tx.send_waiting(ids[CH_CONTACT], at(t.now_ns), LogRecord::Contact(contact));
+        }
+        // The 3D view's records, at the live loop's cadence (every `scene_every` ticks).
+        if t.tick.is_multiple_of(scene_every) {
+            let scene = scene_record(core, at(t.now_ns));
+            tx.send_waiting(ids[CH_TF], at(t.now_ns), LogRecord::Frames(scene));
+            tx.send_waiting(ids[CH_SCENE], at(t.now_ns), LogRecord::Scene(scene));
+        }
     })?;
     drop(sender);
     let log_path = match log {

@@ -6,9 +6,16 @@
 //!   in its own colour (legend in the title band: base → tip), tip marked by a dot;
 //! - the earlier panels' poses in light grey and the tip's path since the first panel, so
 //!   time order reads inside every panel as well as across them;
-//! - a caption `(k)  t = … s` and the stick the operator held on the way from the previous
-//!   panel (the paper's "(1) to (2) joystick up"), in words and as an arrow in a circle
-//!   (a dot: centred).
+//! - a caption at the panel's top left: the stick the operator held on the way from the
+//!   previous panel (the paper's "(1) to (2) joystick up") as an arrow in a circle (a dot:
+//!   centred) right before `(k)  t = … s`, then the stick in words, then the synergy mode on
+//!   the first panel and on every panel where it changed;
+//! - in the first panel, a scale bar (a round length: 1, 2 or 5 × 10ⁿ m).
+//!
+//! Designed to be read at [`DESIGN_WIDTH_PX`] (the README's display width): by default the
+//! whole strip is that wide and its text 13–17 px at that size. Section colours are those of
+//! the OCU and the Foxglove scene (`rcs::logrec::SECTION_RGB`: cyan, yellow, magenta, …),
+//! each stroke outlined in dark ink so the light ones read on white.
 //!
 //! [`draw_filmstrip`] returns what it drew ([`Filmstrip`]): the polylines in world
 //! coordinates and each panel's world → pixel map, so a test can check the drawing
@@ -28,8 +35,14 @@ use crate::select::{self, SelectError, StickDirection};
 const TUNED_SWEEP: &str = "tuned-sweep";
 /// Height of the figure's title band (px).
 const TITLE_BAND_PX: u32 = 58;
-/// Height of each panel's caption band (px).
-const CAPTION_BAND_PX: u32 = 44;
+/// Height of each panel's caption band (px): three lines.
+const CAPTION_BAND_PX: u32 = 62;
+/// The width the figures are designed to be shown at (px): the README's content width.
+pub const DESIGN_WIDTH_PX: u32 = 880;
+/// Narrowest default panel (px), for strips of many panels.
+const MIN_PANEL_WIDTH_PX: u32 = 140;
+/// Radius of the stick icon (px).
+pub const STICK_ICON_RADIUS_PX: i32 = 11;
 /// Empty border around each panel's plot area (px).
 const PLOT_MARGIN_PX: u32 = 6;
 /// Tip marker radius (px).
@@ -37,25 +50,19 @@ pub const TIP_RADIUS_PX: u32 = 4;
 /// The tip path is drawn from frames at least this far apart (s): keeps the file small.
 const PATH_STEP_S: f64 = 0.05;
 
-/// Section colours, base first (repeated past eight sections): distinct in print and for the
-/// common colour-vision deficiencies (Okabe–Ito, without its yellow, which vanishes on white).
-const SECTION_COLOURS: [RGBColor; 7] = [
-    RGBColor(0, 114, 178),
-    RGBColor(230, 159, 0),
-    RGBColor(0, 158, 115),
-    RGBColor(204, 121, 167),
-    RGBColor(213, 94, 0),
-    RGBColor(86, 180, 233),
-    RGBColor(0, 0, 0),
-];
+/// Outline drawn under each section's colour (so cyan and yellow read on white).
+const OUTLINE: RGBColor = RGBColor(60, 60, 60);
 const GHOST: RGBColor = RGBColor(205, 205, 205);
 const PATH: RGBColor = RGBColor(150, 150, 150);
 const INK: RGBColor = RGBColor(40, 40, 40);
 
-/// The colour of section `i` (0 = base).
+/// The colour of section `i` (0 = base): the OCU's and the Foxglove scene's
+/// (`rcs::logrec::SECTION_RGB`, cycled).
 #[must_use]
 pub fn section_colour(i: usize) -> RGBColor {
-    SECTION_COLOURS[i % SECTION_COLOURS.len()]
+    let [r, g, b] = rcs::logrec::SECTION_RGB[i % rcs::logrec::SECTION_RGB.len()];
+    let byte = |v: f64| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+    RGBColor(byte(r), byte(g), byte(b))
 }
 
 /// What to draw.
@@ -72,13 +79,15 @@ pub struct FilmstripSpec {
 }
 
 impl FilmstripSpec {
-    /// A spec with the default size (260 × 420 px panels).
+    /// A spec with the default size: the strip [`DESIGN_WIDTH_PX`] wide (panels at least
+    /// 140 px), 420 px high.
     #[must_use]
     pub fn new(title: impl Into<String>, times_s: Vec<f64>) -> Self {
+        let n = u32::try_from(times_s.len()).unwrap_or(u32::MAX).max(1);
         Self {
             title: title.into(),
             times_s,
-            panel_width_px: 260,
+            panel_width_px: (DESIGN_WIDTH_PX / n).max(MIN_PANEL_WIDTH_PX),
             height_px: 420,
         }
     }
@@ -97,6 +106,12 @@ pub struct Panel {
     pub stick: StickDirection,
     /// The mode in force at this panel (empty before the first command).
     pub mode: String,
+    /// The mode is written in this panel's caption (first panel, or it changed).
+    pub mode_shown: bool,
+    /// Left and right pixel columns of the whole panel in the image.
+    pub bounds_px: (i32, i32),
+    /// The stick icon's centre in the image (px); its radius is [`STICK_ICON_RADIUS_PX`].
+    pub stick_icon_px: (i32, i32),
     /// The backbone drawn, one polyline per section, world coordinates (m).
     pub sections_m: Vec<Vec<PlanePoint>>,
     /// The tip marker's centre, world coordinates (m).
@@ -112,6 +127,8 @@ pub struct Filmstrip {
     pub size_px: (u32, u32),
     /// The panels, left to right.
     pub panels: Vec<Panel>,
+    /// Length of the scale bar in the first panel (m).
+    pub scale_bar_m: f64,
 }
 
 /// Why a figure could not be drawn.
@@ -211,7 +228,8 @@ pub fn draw_filmstrip(
     let (title_band, body) = root.split_vertically(TITLE_BAND_PX);
     draw_title(&title_band, &spec.title, poses[0].len()).map_err(|e| plot_err(&e))?;
 
-    let mut panels = Vec::with_capacity(n);
+    let mut panels: Vec<Panel> = Vec::with_capacity(n);
+    let mut scale_bar_m = 0.0;
     for (k, area) in body.split_evenly((1, n)).iter().enumerate() {
         let frame = &frames[picked[k]];
         let stick = if k == 0 {
@@ -220,10 +238,27 @@ pub fn draw_filmstrip(
             select::dominant_stick(&frames[picked[k - 1] + 1..=picked[k]])
         };
         let label = format!("({})  t = {:.2} s", k + 1, frame.t_s);
+        let mode = frame
+            .command
+            .as_ref()
+            .map(|c| c.mode.clone())
+            .unwrap_or_default();
+        let mode_shown = !mode.is_empty() && panels.last().is_none_or(|p| p.mode != mode);
         let (caption, plot) = area.split_vertically(CAPTION_BAND_PX);
-        draw_caption(&caption, &label, &caption_words(k, stick, frame))
+        let mode_line = if mode_shown {
+            format!("mode: {mode}")
+        } else {
+            String::new()
+        };
+        draw_caption(&caption, &label, &caption_words(stick, frame), &mode_line)
             .map_err(|e| plot_err(&e))?;
-        draw_stick(&caption, stick).map_err(|e| plot_err(&e))?;
+        let icon = draw_stick(&caption, stick).map_err(|e| plot_err(&e))?;
+        let (base_x, base_y) = caption.get_base_pixel();
+        let (panel_w, _) = area.dim_in_pixel();
+        let bounds_px = (
+            base_x,
+            base_x + i32::try_from(panel_w).unwrap_or(i32::MAX) - 1,
+        );
         let plot = plot.margin(
             PLOT_MARGIN_PX,
             PLOT_MARGIN_PX,
@@ -233,17 +268,19 @@ pub fn draw_filmstrip(
         let tip_path_upto = picked[k] - picked[0];
         let map = draw_panel(&plot, window, &poses[k], &poses[..k], &path, tip_path_upto)
             .map_err(|e| plot_err(&e))?;
+        if k == 0 {
+            scale_bar_m = draw_scale_bar(&plot, &map).map_err(|e| plot_err(&e))?;
+        }
         let sections_m = poses[k].clone();
         panels.push(Panel {
             label,
             frame_index: picked[k],
             t_s: frame.t_s,
             stick,
-            mode: frame
-                .command
-                .as_ref()
-                .map(|c| c.mode.clone())
-                .unwrap_or_default(),
+            mode,
+            mode_shown,
+            bounds_px,
+            stick_icon_px: (base_x + icon.0, base_y + icon.1),
             tip_m: backbone::tip(&sections_m),
             sections_m,
             map,
@@ -253,6 +290,7 @@ pub fn draw_filmstrip(
     Ok(Filmstrip {
         size_px: (width_px, spec.height_px),
         panels,
+        scale_bar_m,
     })
 }
 
@@ -277,32 +315,36 @@ fn draw_title(band: &Area<'_>, title: &str, sections: usize) -> PlotResult<()> {
     band.draw(&Text::new(
         title.to_owned(),
         (10, 8),
-        ("sans-serif", 20).into_font().color(&INK),
+        ("sans-serif", 17).into_font().color(&INK),
     ))?;
-    let y = 40;
+    let y = 42;
     band.draw(&Text::new(
         "sections, base → tip:",
-        (10, y - 7),
-        ("sans-serif", 13).into_font().color(&INK),
+        (10, y - 8),
+        ("sans-serif", 14).into_font().color(&INK),
     ))?;
-    let mut x = 150;
+    let mut x = 160;
     for i in 0..sections {
         let c = section_colour(i);
         band.draw(&PathElement::new(
             vec![(x, y), (x + 22, y)],
-            c.stroke_width(4),
+            OUTLINE.stroke_width(7),
+        ))?;
+        band.draw(&PathElement::new(
+            vec![(x, y), (x + 22, y)],
+            c.stroke_width(5),
         ))?;
         band.draw(&Text::new(
             format!("{i}"),
-            (x + 26, y - 7),
-            ("sans-serif", 13).into_font().color(&INK),
+            (x + 26, y - 8),
+            ("sans-serif", 14).into_font().color(&INK),
         ))?;
         x += 44;
     }
     band.draw(&Text::new(
-        "grey: earlier panels and the tip's path",
-        (x + 10, y - 7),
-        ("sans-serif", 13).into_font().color(&INK),
+        "grey: earlier panels, tip's path",
+        (x + 10, y - 8),
+        ("sans-serif", 14).into_font().color(&INK),
     ))
 }
 
@@ -355,6 +397,12 @@ fn draw_panel(
             .map(|p| p.1),
         PATH.stroke_width(1),
     ))?;
+    for section in current {
+        chart.draw_series(LineSeries::new(
+            section.iter().copied(),
+            OUTLINE.stroke_width(7),
+        ))?;
+    }
     for (i, section) in current.iter().enumerate() {
         chart.draw_series(LineSeries::new(
             section.iter().copied(),
@@ -371,44 +419,46 @@ fn draw_panel(
     Ok(map)
 }
 
-/// The caption's second line: the stick held on the way to panel `k` (0-based) and, on a
-/// tuned sweep, alpha (the paper's Fig. 5 gives it per panel).
-fn caption_words(k: usize, stick: StickDirection, frame: &Frame) -> String {
-    let mut words = match (k, stick) {
-        (0, StickDirection::Centred) => "start".to_owned(),
-        (0, s) => format!("stick {}", s.words()),
-        (_, s) => format!("({}) to ({}): stick {}", k, k + 1, s.words()),
-    };
+/// The caption's second line: the stick held on the way to this panel (the first panel:
+/// at its time) and, on a tuned sweep, alpha (the paper's Fig. 5 gives it per panel).
+fn caption_words(stick: StickDirection, frame: &Frame) -> String {
+    let mut words = format!("stick {}", stick.words());
     if let Some(c) = frame.command.as_ref().filter(|c| c.mode == TUNED_SWEEP) {
         words.push_str(&format!(", α = {}", c.alpha));
     }
     words
 }
 
-fn draw_caption(caption: &Area<'_>, label: &str, words: &str) -> PlotResult<()> {
+/// Left edge of the caption's text (px): after the stick icon.
+const CAPTION_TEXT_X_PX: i32 = 2 * STICK_ICON_RADIUS_PX + 14;
+
+fn draw_caption(caption: &Area<'_>, label: &str, words: &str, mode: &str) -> PlotResult<()> {
     caption.draw(&Text::new(
         label.to_owned(),
-        (10, 6),
-        ("sans-serif", 17).into_font().color(&INK),
+        (CAPTION_TEXT_X_PX, 6),
+        ("sans-serif", 15).into_font().color(&INK),
     ))?;
     caption.draw(&Text::new(
         words.to_owned(),
-        (10, 26),
+        (8, 27),
+        ("sans-serif", 13).into_font().color(&INK),
+    ))?;
+    caption.draw(&Text::new(
+        mode.to_owned(),
+        (8, 44),
         ("sans-serif", 13).into_font().color(&INK),
     ))
 }
 
-/// The stick as an arrow in a circle at the caption band's right end (a dot: centred).
-fn draw_stick(caption: &Area<'_>, stick: StickDirection) -> PlotResult<()> {
-    let (w, h) = caption.dim_in_pixel();
-    let r: i32 = 15;
-    let c = (
-        i32::try_from(w).unwrap_or(i32::MAX) - r - 8,
-        i32::try_from(h).unwrap_or(0) / 2,
-    );
+/// The stick as an arrow in a circle at the caption's top left, before the panel's label (a
+/// dot: centred); returns the icon's centre in the caption band (px).
+fn draw_stick(caption: &Area<'_>, stick: StickDirection) -> PlotResult<(i32, i32)> {
+    let r = STICK_ICON_RADIUS_PX;
+    let c = (6 + r, 4 + r);
     caption.draw(&Circle::new(c, r.unsigned_abs(), INK.stroke_width(1)))?;
     if stick == StickDirection::Centred {
-        return caption.draw(&Circle::new(c, 3, INK.filled()));
+        caption.draw(&Circle::new(c, 3, INK.filled()))?;
+        return Ok(c);
     }
     // Stick y is up; pixel rows grow down.
     let (ux, uy) = stick.unit();
@@ -420,8 +470,48 @@ fn draw_stick(caption: &Area<'_>, stick: StickDirection) -> PlotResult<()> {
     let (bx, by) = (-ux, uy);
     for a in [-35f64.to_radians(), 35f64.to_radians()] {
         let (rx, ry) = (bx * a.cos() - by * a.sin(), bx * a.sin() + by * a.cos());
-        let end = (head.0 + (rx * 7.0) as i32, head.1 + (ry * 7.0) as i32);
+        let end = (head.0 + (rx * 6.0) as i32, head.1 + (ry * 6.0) as i32);
         caption.draw(&PathElement::new(vec![head, end], INK.stroke_width(2)))?;
     }
-    Ok(())
+    Ok(c)
+}
+
+/// The scale bar's length for a plot `width_m` wide: the largest 1, 2 or 5 × 10ⁿ m not over
+/// 40 % of it.
+#[must_use]
+pub fn scale_bar_length_m(width_m: f64) -> f64 {
+    let most = 0.4 * width_m;
+    if !(most > 0.0 && most.is_finite()) {
+        return 0.0;
+    }
+    let decade = 10f64.powf(most.log10().floor());
+    [5.0, 2.0, 1.0]
+        .into_iter()
+        .map(|f| f * decade)
+        .find(|&l| l <= most)
+        .unwrap_or(decade)
+}
+
+/// The scale bar at the plot's bottom left, labelled in cm (or mm); returns its length (m).
+fn draw_scale_bar(plot: &Area<'_>, map: &PixelMap) -> PlotResult<f64> {
+    let length_m = scale_bar_length_m(map.window.x_m.1 - map.window.x_m.0);
+    let px = (length_m * map.px_per_m()).round() as i32;
+    let (_, h) = plot.dim_in_pixel();
+    let y = i32::try_from(h).unwrap_or(0) - 8;
+    let x0 = 4;
+    plot.draw(&PathElement::new(vec![(x0, y), (x0 + px, y)], INK.stroke_width(2)))?;
+    for x in [x0, x0 + px] {
+        plot.draw(&PathElement::new(vec![(x, y - 4), (x, y + 2)], INK.stroke_width(2)))?;
+    }
+    let label = if length_m >= 0.01 {
+        format!("{} cm", length_m * 100.0)
+    } else {
+        format!("{} mm", length_m * 1000.0)
+    };
+    plot.draw(&Text::new(
+        label,
+        (x0, y - 20),
+        ("sans-serif", 13).into_font().color(&INK),
+    ))?;
+    Ok(length_m)
 }

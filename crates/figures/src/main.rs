@@ -69,9 +69,10 @@ struct DrawArgs {
     /// The SVG file to write.
     #[arg(long)]
     out: PathBuf,
-    /// Width of one panel in pixels.
-    #[arg(long, default_value_t = 260)]
-    panel_width_px: u32,
+    /// Width of one panel in pixels (default: the strip 880 px wide, the README's width,
+    /// panels at least 140 px).
+    #[arg(long)]
+    panel_width_px: Option<u32>,
     /// Height of the figure in pixels.
     #[arg(long, default_value_t = 420)]
     height_px: u32,
@@ -130,11 +131,11 @@ fn print_frames(log: &std::path::Path, step_s: f64) -> anyhow::Result<()> {
 fn draw(log: &std::path::Path, a: &DrawArgs) -> anyhow::Result<()> {
     let run = figures::read_run(log)?;
     let title = a.title.clone().unwrap_or_else(|| run.arm_name.clone());
+    let default = figures::FilmstripSpec::new(title, a.times.clone());
     let spec = figures::FilmstripSpec {
-        title,
-        times_s: a.times.clone(),
-        panel_width_px: a.panel_width_px,
+        panel_width_px: a.panel_width_px.unwrap_or(default.panel_width_px),
         height_px: a.height_px,
+        ..default
     };
     if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;

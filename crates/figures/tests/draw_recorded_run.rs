@@ -112,6 +112,17 @@ fn a_recorded_run_is_drawn_where_the_log_says_the_arm_was() {
     assert_eq!(strip.panels[1].stick, StickDirection::Up);
     assert_eq!(strip.panels[2].stick, StickDirection::Right);
     assert_eq!(strip.panels[2].mode, "wrap-and-pull");
+    for (k, p) in strip.panels.iter().enumerate() {
+        let r = figures::STICK_ICON_RADIUS_PX;
+        let (cx, _) = p.stick_icon_px;
+        assert!(
+            cx - r >= p.bounds_px.0 && cx + r <= p.bounds_px.1,
+            "panel {k}: icon at {cx} outside {:?}",
+            p.bounds_px
+        );
+        let changed = k == 0 || strip.panels[k - 1].mode != p.mode;
+        assert_eq!(p.mode_shown, changed && !p.mode.is_empty(), "panel {k}");
+    }
     // The arm reached (longer) and wrapped (the tip section curved right).
     let first = &run.frames[strip.panels[0].frame_index].shape;
     let last = &run.frames[strip.panels[2].frame_index].shape;

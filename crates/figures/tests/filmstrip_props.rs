@@ -80,6 +80,16 @@ proptest! {
                 markers.contains(&px),
                 "no marker at {:?}: {:?}", px, markers
             );
+            // The stick icon lies inside its own panel (not at the next one's edge).
+            let r = figures::STICK_ICON_RADIUS_PX;
+            let (cx, cy) = panel.stick_icon_px;
+            prop_assert_eq!(panel.bounds_px.0, k as i32 * panel_width_px as i32);
+            prop_assert_eq!(panel.bounds_px.1, (k as i32 + 1) * panel_width_px as i32 - 1);
+            prop_assert!(cx - r >= panel.bounds_px.0 && cx + r <= panel.bounds_px.1,
+                "icon at x {} outside panel {:?}", cx, panel.bounds_px);
+            prop_assert!(cx + r < m.x_px.0 + (m.x_px.1 - m.x_px.0) / 2,
+                "icon not at its panel's left, where its label is");
+            prop_assert!(cy - r >= 0 && cy + r < m.y_px.1, "icon at y {} not in the caption", cy);
             let z_scale = f64::from(m.y_px.0 - m.y_px.1) / (m.window.z_m.1 - m.window.z_m.0);
             prop_assert!((z_scale / m.px_per_m() - 1.0).abs() < 0.01);
             // One window for all panels: sizes compare across the strip.
@@ -135,6 +145,21 @@ fn a_shape_the_kinematics_refuses_is_named_by_its_time() {
         Err(e @ DrawError::Shape { .. }) => assert!(e.to_string().contains("0.500 s"), "{e}"),
         other => panic!("expected a shape error, got {other:?}"),
     }
+}
+
+#[test]
+fn the_default_strip_is_the_readme_width_and_has_a_round_scale_bar() {
+    let spec = FilmstripSpec::new("w", vec![0.0, 0.5, 1.0, 1.5]);
+    assert_eq!(spec.panel_width_px * 4, figures::DESIGN_WIDTH_PX);
+    assert_eq!(figures::scale_bar_length_m(0.5), 0.2);
+    assert_eq!(figures::scale_bar_length_m(0.2), 0.05);
+    assert_eq!(figures::scale_bar_length_m(0.1), 0.02);
+    let dir = tempfile::tempdir().unwrap();
+    let strip = draw_filmstrip(&straight_frames(), &FilmstripSpec::new("w", vec![0.0, 1.0]),
+        &dir.path().join("w.svg")).unwrap();
+    assert!(strip.scale_bar_m > 0.0);
+    let svg = std::fs::read_to_string(dir.path().join("w.svg")).unwrap();
+    assert!(svg.contains(" cm<") || svg.contains(" mm<"), "scale bar label");
 }
 
 #[test]

@@ -14,6 +14,17 @@
 //! the log's records (same bytes, same schemas), and the loop thread's cost does not change
 //! with `--foxglove` (one enqueue per record, as before).
 //!
+//! A client that connects late still gets the run's configuration: `/rcs/config` is
+//! written once, at the start, so when a client subscribes to it the `rcs-live` thread sends
+//! the stored record to that client alone (the SDK's `on_subscribe` hook and per-sink
+//! logging). `/runlog/stats` (the log writer's own counters, a JSON channel) is **not**
+//! served live; its figures are in the log and `/rcs/timing`'s `log_dropped`.
+//!
+//! Drops: messages this module drops (its queue full) are counted, reported every 2 s and at
+//! the end with the number of clients. The SDK drops the oldest queued messages of a client
+//! that reads too slowly and says so only in a throttled "outbox for client … full" line; SDK
+//! 0.30.3 exposes no count of those, so per-client losses are not counted (docs/log-format.md).
+//!
 //! Off unless asked: without `--foxglove` nothing of this module runs and no port is opened.
 //! The live view needs the run log (it is fed from its writer thread): `--no-log` with
 //! `--foxglove` is refused.
@@ -25,7 +36,10 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use crossbeam_channel::{Receiver, Sender, TryRecvError};
-use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
+use foxglove::websocket::{ChannelView, Client, ServerListener};
+use foxglove::{
+    ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, SinkId, WebSocketServer,
+};
 use runlog::{ChannelId, Tap};
 
 /// Default address of the live view (`--foxglove` without a value): loopback only.
@@ -77,6 +91,25 @@ struct Item {
     channel: u16,
     log_time_ns: u64,
     data: Vec<u8>,
+}
+
+/// The topic sent again to each client that subscribes to it (written once per run).
+const LATCHED_TOPIC: &str = "/rcs/config";
+
+/// The SDK's hook: a subscription to [`LATCHED_TOPIC`] asks the `rcs-live` thread to send the
+/// stored record to that client (never blocks the SDK's task: `try_send`).
+struct Latch {
+    tx: Sender<SinkId>,
+}
+
+impl ServerListener for Latch {
+    fn on_subscribe(&self, client: Client, channel: ChannelView) {
+        if channel.topic() == LATCHED_TOPIC {
+            if let Some(sink) = client.sink_id() {
+                let _ = self.tx.try_send(sink);
+            }
+        }
+    }
 }
 
 /// The running live view: the SDK's server and the thread feeding it.
@@ -138,6 +171,11 @@ impl LiveView {
         // A context of its own: nothing else in the process logs to this server.
         let ctx = Context::new();
         let mut by_id: Vec<Option<Arc<RawChannel>>> = Vec::new();
+        let latched = channels
+            .iter()
+            .find(|(_, topic, _)| *topic == LATCHED_TOPIC)
+            .map(|(id, _, _)| id.raw());
+        let (latch_tx, latch_rx) = crossbeam_channel::bounded(64);
         for (id, topic, schema) in channels {
             let ch = ChannelBuilder::new(*topic)
                 .context(&ctx)
@@ -157,6 +195,7 @@ impl LiveView {
         let server = WebSocketServer::new()
             .name("octarm rcs")
             .context(&ctx)
+            .listener(Arc::new(Latch { tx: latch_tx }))
             .bind(addr.ip().to_string(), addr.port())
             .start_blocking()
             .map_err(|source| LiveViewError::Start { addr, source })?;
@@ -169,7 +208,14 @@ impl LiveView {
             let stop = Arc::clone(&stop);
             std::thread::Builder::new()
                 .name("rcs-live".into())
-                .spawn(move || forward(&rx, &by_id, &counters, &stop))
+                .spawn(move || {
+                    let latch = Latched {
+                        channel: latched,
+                        requests: latch_rx,
+                        record: None,
+                    };
+                    forward(&rx, &by_id, latch, &counters, &stop);
+                })
                 .map_err(LiveViewError::Spawn)?
         };
         let view = Self {
@@ -226,21 +272,41 @@ impl Drop for LiveView {
     }
 }
 
-/// The `rcs-live` thread: queue → server channels; reports its counters now and then.
+/// The latched record: its channel, the clients asking for it, the record once seen.
+struct Latched {
+    channel: Option<u16>,
+    requests: Receiver<SinkId>,
+    record: Option<(u64, Vec<u8>)>,
+}
+
+/// The `rcs-live` thread: queue → server channels; the latched record to late subscribers;
+/// reports its counters now and then.
 fn forward(
     rx: &Receiver<Item>,
     by_id: &[Option<Arc<RawChannel>>],
+    mut latch: Latched,
     counters: &LiveCounters,
     stop: &AtomicBool,
 ) {
     let mut next_report = Instant::now() + REPORT_INTERVAL;
     let mut reported = (0, 0);
+    let channel = |id: u16| by_id.get(usize::from(id)).and_then(Option::as_ref);
     loop {
+        if let (Some(id), Some((t, data))) = (latch.channel, &latch.record) {
+            while let Ok(sink) = latch.requests.try_recv() {
+                if let Some(ch) = channel(id) {
+                    ch.log_with_meta_to_sink(data, PartialMetadata::with_log_time(*t), Some(sink));
+                }
+            }
+        }
         match rx.try_recv() {
             Ok(item) => {
-                if let Some(Some(ch)) = by_id.get(usize::from(item.channel)) {
+                if let Some(ch) = channel(item.channel) {
                     ch.log_with_meta(&item.data, PartialMetadata::with_log_time(item.log_time_ns));
                     counters.sent.fetch_add(1, Ordering::Relaxed);
+                }
+                if Some(item.channel) == latch.channel {
+                    latch.record = Some((item.log_time_ns, item.data));
                 }
             }
             Err(TryRecvError::Disconnected) => break,
@@ -262,7 +328,8 @@ fn forward(
             if now != reported {
                 reported = now;
                 tracing::info!(
-                    "foxglove live view: {} messages served, {} dropped (queue full)",
+                    "foxglove live view: {} messages served, {} dropped by the RCS (queue \
+                     full); the SDK's own drops for slow clients are not counted",
                     now.0,
                     now.1
                 );

@@ -296,7 +296,11 @@ fn run(args: &Args) -> Result<(), RunError> {
     tracing::info!("stopped: {summary}");
     if let Some(l) = live {
         let (sent, dropped) = l.counts();
-        tracing::info!("foxglove live view: {sent} messages served, {dropped} dropped");
+        tracing::info!(
+            "foxglove live view: {sent} messages served, {dropped} dropped by the RCS (queue \
+             full); drops of slow clients inside the Foxglove SDK are not counted (SDK 0.30.3 \
+             exposes no count: watch for its \"outbox for client … full\" line)"
+        );
         l.stop();
     }
     for r in &summary.realtime.refused {

@@ -265,3 +265,71 @@ fn a_websocket_client_decodes_scene_and_curvature_matching_the_rcs() {
         }
     }
 }
+
+/// A client that connects a while after the start still receives `/rcs/config` (written
+/// once, at the start): the live view sends it to each new subscriber, the log's bytes.
+#[test]
+fn a_late_joiner_receives_the_configuration() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut cfg = RcsConfig::builtin().expect("valid");
+    cfg.link.bind = "127.0.0.1:0".parse().expect("addr");
+    cfg.link.key_file = Some(dir.path().join("link.key"));
+    cfg.log.dir = dir.path().join("logs");
+    cfg.loop_.baseline_s = 0.0;
+    let plant = plant_from_config(&cfg).expect("plant");
+    let (prepared, live) =
+        prepare_with_live_view(cfg, plant, Some("127.0.0.1:0".parse().expect("addr")))
+            .expect("prepare with the live view");
+    let live = live.expect("live view started");
+    let handle = prepared
+        .spawn(Arc::new(AtomicBool::new(false)), RunOptions::default())
+        .expect("spawn");
+    // Late: the configuration record has long been served (to nobody).
+    std::thread::sleep(Duration::from_millis(1500));
+    let mut ws = connect(live.addr());
+    let deadline = Instant::now() + WAIT;
+    let mut config_id = None;
+    let got = loop {
+        assert!(Instant::now() < deadline, "no /rcs/config for the late joiner");
+        let msg = match ws.read() {
+            Ok(m) => m,
+            Err(tungstenite::Error::Io(e))
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) =>
+            {
+                continue;
+            }
+            Err(e) => panic!("websocket: {e}"),
+        };
+        match msg {
+            Message::Text(t) => {
+                let v: serde_json::Value = serde_json::from_str(t.as_str()).expect("json");
+                if v["op"] != "advertise" || config_id.is_some() {
+                    continue;
+                }
+                let c = v["channels"]
+                    .as_array()
+                    .expect("channels")
+                    .iter()
+                    .find(|c| c["topic"] == "/rcs/config")
+                    .expect("/rcs/config advertised");
+                let id = c["id"].as_u64().expect("id");
+                config_id = Some(id);
+                let req = serde_json::json!({"op": "subscribe",
+                    "subscriptions": [{"id": 1, "channelId": id}]});
+                ws.send(Message::text(req.to_string())).expect("subscribe");
+            }
+            Message::Binary(b) if b[0] == 0x01 => break b[13..].to_vec(),
+            _ => {}
+        }
+    };
+    drop(ws);
+    let log_path = handle.log_path.clone().expect("logging");
+    handle.stop_and_join().expect("clean stop");
+    live.stop();
+    let logged = logschema::read_topic::<logschema::rcs::Config>(&log_path).expect("log");
+    assert_eq!(logged.len(), 1, "written once");
+    assert_eq!(prost::Message::encode_to_vec(&logged[0].message), got);
+}

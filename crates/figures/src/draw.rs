@@ -309,19 +309,25 @@ fn tip_path(frames: &[Frame]) -> Result<Vec<(usize, PlanePoint)>, DrawError> {
 }
 
 type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
+
+/// A sans-serif font whose SVG `font-size` is `px` (plotters' SVG backend writes a font's
+/// size divided by 1.24).
+fn font(px: f64) -> FontDesc<'static> {
+    ("sans-serif", px * 1.24).into_font()
+}
 type PlotResult<T> = Result<T, DrawingAreaErrorKind<std::io::Error>>;
 
 fn draw_title(band: &Area<'_>, title: &str, sections: usize) -> PlotResult<()> {
     band.draw(&Text::new(
         title.to_owned(),
         (10, 8),
-        ("sans-serif", 17).into_font().color(&INK),
+        font(17.0).color(&INK),
     ))?;
     let y = 42;
     band.draw(&Text::new(
         "sections, base → tip:",
         (10, y - 8),
-        ("sans-serif", 14).into_font().color(&INK),
+        font(14.0).color(&INK),
     ))?;
     let mut x = 160;
     for i in 0..sections {
@@ -337,14 +343,14 @@ fn draw_title(band: &Area<'_>, title: &str, sections: usize) -> PlotResult<()> {
         band.draw(&Text::new(
             format!("{i}"),
             (x + 26, y - 8),
-            ("sans-serif", 14).into_font().color(&INK),
+            font(14.0).color(&INK),
         ))?;
         x += 44;
     }
     band.draw(&Text::new(
         "grey: earlier panels, tip's path",
         (x + 10, y - 8),
-        ("sans-serif", 14).into_font().color(&INK),
+        font(14.0).color(&INK),
     ))
 }
 
@@ -436,17 +442,17 @@ fn draw_caption(caption: &Area<'_>, label: &str, words: &str, mode: &str) -> Plo
     caption.draw(&Text::new(
         label.to_owned(),
         (CAPTION_TEXT_X_PX, 6),
-        ("sans-serif", 15).into_font().color(&INK),
+        font(15.0).color(&INK),
     ))?;
     caption.draw(&Text::new(
         words.to_owned(),
         (8, 27),
-        ("sans-serif", 13).into_font().color(&INK),
+        font(13.0).color(&INK),
     ))?;
     caption.draw(&Text::new(
         mode.to_owned(),
         (8, 44),
-        ("sans-serif", 13).into_font().color(&INK),
+        font(13.0).color(&INK),
     ))
 }
 
@@ -504,14 +510,14 @@ fn draw_scale_bar(plot: &Area<'_>, map: &PixelMap) -> PlotResult<f64> {
         plot.draw(&PathElement::new(vec![(x, y - 4), (x, y + 2)], INK.stroke_width(2)))?;
     }
     let label = if length_m >= 0.01 {
-        format!("{} cm", length_m * 100.0)
+        format!("{} cm", (length_m * 1000.0).round() / 10.0)
     } else {
-        format!("{} mm", length_m * 1000.0)
+        format!("{} mm", (length_m * 10_000.0).round() / 10.0)
     };
     plot.draw(&Text::new(
         label,
         (x0, y - 20),
-        ("sans-serif", 13).into_font().color(&INK),
+        font(13.0).color(&INK),
     ))?;
     Ok(length_m)
 }

@@ -159,7 +159,17 @@ fn the_default_strip_is_the_readme_width_and_has_a_round_scale_bar() {
         &dir.path().join("w.svg")).unwrap();
     assert!(strip.scale_bar_m > 0.0);
     let svg = std::fs::read_to_string(dir.path().join("w.svg")).unwrap();
-    assert!(svg.contains(" cm<") || svg.contains(" mm<"), "scale bar label");
+    let label = if strip.scale_bar_m >= 0.01 {
+        format!("\n{} cm\n", (strip.scale_bar_m * 1000.0).round() / 10.0)
+    } else {
+        format!("\n{} mm\n", (strip.scale_bar_m * 10_000.0).round() / 10.0)
+    };
+    assert!(svg.contains(&label), "scale bar label {label}");
+    // Text sizes are true pixels at the design width: none under 13 px.
+    for size in svg.split("font-size=\"").skip(1) {
+        let px: f64 = size.split('"').next().unwrap().parse().unwrap();
+        assert!(px >= 12.99, "text of {px} px");
+    }
 }
 
 #[test]

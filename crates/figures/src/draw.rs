@@ -8,7 +8,7 @@
 //!   time order reads inside every panel as well as across them;
 //! - a caption at the panel's top left: the stick the operator held on the way from the
 //!   previous panel (the paper's "(1) to (2) joystick up") as an arrow in a circle (a dot:
-//!   centred) right before `(k)  t = … s`, then the stick in words, then the synergy mode on
+//!   centred) right before `(k) … s`, then the stick in words, then the synergy mode on
 //!   the first panel and on every panel where it changed;
 //! - in the first panel, a scale bar (a round length: 1, 2 or 5 × 10ⁿ m).
 //!
@@ -96,7 +96,7 @@ impl FilmstripSpec {
 /// One drawn panel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Panel {
-    /// Caption, e.g. `(2)  t = 8.50 s`.
+    /// Caption, e.g. `(2) 8.50 s` (panel 2, at t = 8.50 s).
     pub label: String,
     /// The frame drawn (index into the frames given).
     pub frame_index: usize,
@@ -237,7 +237,7 @@ pub fn draw_filmstrip(
         } else {
             select::dominant_stick(&frames[picked[k - 1] + 1..=picked[k]])
         };
-        let label = format!("({})  t = {:.2} s", k + 1, frame.t_s);
+        let label = format!("({}) {:.2} s", k + 1, frame.t_s);
         let mode = frame
             .command
             .as_ref()

@@ -449,11 +449,7 @@ fn draw_caption(caption: &Area<'_>, label: &str, words: &str, mode: &str) -> Plo
         (8, 27),
         font(13.0).color(&INK),
     ))?;
-    caption.draw(&Text::new(
-        mode.to_owned(),
-        (8, 44),
-        font(13.0).color(&INK),
-    ))
+    caption.draw(&Text::new(mode.to_owned(), (8, 44), font(13.0).color(&INK)))
 }
 
 /// The stick as an arrow in a circle at the caption's top left, before the panel's label (a
@@ -505,19 +501,21 @@ fn draw_scale_bar(plot: &Area<'_>, map: &PixelMap) -> PlotResult<f64> {
     let (_, h) = plot.dim_in_pixel();
     let y = i32::try_from(h).unwrap_or(0) - 8;
     let x0 = 4;
-    plot.draw(&PathElement::new(vec![(x0, y), (x0 + px, y)], INK.stroke_width(2)))?;
+    plot.draw(&PathElement::new(
+        vec![(x0, y), (x0 + px, y)],
+        INK.stroke_width(2),
+    ))?;
     for x in [x0, x0 + px] {
-        plot.draw(&PathElement::new(vec![(x, y - 4), (x, y + 2)], INK.stroke_width(2)))?;
+        plot.draw(&PathElement::new(
+            vec![(x, y - 4), (x, y + 2)],
+            INK.stroke_width(2),
+        ))?;
     }
     let label = if length_m >= 0.01 {
         format!("{} cm", (length_m * 1000.0).round() / 10.0)
     } else {
         format!("{} mm", (length_m * 10_000.0).round() / 10.0)
     };
-    plot.draw(&Text::new(
-        label,
-        (x0, y - 20),
-        font(13.0).color(&INK),
-    ))?;
+    plot.draw(&Text::new(label, (x0, y - 20), font(13.0).color(&INK)))?;
     Ok(length_m)
 }

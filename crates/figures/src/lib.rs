@@ -51,8 +51,8 @@ pub mod record;
 pub mod select;
 
 pub use draw::{
-    DESIGN_WIDTH_PX, DrawError, Filmstrip, FilmstripSpec, Panel, STICK_ICON_RADIUS_PX, draw_filmstrip,
-    scale_bar_length_m,
+    DESIGN_WIDTH_PX, DrawError, Filmstrip, FilmstripSpec, Panel, STICK_ICON_RADIUS_PX,
+    draw_filmstrip, scale_bar_length_m,
 };
 pub use log_source::{CommandSample, Frame, LogSourceError, Run, read_run};
 pub use select::StickDirection;

@@ -155,8 +155,12 @@ fn the_default_strip_is_the_readme_width_and_has_a_round_scale_bar() {
     assert_eq!(figures::scale_bar_length_m(0.2), 0.05);
     assert_eq!(figures::scale_bar_length_m(0.1), 0.02);
     let dir = tempfile::tempdir().unwrap();
-    let strip = draw_filmstrip(&straight_frames(), &FilmstripSpec::new("w", vec![0.0, 1.0]),
-        &dir.path().join("w.svg")).unwrap();
+    let strip = draw_filmstrip(
+        &straight_frames(),
+        &FilmstripSpec::new("w", vec![0.0, 1.0]),
+        &dir.path().join("w.svg"),
+    )
+    .unwrap();
     assert!(strip.scale_bar_m > 0.0);
     let svg = std::fs::read_to_string(dir.path().join("w.svg")).unwrap();
     let label = if strip.scale_bar_m >= 0.01 {

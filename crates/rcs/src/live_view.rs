@@ -104,10 +104,11 @@ struct Latch {
 
 impl ServerListener for Latch {
     fn on_subscribe(&self, client: Client, channel: ChannelView) {
-        if channel.topic() == LATCHED_TOPIC {
-            if let Some(sink) = client.sink_id() {
-                let _ = self.tx.try_send(sink);
-            }
+        if let Some(sink) = client
+            .sink_id()
+            .filter(|_| channel.topic() == LATCHED_TOPIC)
+        {
+            let _ = self.tx.try_send(sink);
         }
     }
 }

@@ -290,7 +290,10 @@ fn a_late_joiner_receives_the_configuration() {
     let deadline = Instant::now() + WAIT;
     let mut config_id = None;
     let got = loop {
-        assert!(Instant::now() < deadline, "no /rcs/config for the late joiner");
+        assert!(
+            Instant::now() < deadline,
+            "no /rcs/config for the late joiner"
+        );
         let msg = match ws.read() {
             Ok(m) => m,
             Err(tungstenite::Error::Io(e))

@@ -79,7 +79,10 @@ fn replay(path: &Path) -> (i32, String) {
 fn the_intact_log_replays_identical() {
     let (code, text) = replay(&recorded().1);
     assert_eq!(code, 0, "{text}");
-    assert!(text.contains("intact") && text.contains("identical"), "{text}");
+    assert!(
+        text.contains("intact") && text.contains("identical"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -110,7 +113,10 @@ fn a_flipped_chunk_is_named_with_its_offset_and_the_tick_before_it_exit_3() {
     .expect("a prefix of whole chunks reads")
     .ticks;
     assert_eq!(last_tick, ticks_before.last().map(|t| t.tick));
-    assert!(text.contains(&format!("last tick before it is {}", last_tick.expect("ticks"))));
+    assert!(text.contains(&format!(
+        "last tick before it is {}",
+        last_tick.expect("ticks")
+    )));
 }
 
 #[test]
@@ -120,7 +126,10 @@ fn a_log_cut_short_replays_to_its_last_intact_chunk_exit_0() {
     let path = write(dir.path(), "cut.mcap", &b[..b.len() * 2 / 3]);
     let (code, text) = replay(&path);
     assert_eq!(code, 0, "{text}");
-    assert!(text.contains("cut short") && text.contains("identical"), "{text}");
+    assert!(
+        text.contains("cut short") && text.contains("identical"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -151,7 +160,11 @@ fn python_mcap_never_reads_a_flipped_log_as_identical() {
         x ^= x << 13;
         x ^= x >> 7;
         x ^= x << 17;
-        let i = if k < 8 { b.len() - 1 - k * 5 } else { (x % b.len() as u64) as usize };
+        let i = if k < 8 {
+            b.len() - 1 - k * 5
+        } else {
+            (x % b.len() as u64) as usize
+        };
         let xor = (x >> 32) as u8 | 1;
         let data = flipped(i, xor);
         assert!(
@@ -176,8 +189,14 @@ fn python_mcap_never_reads_a_flipped_log_as_identical() {
     assert_eq!(lines.len(), files.len());
     for l in &lines {
         println!("{}: {}", l["file"], l["error"]);
-        assert_eq!(l["identical"], false, "Python read a flipped log as identical: {l}");
-        assert_eq!(l["intact"], false, "Python read a flipped log as intact: {l}");
+        assert_eq!(
+            l["identical"], false,
+            "Python read a flipped log as identical: {l}"
+        );
+        assert_eq!(
+            l["intact"], false,
+            "Python read a flipped log as intact: {l}"
+        );
     }
 }
 

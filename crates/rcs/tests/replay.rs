@@ -214,15 +214,36 @@ fn what_if_on_other_gains_differs_writes_a_log_and_that_log_replays() {
     let back = runlog::read_back(&new_log).expect("read");
     assert!(back.complete);
     let scenes = back.count("/arm/scene");
-    assert!(scenes > 10 && back.count("/tf") == scenes, "{scenes} scenes");
+    assert!(
+        scenes > 10 && back.count("/tf") == scenes,
+        "{scenes} scenes"
+    );
     let commands = logschema::read_topic::<logschema::rcs::Command>(&new_log).expect("cmd");
-    let applied = rec.ticks.iter().filter(|t| t.input.command.is_some()).count();
-    assert_eq!(commands.len(), applied, "one command record per applied command");
-    assert!(commands.iter().all(|c| c.message.replayed && c.message.from == "replay"));
+    let applied = rec
+        .ticks
+        .iter()
+        .filter(|t| t.input.command.is_some())
+        .count();
+    assert_eq!(
+        commands.len(),
+        applied,
+        "one command record per applied command"
+    );
+    assert!(
+        commands
+            .iter()
+            .all(|c| c.message.replayed && c.message.from == "replay")
+    );
     let arms = logschema::read_topic::<logschema::rcs::Arm>(&new_log).expect("arm");
-    assert!(arms.iter().all(|a| a.message.replayed && a.message.wake_latency_us == 0));
+    assert!(
+        arms.iter()
+            .all(|a| a.message.replayed && a.message.wake_latency_us == 0)
+    );
     let live = logschema::read_topic::<logschema::rcs::Arm>(&path).expect("arm");
-    assert!(live.iter().all(|a| !a.message.replayed), "a live log is not marked");
+    assert!(
+        live.iter().all(|a| !a.message.replayed),
+        "a live log is not marked"
+    );
 
     // Another section count is refused, naming both.
     let mut six = config(dir.path(), &[]);

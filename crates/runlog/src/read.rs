@@ -320,7 +320,9 @@ impl<F: FnMut(ReadMessage)> Walk<'_, F> {
             return Err(Stop::OutOfBytes("the file ends between records".into()));
         }
         if rest.len() < 9 {
-            return Err(Stop::OutOfBytes("the file ends inside a record header".into()));
+            return Err(Stop::OutOfBytes(
+                "the file ends inside a record header".into(),
+            ));
         }
         let opcode = rest[0];
         let len = u64::from_le_bytes(rest[1..9].try_into().unwrap_or([0; 8]));
@@ -340,7 +342,9 @@ impl<F: FnMut(ReadMessage)> Walk<'_, F> {
     fn records(&mut self, at: &mut usize) -> Result<(), Stop> {
         if !self.bytes.starts_with(mcap::MAGIC) {
             return if mcap::MAGIC.starts_with(self.bytes) {
-                Err(Stop::OutOfBytes("the file ends inside the start magic".into()))
+                Err(Stop::OutOfBytes(
+                    "the file ends inside the start magic".into(),
+                ))
             } else {
                 bad("not an MCAP file (no MCAP magic at its start)")
             };
@@ -452,7 +456,8 @@ impl<F: FnMut(ReadMessage)> Walk<'_, F> {
         for (inner_offset, opcode, data) in records {
             match self.parse(opcode, &data)? {
                 McapRecord::Schema { header, .. } => {
-                    self.schemas.insert(header.id, (header.name, header.encoding));
+                    self.schemas
+                        .insert(header.id, (header.name, header.encoding));
                 }
                 McapRecord::Channel(ch) => {
                     let (schema_name, schema_encoding) =
@@ -580,7 +585,9 @@ impl<F: FnMut(ReadMessage)> Walk<'_, F> {
         self.place = "end magic".into();
         let rest = &self.bytes[*at..];
         if rest.len() < mcap::MAGIC.len() && mcap::MAGIC.starts_with(rest) {
-            return Err(Stop::OutOfBytes("the file ends inside the end magic".into()));
+            return Err(Stop::OutOfBytes(
+                "the file ends inside the end magic".into(),
+            ));
         }
         if rest != mcap::MAGIC {
             return bad("no MCAP end magic (alone) right after the footer");

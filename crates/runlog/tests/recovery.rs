@@ -110,7 +110,11 @@ fn a_flip_in_the_summary_is_corruption_not_a_cut() {
         "{:?}",
         rb.integrity
     );
-    assert_eq!(rb.count(TOPIC), N, "every message was read before the summary");
+    assert_eq!(
+        rb.count(TOPIC),
+        N,
+        "every message was read before the summary"
+    );
 }
 
 #[test]
@@ -122,7 +126,10 @@ fn strict_readers_refuse_a_corrupted_file() {
     bad[n / 2] ^= 0x55;
     std::fs::write(&path, &bad).expect("write");
     let err = runlog::read_topic(&path, TOPIC).expect_err("corrupted");
-    assert!(matches!(err, runlog::RunLogError::Corrupted { .. }), "{err}");
+    assert!(
+        matches!(err, runlog::RunLogError::Corrupted { .. }),
+        "{err}"
+    );
     assert!(err.to_string().contains("byte offset"), "{err}");
     let (back, msgs) = runlog::read_checked(&path, &[TOPIC]).expect("lenient");
     assert!(back.corruption().is_some());

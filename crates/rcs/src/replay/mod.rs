@@ -48,8 +48,10 @@ use crate::timing::{TickTiming, Timestamp};
 
 /// The `from` of a what-if log's `/rcs/command` records (the replay has no sender; the
 /// record is marked `replayed` and its `from` written as "replay").
-const REPLAY_FROM: std::net::SocketAddr =
-    std::net::SocketAddr::V4(std::net::SocketAddrV4::new(std::net::Ipv4Addr::UNSPECIFIED, 0));
+const REPLAY_FROM: std::net::SocketAddr = std::net::SocketAddr::V4(std::net::SocketAddrV4::new(
+    std::net::Ipv4Addr::UNSPECIFIED,
+    0,
+));
 
 /// A what-if replay that also wrote its own run log.
 #[derive(Debug)]

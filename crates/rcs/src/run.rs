@@ -21,19 +21,21 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use link::{DiscTelemetry, FaultReason, RcsState, SectionTelemetry, Telemetry};
-use octarm_kin::forward;
 use runlog::{ChannelId, LogSender, LogStats, RunLog, RunLogBuilder, RunLogError};
 
 use crate::config::{PlantConfig, RcsConfig};
-use crate::core::{Core, CoreError, PlantCounters};
+use crate::core::{Core, CoreError};
+pub use crate::event::Event;
 use crate::live_view::{LiveView, LiveViewError};
-use crate::logrec::{self, ArmRec, CommandRec, LogRecord, SceneRec, TimingRec};
-use crate::net::{DelayGate, KeyInfo, LinkCounters, Net, NetError, load_key};
+use crate::logrec::{self, LogRecord};
+use crate::net::{DelayGate, KeyInfo, Net, NetError, load_key};
 use crate::plant::Plant;
 use crate::plant::emulated::EmulatedPlant;
+use crate::records::{CH_CONFIG, CH_TIMING, CHANNEL_COUNT, Log, timing_record};
+pub use crate::records::{arm_record, contact_record};
 use crate::rt::{self, RealtimeOutcome};
 use crate::state::{Fault, State};
+pub use crate::telemetry::{fill_telemetry, wire_fault, wire_state};
 use crate::tick::LoopTick;
 use crate::timing::{
     Clock, Histogram, MonotonicClock, Scheduler, StatsSnapshot, Timestamp, measure_baseline,
@@ -453,110 +455,6 @@ impl RcsHandle {
     }
 }
 
-/// Something the operator should see, sent by value from the loop thread to the thread
-/// that prints (see [`RcsHandle::join`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Event {
-    /// A session was offered to an OCU.
-    Offered(SocketAddr),
-    /// The state changed.
-    StateChanged {
-        /// Before.
-        from: State,
-        /// After.
-        to: State,
-        /// The fault after.
-        fault: Fault,
-        /// The fault an e-stop superseded.
-        earlier_fault: Fault,
-    },
-    /// The periodic status line.
-    Status {
-        /// State.
-        state: State,
-        /// Fault.
-        fault: Fault,
-        /// The fault an e-stop superseded.
-        earlier_fault: Fault,
-        /// The window's figures.
-        window: StatsSnapshot,
-        /// Baseline wake latency p99 (µs).
-        baseline_wake_p99_us: Option<u64>,
-        /// Rejected datagrams so far (the link's reasons).
-        rejected: u32,
-        /// Authentic commands dropped as delayed so far.
-        delayed: u32,
-        /// The newest authentic command was late.
-        commands_late: bool,
-        /// Plant I/O failure counters.
-        plant: PlantCounters,
-        /// Log records dropped so far.
-        log_dropped: u64,
-    },
-}
-
-impl Event {
-    /// Prints the event via tracing.
-    pub fn trace(&self) {
-        match *self {
-            Self::Offered(to) => tracing::info!("session offered to {to}"),
-            Self::StateChanged {
-                from,
-                to: State::Fault,
-                fault,
-                earlier_fault,
-            } => {
-                if earlier_fault == Fault::None {
-                    tracing::warn!("state {} -> fault: {fault}", State::name(from));
-                } else {
-                    tracing::warn!(
-                        "state {} -> fault: {fault} (during an earlier fault: {earlier_fault})",
-                        State::name(from)
-                    );
-                }
-            }
-            Self::StateChanged { from, to, .. } => {
-                tracing::info!("state {} -> {}", State::name(from), State::name(to))
-            }
-            Self::Status {
-                state,
-                fault,
-                earlier_fault,
-                window: w,
-                baseline_wake_p99_us,
-                rejected,
-                delayed,
-                commands_late,
-                plant,
-                log_dropped,
-            } => tracing::info!(
-                "status: {}{} | {:.1} Hz, period p50/p99/max {}/{}/{} us, wake p99 {} us (bare-loop baseline {}), work p99 {} us, overruns {} | rejects {}, delayed {}{} | plant: valve writes refused {}, reads refused {}, dropout ticks {} | log dropped {}",
-                State::name(state),
-                status_fault(fault, earlier_fault),
-                w.rate_hz,
-                w.period_p50_us,
-                w.period_p99_us,
-                w.period_max_us,
-                w.wake_p99_us,
-                baseline_wake_p99_us.map_or_else(|| "-".to_string(), |b| format!("{b} us")),
-                w.work_p99_us,
-                w.overruns,
-                rejected,
-                delayed,
-                if commands_late {
-                    " (commands arrive LATE)"
-                } else {
-                    ""
-                },
-                plant.write_failures,
-                plant.read_failures,
-                plant.dropout_ticks,
-                log_dropped
-            ),
-        }
-    }
-}
-
 /// What a run achieved.
 #[derive(Debug, Clone)]
 pub struct RunSummary {
@@ -631,300 +529,32 @@ impl std::fmt::Display for RunSummary {
     }
 }
 
-/// Wire state of a [`State`].
-#[must_use]
-pub fn wire_state(s: State) -> RcsState {
-    match s {
-        State::Idle => RcsState::Idle,
-        State::Armed => RcsState::Armed,
-        State::Moving => RcsState::Moving,
-        State::Holding => RcsState::Holding,
-        State::Fault => RcsState::Fault,
-    }
-}
-
-/// Wire fault of a [`Fault`].
-#[must_use]
-pub fn wire_fault(f: Fault) -> FaultReason {
-    match f {
-        Fault::None => FaultReason::None,
-        Fault::LinkLost => FaultReason::LinkLost,
-        Fault::CommandsLate => FaultReason::CommandsLate,
-        Fault::Plant(_) | Fault::ValveWrites(_) => FaultReason::PlantFault,
-        Fault::EStop => FaultReason::EStop,
-    }
-}
-
-/// ` (fault: …)` for the status line, naming a fault an e-stop superseded.
-pub(crate) fn status_fault(fault: Fault, earlier: Fault) -> String {
-    match (fault, earlier) {
-        (Fault::None, _) => String::new(),
-        (f, Fault::None) => format!(" ({f})"),
-        (f, e) => format!(" ({f}; earlier: {e})"),
-    }
-}
-
-/// The plant's cause, for plant and valve-write faults.
-pub(crate) fn fault_cause(f: Fault) -> Option<crate::plant::PlantFault> {
-    match f {
-        Fault::Plant(p) | Fault::ValveWrites(p) => Some(p),
-        _ => None,
-    }
-}
-
-pub(crate) fn timing_record<P: Plant>(
-    kind: &'static str,
-    stats: StatsSnapshot,
-    log: &Log,
-    net: &Net,
-    core: &Core<P>,
-) -> TimingRec {
-    let p = core.plant_counters();
-    let mut nodes = [crate::plant::NodeIo::default(); crate::plant::MAX_NODES];
-    core.plant().node_io(&mut nodes);
-    TimingRec {
-        kind,
-        stats,
-        log_dropped: log.dropped(),
-        rejected: net.rejected_total(),
-        delayed: net.delayed(),
-        valve_write_failures: p.write_failures,
-        sensor_read_failures: p.read_failures,
-        bus: core.plant().io_totals(),
-        nodes,
-    }
-}
-
-fn sat_u32(v: u64) -> u32 {
-    u32::try_from(v).unwrap_or(u32::MAX)
-}
-
-/// Fills the telemetry message from the core's state (no allocation).
-pub fn fill_telemetry<P: Plant>(
-    t: &mut Telemetry,
-    core: &Core<P>,
-    now_us: u64,
-    stats: &StatsSnapshot,
-    link: &LinkCounters,
-) {
-    t.rcs_time_us = now_us;
-    t.link_status = link::LinkStatus {
-        commands_late: link.commands_late,
-        delayed: link.delayed,
-        last_excess_delay_us: sat_u32(link.last_excess_delay_us),
-    };
-    t.reject_counts = link.reject_counts;
-    let p = core.plant_counters();
-    let bus = core.plant().io_totals();
-    t.plant_io = link::PlantIo {
-        valve_write_failures: sat_u32(p.write_failures),
-        sensor_read_failures: sat_u32(p.read_failures),
-        bus_rx_frames: sat_u32(bus.rx_frames),
-        bus_tx_frames: sat_u32(bus.tx_frames),
-        bus_timeouts: sat_u32(bus.timeouts),
-        bus_errors: sat_u32(bus.errors),
-    };
-    t.state = wire_state(core.state());
-    t.fault = wire_fault(core.fault());
-    if let Some(c) = core.command() {
-        t.last_applied_command = c.sequence;
-        t.echo_sent_at_us = c.sent_at_us;
-        t.mode = c.mode;
-    }
-    let input = core.input();
-    t.active_sections = input.active.bits();
-    t.tuned_sections = input.tuned.bits();
-    t.wrapping_sections = input.wrapping.bits();
-    t.direct_section = input.direct_section;
-    t.alpha = input.alpha as f32;
-    t.max_curvature_rate_per_m_s = input.speeds.curvature_rate_per_m_s as f32;
-    t.max_length_rate_m_s = input.speeds.length_rate_m_s as f32;
-    t.sweep_right = input.sweep_side == octarm_kin::Side::Right;
-    t.loop_stats = link::LoopStats {
-        period_p50_us: sat_u32(stats.period_p50_us),
-        period_p99_us: sat_u32(stats.period_p99_us),
-        period_max_us: sat_u32(stats.period_max_us),
-        overruns: sat_u32(stats.overruns),
-        wake_latency_p99_us: sat_u32(stats.wake_p99_us),
-    };
-    t.rejected = link.rejected;
-    let measured = core.measured();
-    let tip = forward::tip_pose(measured)
-        .map(|p| p.translation.vector)
-        .ok();
-    t.tip_m = tip.map_or([f32::NAN; 3], |v| [v[0] as f32, v[1] as f32, v[2] as f32]);
-    let n = measured.len().min(link::MAX_SECTIONS);
-    t.section_count = n as u8;
-    let (r, v) = (core.readings(), core.valves());
-    for (i, s) in t.sections.iter_mut().take(n).enumerate() {
-        let a = |j: usize| 3 * i + j;
-        *s = SectionTelemetry {
-            length_m: measured[i].length_m as f32,
-            signed_curvature_per_m: measured[i].signed_curvature_per_m as f32,
-            actuator_lengths_m: [0, 1, 2].map(|j| r[a(j)].length_m as f32),
-            pressures_kpa: [0, 1, 2].map(|j| r[a(j)].pressure_kpa as f32),
-            valve_commands: [0, 1, 2].map(|j| v[a(j)] as f32),
+// Set-up meets the loop here (not in `tick.rs`, which knows nothing of set-up).
+impl<P: Plant> LoopTick<P> {
+    /// Takes a prepared RCS apart into the loop's state (`mono0`: the monotonic time the
+    /// log's wall-clock origin is taken at) and the run log handle to finish at the end.
+    pub fn from_prepared(p: Prepared<P>, mono0: Timestamp) -> (Self, Option<RunLog<LogRecord>>) {
+        let Prepared {
+            cfg,
+            core,
+            net,
+            log: runlog_,
+            ..
+        } = p;
+        let (handle, ids) = match runlog_ {
+            Some((l, ids)) => (Some(l), Some(ids)),
+            None => (None, None),
         };
-    }
-    fill_contacts(t, core);
-}
-
-// The arm file allows no more discs than one telemetry message carries.
-const _: () = assert!(crate::config::MAX_DISCS <= link::MAX_DISCS);
-
-/// A finite f64 as the nearest finite f32 (saturating, so a disc far away in f64 does not
-/// become an infinity the receiver would reject); NaN, which the core never produces, as 0.
-fn finite_f32(v: f64) -> f32 {
-    if v.is_nan() {
-        0.0
-    } else {
-        v.clamp(-f64::from(f32::MAX), f64::from(f32::MAX)) as f32
-    }
-}
-
-/// The discs and this tick's contact with each, in the form telemetry checks: finite,
-/// radius > 0 even after rounding to f32, penetrating ⊆ touching, 16-bit masks.
-fn fill_contacts<P: Plant>(t: &mut Telemetry, core: &Core<P>) {
-    const MASK: u32 = (1 << link::MAX_SECTIONS) - 1;
-    t.disc_count = 0;
-    for (slot, (disc, c)) in t
-        .discs
-        .iter_mut()
-        .zip(core.discs().iter().zip(core.contacts()))
-    {
-        let touching = c.touching & MASK;
-        *slot = DiscTelemetry {
-            centre_x_m: finite_f32(disc.centre_x_m),
-            centre_z_m: finite_f32(disc.centre_z_m),
-            radius_m: finite_f32(disc.radius_m).max(f32::MIN_POSITIVE),
-            touching,
-            penetrating: c.penetrating & touching,
-            min_clearance_m: finite_f32(c.min_clearance_m),
-            wrap_rad: finite_f32(c.wrap_rad),
+        let tx: Option<(LogSender<LogRecord>, [ChannelId; CHANNEL_COUNT])> =
+            handle.as_ref().zip(ids).map(|(l, ids)| (l.sender(), ids));
+        let log = Log {
+            tx,
+            unix0_ns: runlog::unix_time_ns(),
+            mono0,
         };
-        t.disc_count += 1;
+        (Self::new(&cfg, core, net, log), handle)
     }
 }
-
-/// The contact record of this tick (`/rcs/contact`, no allocation).
-#[must_use]
-pub fn contact_record<P: Plant>(core: &Core<P>, tick: u64) -> logrec::ContactRec {
-    let mut rec = logrec::ContactRec {
-        tick,
-        discs: 0,
-        touching: [0; logrec::MAX_CONTACT_DISCS],
-        penetrating: [0; logrec::MAX_CONTACT_DISCS],
-        min_clearance_m: [0.0; logrec::MAX_CONTACT_DISCS],
-        wrap_rad: [0.0; logrec::MAX_CONTACT_DISCS],
-    };
-    for (i, c) in core
-        .contacts()
-        .iter()
-        .take(logrec::MAX_CONTACT_DISCS)
-        .enumerate()
-    {
-        rec.discs = (i + 1) as u8;
-        rec.touching[i] = c.touching;
-        rec.penetrating[i] = c.penetrating;
-        rec.min_clearance_m[i] = c.min_clearance_m;
-        rec.wrap_rad[i] = c.wrap_rad;
-    }
-    rec
-}
-
-/// The per-tick arm record of the run log (no allocation).
-pub fn arm_record<P: Plant>(
-    core: &Core<P>,
-    tick: u64,
-    now: Timestamp,
-    t: &crate::timing::TickTiming,
-    input: crate::core::TickInput,
-) -> ArmRec {
-    let mut rec = ArmRec {
-        tick,
-        state: State::name(core.state()),
-        sections: core.measured().len() as u8,
-        setpoint: [[0.0; 2]; 16],
-        measured: [[0.0; 2]; 16],
-        length_setpoints_m: [0.0; logrec::MAX_ACTUATORS],
-        lengths_m: [0.0; logrec::MAX_ACTUATORS],
-        pressures_kpa: [0.0; logrec::MAX_ACTUATORS],
-        valve_commands: [0.0; logrec::MAX_ACTUATORS],
-        wake_latency_us: sat_u32(t.wake_latency_ns / 1000),
-        period_us: sat_u32(t.period_ns / 1000),
-        dt_us: sat_u32(t.dt_ns / 1000),
-        missed: sat_u32(t.missed),
-        now_ns: now.as_nanos(),
-        period_ns: t.period_ns,
-        dt_ns: t.dt_ns,
-        valves_written_mono_ns: 0,
-        input,
-    };
-    for (d, s) in rec.setpoint.iter_mut().zip(core.setpoint()) {
-        *d = [s.length_m, s.signed_curvature_per_m];
-    }
-    for (d, s) in rec.measured.iter_mut().zip(core.measured()) {
-        *d = [s.length_m, s.signed_curvature_per_m];
-    }
-    for (i, r) in core
-        .readings()
-        .iter()
-        .enumerate()
-        .take(logrec::MAX_ACTUATORS)
-    {
-        rec.lengths_m[i] = r.length_m;
-        rec.pressures_kpa[i] = r.pressure_kpa;
-        rec.length_setpoints_m[i] = core.length_setpoints_m()[i];
-        rec.valve_commands[i] = core.valves()[i];
-    }
-    rec
-}
-
-pub(crate) fn scene_record<P: Plant>(core: &Core<P>, time_ns: u64) -> SceneRec {
-    let mut rec = SceneRec {
-        time_ns,
-        sections: core.measured().len() as u8,
-        shapes: [[0.0; 2]; 16],
-    };
-    for (d, s) in rec.shapes.iter_mut().zip(core.measured()) {
-        *d = [s.length_m, s.signed_curvature_per_m];
-    }
-    rec
-}
-
-/// Sends to the log if there is one (never blocks).
-#[derive(Debug)]
-pub(crate) struct Log {
-    pub(crate) tx: Option<(LogSender<LogRecord>, [ChannelId; CHANNEL_COUNT])>,
-    pub(crate) unix0_ns: u64,
-    pub(crate) mono0: Timestamp,
-}
-
-impl Log {
-    pub(crate) fn send(&self, ch: usize, now: Timestamp, rec: LogRecord) {
-        if let Some((tx, ids)) = &self.tx {
-            tx.send(ids[ch], self.unix_ns(now), rec);
-        }
-    }
-    pub(crate) fn unix_ns(&self, now: Timestamp) -> u64 {
-        self.unix0_ns
-            .saturating_add(now.as_nanos().saturating_sub(self.mono0.as_nanos()))
-    }
-    pub(crate) fn dropped(&self) -> u64 {
-        self.tx.as_ref().map_or(0, |(tx, _)| tx.dropped())
-    }
-}
-
-pub(crate) const CH_COMMAND: usize = 0;
-pub(crate) const CH_REJECT: usize = 1;
-pub(crate) const CH_STATE: usize = 2;
-pub(crate) const CH_ARM: usize = 3;
-pub(crate) const CH_TIMING: usize = 4;
-pub(crate) const CH_TF: usize = 5;
-pub(crate) const CH_SCENE: usize = 6;
-pub(crate) const CH_CONFIG: usize = 7;
-pub(crate) const CH_CONTACT: usize = 8;
-pub(crate) const CHANNEL_COUNT: usize = logrec::CHANNEL_COUNT;
 
 /// The loop itself, on any [`Clock`] (the real one in [`Prepared::spawn`]; a mock one in
 /// tests). Returns when `stop` is set or `opts.duration` has passed on `clock`.
@@ -1027,39 +657,4 @@ pub fn run_loop<P: Plant, C: Clock>(
         wake,
         period,
     })
-}
-
-pub(crate) fn command_record(c: &link::Command, from: SocketAddr, now: Timestamp) -> CommandRec {
-    CommandRec {
-        received_mono_ns: now.as_nanos(),
-        from,
-        sequence: c.sequence,
-        sent_at_us: c.sent_at_us,
-        mode: synergy::ModeId::from_index(c.mode.code()).map_or("?", synergy::ModeId::name),
-        stick_x: c.stick_x,
-        stick_y: c.stick_y,
-        active_sections: c.active_sections,
-        tuned_sections: c.tuned_sections,
-        wrapping_sections: c.wrapping_sections,
-        direct_section: c.direct_section,
-        alpha: c.alpha,
-        max_curvature_rate_per_m_s: c.max_curvature_rate_per_m_s,
-        max_length_rate_m_s: c.max_length_rate_m_s,
-        enable: c.flags.enable,
-        estop: c.flags.estop,
-        rearm: c.flags.rearm,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::finite_f32;
-
-    #[test]
-    fn contact_figures_reach_telemetry_finite() {
-        assert_eq!(finite_f32(0.25), 0.25);
-        assert_eq!(finite_f32(1e300), f32::MAX);
-        assert_eq!(finite_f32(-1e300), -f32::MAX);
-        assert_eq!(finite_f32(f64::NAN), 0.0);
-    }
 }

@@ -21,19 +21,19 @@
 //! Nothing here allocates or blocks (`crates/rcs/tests/no_alloc.rs` counts it).
 
 use link::Telemetry;
-use runlog::{ChannelId, LogSender, RunLog};
 
 use crate::config::RcsConfig;
 use crate::core::{Arrivals, Core, TickInput, TickOutcome};
+use crate::event::Event;
 use crate::logrec::{LogRecord, RejectRec, StateRec};
 use crate::net::{Net, RejectKind};
 use crate::plant::Plant;
-use crate::run::{
-    CH_ARM, CH_COMMAND, CH_CONTACT, CH_REJECT, CH_SCENE, CH_STATE, CH_TF, CH_TIMING, CHANNEL_COUNT,
-    Event, Log, Prepared, arm_record, command_record, fault_cause, fill_telemetry, scene_record,
-    timing_record,
+use crate::records::{
+    CH_ARM, CH_COMMAND, CH_CONTACT, CH_REJECT, CH_SCENE, CH_STATE, CH_TF, CH_TIMING, Log,
+    arm_record, command_record, contact_record, fault_cause, scene_record, timing_record,
 };
 use crate::state::{Fault, State};
+use crate::telemetry::fill_telemetry;
 use crate::timing::{Clock, LoopStats, StatsSnapshot, TickTiming, Timestamp, Waited};
 
 /// What one [`LoopTick::step`] did, beyond the core's own outcome.
@@ -79,31 +79,7 @@ fn every(rate_hz: f64, hz: f64) -> u64 {
 }
 
 impl<P: Plant> LoopTick<P> {
-    /// Takes a prepared RCS apart into the loop's state (`mono0`: the monotonic time the
-    /// log's wall-clock origin is taken at) and the run log handle to finish at the end.
-    pub fn from_prepared(p: Prepared<P>, mono0: Timestamp) -> (Self, Option<RunLog<LogRecord>>) {
-        let Prepared {
-            cfg,
-            core,
-            net,
-            log: runlog_,
-            ..
-        } = p;
-        let (handle, ids) = match runlog_ {
-            Some((l, ids)) => (Some(l), Some(ids)),
-            None => (None, None),
-        };
-        let tx: Option<(LogSender<LogRecord>, [ChannelId; CHANNEL_COUNT])> =
-            handle.as_ref().zip(ids).map(|(l, ids)| (l.sender(), ids));
-        let log = Log {
-            tx,
-            unix0_ns: runlog::unix_time_ns(),
-            mono0,
-        };
-        (Self::new(&cfg, core, net, log), handle)
-    }
-
-    fn new(cfg: &RcsConfig, core: Core<P>, net: Net, log: Log) -> Self {
+    pub(crate) fn new(cfg: &RcsConfig, core: Core<P>, net: Net, log: Log) -> Self {
         let rate = cfg.loop_.rate_hz;
         Self {
             core,
@@ -282,7 +258,7 @@ impl<P: Plant> LoopTick<P> {
             log.send(
                 CH_CONTACT,
                 now,
-                LogRecord::Contact(crate::run::contact_record(core, tick)),
+                LogRecord::Contact(contact_record(core, tick)),
             );
         }
         let scene = tick.is_multiple_of(self.scene_every);

@@ -39,7 +39,8 @@ use std::path::PathBuf;
 
 use crate::config::RcsConfig;
 use crate::logrec::{LogRecord, StateRec};
-use crate::run::{CH_ARM, CH_STATE, RunError, arm_record, open_log};
+use crate::records::{CH_ARM, CH_STATE, arm_record};
+use crate::run::{RunError, open_log};
 use crate::state::{Fault, State};
 use crate::timing::{TickTiming, Timestamp};
 

@@ -73,43 +73,16 @@ pub const MAX_ACTUATORS: usize = 48;
 /// Backbone points drawn per section.
 const POINTS_PER_SECTION: usize = 8;
 
-/// An accepted command.
+/// An accepted command: the command itself (converted field by field only in
+/// [`command_message`]) and when and from where it came.
 #[derive(Debug, Clone, Copy)]
 pub struct CommandRec {
     /// Receive time (ns, monotonic clock of the RCS).
     pub received_mono_ns: u64,
     /// Sender address.
     pub from: SocketAddr,
-    /// Sequence.
-    pub sequence: u64,
-    /// Sender clock (µs).
-    pub sent_at_us: u64,
-    /// Mode name.
-    pub mode: &'static str,
-    /// Stick x.
-    pub stick_x: f32,
-    /// Stick y.
-    pub stick_y: f32,
-    /// Active mask.
-    pub active_sections: u32,
-    /// Tuned mask.
-    pub tuned_sections: u32,
-    /// Wrapping mask.
-    pub wrapping_sections: u32,
-    /// Direct-mode section.
-    pub direct_section: u8,
-    /// Alpha.
-    pub alpha: f32,
-    /// Requested curvature rate.
-    pub max_curvature_rate_per_m_s: f32,
-    /// Requested length rate.
-    pub max_length_rate_m_s: f32,
-    /// Enable flag.
-    pub enable: bool,
-    /// E-stop flag.
-    pub estop: bool,
-    /// Re-arm flag.
-    pub rearm: bool,
+    /// The command as accepted.
+    pub command: link::Command,
 }
 
 /// A rejected datagram.
@@ -307,7 +280,10 @@ pub fn arm_message(r: &ArmRec) -> rcs::Arm {
     }
 }
 
-fn applied_command(c: &link::Command) -> rcs::AppliedCommand {
+/// The command a tick applied, as `/rcs/arm` stores it. Its inverse is
+/// [`command_of_applied`]; a property test checks the round trip.
+#[must_use]
+pub fn applied_command(c: &link::Command) -> rcs::AppliedCommand {
     rcs::AppliedCommand {
         sequence: c.sequence,
         mode: u32::from(c.mode.code()),
@@ -324,27 +300,57 @@ fn applied_command(c: &link::Command) -> rcs::AppliedCommand {
     }
 }
 
+/// The applied command of an `/rcs/arm` record back as the link command the tick applied
+/// (what replay feeds the core). The session and send time are not stored: default and 0.
+/// A mode, flags or section out of range names the field.
+pub fn command_of_applied(c: &rcs::AppliedCommand) -> Result<link::Command, String> {
+    use link::{CommandFlags, Mode, SessionId};
+    let small =
+        |what: &str, v: u32| u8::try_from(v).map_err(|_| format!("{what} {v} out of range"));
+    let mode = small("mode", c.mode)?;
+    let flags = small("flags", c.flags)?;
+    Ok(link::Command {
+        session: SessionId::default(),
+        sequence: c.sequence,
+        sent_at_us: 0,
+        mode: Mode::from_code(mode).map_err(|e| format!("mode {mode}: {e:?}"))?,
+        flags: CommandFlags::from_bits(flags).map_err(|e| format!("flags {flags:#x}: {e:?}"))?,
+        direct_section: small("direct_section", c.direct_section)?,
+        stick_x: c.stick_x,
+        stick_y: c.stick_y,
+        active_sections: c.active_sections,
+        tuned_sections: c.tuned_sections,
+        wrapping_sections: c.wrapping_sections,
+        alpha: c.alpha,
+        max_curvature_rate_per_m_s: c.max_curvature_rate_per_m_s,
+        max_length_rate_m_s: c.max_length_rate_m_s,
+    })
+}
+
 /// `/rcs/command`.
 #[must_use]
 pub fn command_message(r: &CommandRec) -> rcs::Command {
+    let c = &r.command;
     rcs::Command {
         received_mono_ns: r.received_mono_ns,
         from: r.from.to_string(),
-        sequence: r.sequence,
-        sent_at_us: r.sent_at_us,
-        mode: r.mode.to_owned(),
-        stick_x: r.stick_x,
-        stick_y: r.stick_y,
-        active_sections: r.active_sections,
-        tuned_sections: r.tuned_sections,
-        wrapping_sections: r.wrapping_sections,
-        direct_section: u32::from(r.direct_section),
-        alpha: r.alpha,
-        max_curvature_rate_per_m_s: r.max_curvature_rate_per_m_s,
-        max_length_rate_m_s: r.max_length_rate_m_s,
-        enable: r.enable,
-        estop: r.estop,
-        rearm: r.rearm,
+        sequence: c.sequence,
+        sent_at_us: c.sent_at_us,
+        mode: synergy::ModeId::from_index(c.mode.code())
+            .map_or("?", synergy::ModeId::name)
+            .to_owned(),
+        stick_x: c.stick_x,
+        stick_y: c.stick_y,
+        active_sections: c.active_sections,
+        tuned_sections: c.tuned_sections,
+        wrapping_sections: c.wrapping_sections,
+        direct_section: u32::from(c.direct_section),
+        alpha: c.alpha,
+        max_curvature_rate_per_m_s: c.max_curvature_rate_per_m_s,
+        max_length_rate_m_s: c.max_length_rate_m_s,
+        enable: c.flags.enable,
+        estop: c.flags.estop,
+        rearm: c.flags.rearm,
     }
 }
 
@@ -628,4 +634,55 @@ pub fn config_bytes(
         initial_pressures_kpa: initial.iter().map(|r| r.pressure_kpa).collect(),
     }
     .encode_to_vec()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{applied_command, command_of_applied};
+    use link::{Command, CommandFlags, Mode};
+    use proptest::prelude::*;
+
+    proptest! {
+        /// What `/rcs/arm` stores of a command comes back as the same command (less the
+        /// session and send time, which it does not store), bit for bit.
+        #[test]
+        fn applied_command_round_trips(
+            mode in 0u8..5, flags in 0u8..16, direct in any::<u8>(), seq in any::<u64>(),
+            x in any::<f32>(), y in any::<f32>(), masks in any::<[u32; 3]>(),
+            alpha in any::<f32>(), rates in any::<[f32; 2]>(),
+        ) {
+            let c = Command {
+                sequence: seq,
+                mode: Mode::from_code(mode).unwrap(),
+                flags: CommandFlags::from_bits(flags).unwrap(),
+                direct_section: direct,
+                stick_x: x,
+                stick_y: y,
+                active_sections: masks[0],
+                tuned_sections: masks[1],
+                wrapping_sections: masks[2],
+                alpha,
+                max_curvature_rate_per_m_s: rates[0],
+                max_length_rate_m_s: rates[1],
+                ..Command::default()
+            };
+            let back = command_of_applied(&applied_command(&c)).unwrap();
+            prop_assert_eq!(format!("{back:?}"), format!("{c:?}"));
+            prop_assert_eq!(back.stick_x.to_bits(), c.stick_x.to_bits());
+        }
+    }
+
+    #[test]
+    fn bad_applied_commands_name_the_field() {
+        let mut a = applied_command(&Command::default());
+        a.mode = 9;
+        assert!(command_of_applied(&a).unwrap_err().starts_with("mode 9"));
+        a.mode = 0;
+        a.direct_section = 300;
+        assert!(
+            command_of_applied(&a)
+                .unwrap_err()
+                .starts_with("direct_section 300")
+        );
+    }
 }

@@ -177,20 +177,6 @@ pub(crate) fn command_record(c: &link::Command, from: SocketAddr, now: Timestamp
     CommandRec {
         received_mono_ns: now.as_nanos(),
         from,
-        sequence: c.sequence,
-        sent_at_us: c.sent_at_us,
-        mode: synergy::ModeId::from_index(c.mode.code()).map_or("?", synergy::ModeId::name),
-        stick_x: c.stick_x,
-        stick_y: c.stick_y,
-        active_sections: c.active_sections,
-        tuned_sections: c.tuned_sections,
-        wrapping_sections: c.wrapping_sections,
-        direct_section: c.direct_section,
-        alpha: c.alpha,
-        max_curvature_rate_per_m_s: c.max_curvature_rate_per_m_s,
-        max_length_rate_m_s: c.max_length_rate_m_s,
-        enable: c.flags.enable,
-        estop: c.flags.estop,
-        rearm: c.flags.rearm,
+        command: *c,
     }
 }

@@ -5,7 +5,6 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use link::{Command, CommandFlags, Mode, SessionId};
 use logschema::rcs;
 use octarm_kin::PlanarShape;
 
@@ -125,29 +124,6 @@ fn shapes(lengths_m: &[f64], curvatures_per_m: &[f64]) -> Vec<PlanarShape> {
         .collect()
 }
 
-fn command(c: &rcs::AppliedCommand) -> Result<Command, String> {
-    let small =
-        |what: &str, v: u32| u8::try_from(v).map_err(|_| format!("{what} {v} out of range"));
-    let mode = small("mode", c.mode)?;
-    let flags = small("flags", c.flags)?;
-    Ok(Command {
-        session: SessionId::default(),
-        sequence: c.sequence,
-        sent_at_us: 0,
-        mode: Mode::from_code(mode).map_err(|e| format!("mode {mode}: {e:?}"))?,
-        flags: CommandFlags::from_bits(flags).map_err(|e| format!("flags {flags:#x}: {e:?}"))?,
-        direct_section: small("direct_section", c.direct_section)?,
-        stick_x: c.stick_x,
-        stick_y: c.stick_y,
-        active_sections: c.active_sections,
-        tuned_sections: c.tuned_sections,
-        wrapping_sections: c.wrapping_sections,
-        alpha: c.alpha,
-        max_curvature_rate_per_m_s: c.max_curvature_rate_per_m_s,
-        max_length_rate_m_s: c.max_length_rate_m_s,
-    })
-}
-
 impl Recording {
     /// Reads `path` (also a file cut short: up to its last complete chunk).
     pub fn read(path: &Path) -> Result<Self, ReadError> {
@@ -167,11 +143,13 @@ impl Recording {
         for d in logschema::read_topic::<rcs::Arm>(path)? {
             let a = d.message;
             let command = match &a.command {
-                Some(c) => Some(command(c).map_err(|message| ReadError::Decode {
-                    path: path.to_path_buf(),
-                    topic: "/rcs/arm",
-                    index: d.sequence as usize,
-                    message,
+                Some(c) => Some(crate::logrec::command_of_applied(c).map_err(|message| {
+                    ReadError::Decode {
+                        path: path.to_path_buf(),
+                        topic: "/rcs/arm",
+                        index: d.sequence as usize,
+                        message,
+                    }
                 })?),
                 None => None,
             };

@@ -444,7 +444,7 @@ pub fn run(
                     link = ?link.monitor.state(now),
                     rcs = %rcs,
                     tip = %tip,
-                    mode = crate::operator::mode_name(state.mode),
+                    mode = crate::modes::mode_name(state.mode),
                     gate = %crate::display::gate_words(state.gate()),
                     stick = %format!("{:+.2},{:+.2}", state.stick_x, state.stick_y),
                     sent = s.commands_sent,

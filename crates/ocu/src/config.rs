@@ -17,7 +17,8 @@ use toml::Spanned;
 
 use crate::input::{Action, PadAxis, PadButton};
 use crate::mapping::{Deadzone, PadMapping, action_index};
-use crate::operator::{AlphaSettings, MAX_SECTIONS, MODES, ModeSpeeds, OperatorConfig, mode_name};
+use crate::modes::{MODES, mode_name};
+use crate::operator::{AlphaSettings, MAX_SECTIONS, ModeSpeeds, OperatorConfig};
 
 /// The shipped `config/ocu.toml`, embedded.
 pub const DEFAULT_CONFIG_TOML: &str = include_str!("../../../config/ocu.toml");

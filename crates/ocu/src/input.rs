@@ -283,20 +283,20 @@ pub enum Setting {
 
 fn ser_opt_mode<S: serde::Serializer>(mode: &Option<Mode>, s: S) -> Result<S::Ok, S::Error> {
     match mode {
-        Some(m) => s.serialize_str(crate::operator::mode_name(*m)),
+        Some(m) => s.serialize_str(crate::modes::mode_name(*m)),
         None => s.serialize_none(),
     }
 }
 
 fn ser_mode<S: serde::Serializer>(mode: &Mode, s: S) -> Result<S::Ok, S::Error> {
-    s.serialize_str(crate::operator::mode_name(*mode))
+    s.serialize_str(crate::modes::mode_name(*mode))
 }
 
 /// A mode by its config/script name (the inverse of `ser_mode`; the run log is read back
 /// by `ocu replay`).
 fn de_mode<'de, D: Deserializer<'de>>(d: D) -> Result<Mode, D::Error> {
     let name = String::deserialize(d)?;
-    crate::operator::mode_from_name(&name)
+    crate::modes::mode_from_name(&name)
         .ok_or_else(|| serde::de::Error::custom(format!("unknown mode `{name}`")))
 }
 

@@ -29,7 +29,7 @@ use core::time::Duration;
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 
 use crate::input::{Action, InputEvent, Setting};
-use crate::operator::MODES;
+use crate::modes::MODES;
 use crate::time::MonoTime;
 
 /// What a key means to the application beyond input events.

@@ -39,6 +39,7 @@ pub mod latency;
 pub mod link_client;
 pub mod log;
 pub mod mapping;
+pub mod modes;
 pub mod operator;
 pub mod pacer;
 pub mod rcs_log;

@@ -27,7 +27,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::input::InputEvent;
 use crate::link_client::LinkStats;
-use crate::operator::{OperatorState, mode_name};
+use crate::modes::mode_name;
+use crate::operator::OperatorState;
 use crate::pacer::SendReason;
 
 /// The run's configuration and clock origin (once).

@@ -25,55 +25,11 @@ use serde::Serialize;
 
 use crate::input::{Action, InputEvent, PadAxis, PadButton, Setting};
 use crate::mapping::PadMapping;
+pub use crate::modes::{MODES, mode_from_name, mode_index, mode_name, mode_title};
 use crate::time::MonoTime;
 
 /// Largest number of arm sections (bitmask width used on the wire).
 pub const MAX_SECTIONS: u8 = 16;
-
-/// The synergy modes in drop-down order.
-pub const MODES: [Mode; 5] = [
-    Mode::Direct,
-    Mode::WrapAndPull,
-    Mode::CurlingReach,
-    Mode::CorrallingSweep,
-    Mode::TunedSweep,
-];
-
-/// Index of a mode in [`MODES`].
-#[must_use]
-pub fn mode_index(mode: Mode) -> usize {
-    MODES.iter().position(|m| *m == mode).unwrap_or_default()
-}
-
-/// The name of a mode in the config file and scripts (`wrap_and_pull`, …).
-#[must_use]
-pub fn mode_name(mode: Mode) -> &'static str {
-    match mode {
-        Mode::Direct => "direct",
-        Mode::WrapAndPull => "wrap_and_pull",
-        Mode::CurlingReach => "curling_reach",
-        Mode::CorrallingSweep => "corralling_sweep",
-        Mode::TunedSweep => "tuned_sweep",
-    }
-}
-
-/// The mode shown to the operator ("Wrap and pull", …).
-#[must_use]
-pub fn mode_title(mode: Mode) -> &'static str {
-    match mode {
-        Mode::Direct => "Direct (one section)",
-        Mode::WrapAndPull => "Wrap and pull",
-        Mode::CurlingReach => "Curling reach and pull",
-        Mode::CorrallingSweep => "Corralling sweep",
-        Mode::TunedSweep => "Tuned sweep",
-    }
-}
-
-/// Look a mode up by its config/script name.
-#[must_use]
-pub fn mode_from_name(name: &str) -> Option<Mode> {
-    MODES.into_iter().find(|m| mode_name(*m) == name)
-}
 
 /// Maximum speeds of one mode (the paper's text boxes).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

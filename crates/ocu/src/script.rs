@@ -54,7 +54,8 @@
 use core::time::Duration;
 
 use crate::input::{Action, InputEvent, PadAxis, PadButton, Setting};
-use crate::operator::{MAX_SECTIONS, mode_from_name};
+use crate::modes::mode_from_name;
+use crate::operator::MAX_SECTIONS;
 
 /// What is wrong with a script line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -363,8 +364,8 @@ impl Script {
                     {
                         warnings.push(format!(
                                 "line {at}: `speeds` set the speeds of {} only, and line {line} changes the mode before the stick moves: write `speeds {} C L` to set that mode's",
-                                for_mode.map_or("the mode then in force", crate::operator::mode_name),
-                                crate::operator::mode_name(m),
+                                for_mode.map_or("the mode then in force", crate::modes::mode_name),
+                                crate::modes::mode_name(m),
                             ));
                     }
                     mode_in_force = Some(m);

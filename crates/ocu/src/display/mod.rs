@@ -33,7 +33,8 @@ use ratatui::widgets::{Block, Borders, Clear, Gauge, List, ListItem, Paragraph, 
 
 use crate::keyboard::KEY_HELP;
 use crate::link_client::{LinkState, LinkStats};
-use crate::operator::{CommandIntent, Gate, MODES, OperatorState, mode_title};
+use crate::modes::{MODES, mode_title};
+use crate::operator::{CommandIntent, Gate, OperatorState};
 
 /// Colours of sections 0, 1, 2, … (cycled).
 pub const SECTION_COLOURS: [Color; 8] = [

@@ -16,7 +16,9 @@ use hmac::{Hmac, KeyInit, Mac};
 use sha2::Sha256;
 
 use crate::error::RejectReason;
-use crate::wire::TAG_LEN;
+
+/// Length of the truncated HMAC-SHA256 tag at the end of every datagram.
+pub const TAG_LEN: usize = 16;
 
 /// Length of the pre-shared key.
 pub const KEY_LEN: usize = 32;

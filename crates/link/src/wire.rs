@@ -25,8 +25,7 @@ pub const MAGIC: [u8; 4] = *b"OCTL";
 pub const VERSION: u8 = 3;
 /// Header length: magic, version, message type.
 pub const HEADER_LEN: usize = 6;
-/// Length of the truncated HMAC-SHA256 tag at the end of every datagram.
-pub const TAG_LEN: usize = 16;
+pub use crate::auth::TAG_LEN;
 /// The most sections any message describes (mask bits 0..16, section indices 0..16).
 pub const MAX_SECTIONS: usize = 16;
 /// Bytes of one section record in telemetry.

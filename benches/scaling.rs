@@ -182,7 +182,9 @@ fn plot(
 fn main() {
     let rate_hz: f64 = arg("--rate-hz").map_or(1000.0, |s| s.parse().expect("--rate-hz"));
     let live_s: f64 = arg("--live-s").map_or(3.0, |s| s.parse().expect("--live-s"));
-    let ticks: usize = arg("--ticks").map_or(20_000, |s| s.parse().expect("--ticks"));
+    let ticks: usize = arg("--ticks")
+        .map_or(20_000, |s| s.parse().expect("--ticks"))
+        .max(1);
     let out = PathBuf::from(arg("--out").unwrap_or_else(|| "docs/figures".into()));
     std::fs::create_dir_all(&out).expect("output folder");
     let logs = tempfile::tempdir().expect("tempdir");

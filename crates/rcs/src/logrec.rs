@@ -563,7 +563,7 @@ fn own_schema(full_name: &str) -> Schema {
 }
 
 /// Topic and schema of every RCS channel, in registration order (the `CH_*` indices of
-/// `run.rs`); all protobuf. The live view advertises the same.
+/// `records.rs`); all protobuf. The live view advertises the same.
 #[must_use]
 pub fn channels() -> [(&'static str, Schema); CHANNEL_COUNT] {
     use logschema::LogTopic;

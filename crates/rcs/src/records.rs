@@ -1,6 +1,6 @@
 //! The run-log records one tick sends, built from the core without allocating: the arm,
 //! contact, scene, timing and command records of [`crate::logrec`], the log's channel
-//! table (`CH_*`, in the order `run::open_log` registers the topics) and [`Log`], the
+//! table (`CH_*`, in the order `run::open_log` registers the topics) and `Log`, the
 //! never-blocking sender the loop holds. Here rather than in `run.rs` so that the tick
 //! takes them from the record side, not from the set-up code that drives it.
 

@@ -39,10 +39,11 @@ use std::path::PathBuf;
 
 use crate::config::RcsConfig;
 use crate::logrec::{LogRecord, StateRec};
-use crate::run::{
-    CH_ARM, CH_COMMAND, CH_CONTACT, CH_SCENE, CH_STATE, CH_TF, RunError, arm_record,
-    command_record, contact_record, open_log, scene_record,
+use crate::records::{
+    CH_ARM, CH_COMMAND, CH_CONTACT, CH_SCENE, CH_STATE, CH_TF, arm_record, command_record,
+    contact_record, scene_record,
 };
+use crate::run::{RunError, open_log};
 use crate::state::{Fault, State};
 use crate::timing::{TickTiming, Timestamp};
 

@@ -27,7 +27,10 @@
 //! equal sub-steps no longer than [`Rod::max_substep_s`].
 
 use crate::disc::{ContactForce, ContactLaw, Disc, ground_force};
+use crate::math::{ceil, cos, exp, sin, sin_cos, sqrt};
 use crate::params::{Clamp, RodError, RodParams, SHEAR_CORRECTION, positive};
+use alloc::vec;
+use alloc::vec::Vec;
 
 /// Most elements a rod may have.
 pub const MAX_ELEMENTS: usize = 4096;
@@ -89,7 +92,7 @@ fn rotate(c: f64, s: f64, d: f64) -> (f64, f64) {
             d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 / 5040.0))),
         )
     } else {
-        (d.cos(), d.sin())
+        (cos(d), sin(d))
     };
     (c * cd - s * sd, s * cd + c * sd)
 }
@@ -235,7 +238,7 @@ impl Rod {
                 }
             }
         }
-        (2.0 / w2_max.sqrt()).min(dt_damp)
+        (2.0 / sqrt(w2_max)).min(dt_damp)
     }
 
     /// The sub-step [`Rod::advance`] never exceeds (s): the stability limit times
@@ -253,7 +256,7 @@ impl Rod {
             return 0;
         }
         let dt = dt_s.min(10.0);
-        let steps = (dt / self.max_substep_s).ceil().max(1.0) as usize;
+        let steps = ceil(dt / self.max_substep_s).max(1.0) as usize;
         self.steps_of(dt / steps as f64, steps);
         self.time_s += dt;
         steps
@@ -273,7 +276,7 @@ impl Rod {
     fn steps_of(&mut self, h: f64, steps: usize) {
         self.resync_directors();
         // Position Verlet with the half drifts of consecutive steps fused into one.
-        let damp = (-self.p.damping_per_s * h).exp();
+        let damp = exp(-self.p.damping_per_s * h);
         self.drift(0.5 * h);
         for k in 0..steps {
             self.compute_forces();
@@ -286,7 +289,7 @@ impl Rod {
     /// incrementally).
     fn resync_directors(&mut self) {
         for ((c, s), th) in self.c.iter_mut().zip(&mut self.s).zip(&self.th) {
-            let (sn, cs) = th.sin_cos();
+            let (sn, cs) = sin_cos(*th);
             *c = cs;
             *s = sn;
         }
@@ -298,7 +301,7 @@ impl Rod {
         let half = 0.5 * h;
         self.drift(half);
         self.compute_forces();
-        self.kick(h, (-self.p.damping_per_s * h).exp());
+        self.kick(h, exp(-self.p.damping_per_s * h));
         self.drift(half);
     }
 
@@ -543,7 +546,7 @@ impl Rod {
         // `nx` holds the bend moments after the force pass; recompute from the state.
         let ax = (self.x[j + 1] - self.x[j]) * self.inv_l0[j];
         let az = (self.z[j + 1] - self.z[j]) * self.inv_l0[j];
-        let (s, c) = self.th[j].sin_cos();
+        let (s, c) = sin_cos(self.th[j]);
         let n1 = self.ga[j] * (ax * c - az * s);
         let n3 = self.ea[j] * (ax * s + az * c - 1.0 - self.sig0[j]);
         Some((n1 * c + n3 * s, n3 * c - n1 * s))
@@ -600,7 +603,7 @@ impl Rod {
         for j in 0..self.n {
             let ax = (self.x[j + 1] - self.x[j]) / self.l0[j];
             let az = (self.z[j + 1] - self.z[j]) / self.l0[j];
-            let (s, c) = self.th[j].sin_cos();
+            let (s, c) = sin_cos(self.th[j]);
             let s1 = ax * c - az * s;
             let s3 = ax * s + az * c - 1.0 - self.sig0[j];
             e += 0.5 * self.l0[j] * (self.ga[j] * s1 * s1 + self.ea[j] * s3 * s3);
@@ -635,7 +638,7 @@ impl Rod {
                 th += self.phi0[j];
             }
             self.th[j] = th;
-            let (s, c) = th.sin_cos();
+            let (s, c) = sin_cos(th);
             self.c[j] = c;
             self.s[j] = s;
             let l = self.l0[j] * (1.0 + self.sig0[j]);

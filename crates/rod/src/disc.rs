@@ -14,6 +14,7 @@
 //! A free disc slides on the ground plane (normal to y) with regularised Coulomb
 //! friction `−min(c_g |v|, μ_g m |g_y| b) v̂`, and feels the in-plane gravity `m (g_x, g_z) b`.
 
+use crate::math::sqrt;
 use crate::params::{RodError, non_negative, positive};
 
 /// One disc: where it is, how big, and whether it can move.
@@ -114,7 +115,7 @@ impl ContactLaw {
         // Cheap reject: the centre farther from p0 than reach + segment length.
         let ee = ex * ex + ez * ez;
         let cc = cx * cx + cz * cz;
-        let lim = reach + ee.sqrt();
+        let lim = reach + sqrt(ee);
         if cc >= lim * lim {
             return None;
         }
@@ -124,7 +125,7 @@ impl ContactLaw {
             0.0
         };
         let (dx, dz) = (cx - t * ex, cz - t * ez);
-        let d = (dx * dx + dz * dz).sqrt();
+        let d = sqrt(dx * dx + dz * dz);
         let gamma = reach - d;
         if !(gamma > 0.0) || !(d > 0.0) {
             return None;
@@ -134,7 +135,7 @@ impl ContactLaw {
         let vn = rvx * nx + rvz * nz;
         let fnorm = (self.k * gamma - self.nu * vn).max(0.0);
         let (tx, tz) = (rvx - vn * nx, rvz - vn * nz);
-        let vt = (tx * tx + tz * tz).sqrt();
+        let vt = sqrt(tx * tx + tz * tz);
         let ft = (self.c * vt).min(self.mu * fnorm);
         let (ux, uz) = if vt > 0.0 {
             (tx / vt, tz / vt)
@@ -156,7 +157,7 @@ pub(crate) fn ground_force(disc: &Disc, g_plane: (f64, f64), g_normal: f64) -> (
         return (0.0, 0.0);
     };
     let (vx, vz) = (disc.vx_m_per_s, disc.vz_m_per_s);
-    let v = (vx * vx + vz * vz).sqrt();
+    let v = sqrt(vx * vx + vz * vz);
     let f =
         (disc.ground_friction_damping_n_s_per_m * v).min(disc.ground_friction * m * g_normal.abs());
     let (ux, uz) = if v > 0.0 {

@@ -9,16 +9,21 @@
 //! - [`pneumatic`]: valves, static map, sensed actuator path lengths ([`PneumaticArm`]);
 //! - [`params`]: parameters and their validation ([`RodParams`], [`RodError`]).
 //!
-//! No clock, socket or file; every buffer is allocated when the rod is built, so
+//! `no_std` (with `alloc`; feature `std`, on by default, uses the platform's float
+//! functions). No clock, socket or file; every buffer is allocated when the rod is built, so
 //! stepping never allocates; the result is a pure function of the parameters and the
 //! sequence of inputs and dt. The model, units and validation are specified in
 //! `docs/physics.md`.
 
+#![cfg_attr(not(feature = "std"), no_std)]
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
 pub mod cosserat;
+extern crate alloc;
+
 pub mod disc;
+mod math;
 pub mod params;
 pub mod pneumatic;
 

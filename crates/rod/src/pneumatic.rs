@@ -26,7 +26,10 @@
 //!   half elements' rest lengths.
 
 use crate::cosserat::Rod;
+use crate::math::{cos, exp, sin, sqrt};
 use crate::params::{Clamp, RodError, RodParams, positive};
+use alloc::vec;
+use alloc::vec::Vec;
 
 /// Largest valve integration sub-step (s), as the emulator.
 pub const MAX_VALVE_SUBSTEP_S: f64 = 1e-3;
@@ -111,7 +114,7 @@ fn sinc(x: f64) -> f64 {
     if x.abs() < 1e-4 {
         1.0 - x * x / 6.0
     } else {
-        x.sin() / x
+        sin(x) / x
     }
 }
 
@@ -151,7 +154,7 @@ impl PneumaticArm {
             let d = s.actuator_radius_m;
             let m = s
                 .actuator_angles_rad
-                .map(|a| [1.0, -d * a.cos(), -d * a.sin()]);
+                .map(|a| [1.0, -d * cos(a), -d * sin(a)]);
             let inv = inverse3(m).ok_or(RodError::NotFinite("actuator angles"))?;
             let rest_length_m = 0.5 * (s.length_min_m + s.length_max_m);
             secs.push(Section {
@@ -163,7 +166,7 @@ impl PneumaticArm {
                 rest_length_m,
                 first_element: q * elements_per_section,
             });
-            rest.extend(std::iter::repeat_n(
+            rest.extend(core::iter::repeat_n(
                 rest_length_m / elements_per_section as f64,
                 elements_per_section,
             ));
@@ -231,7 +234,7 @@ impl PneumaticArm {
         let mut remaining = dt_s.min(10.0);
         while remaining > 0.0 {
             let h = remaining.min(MAX_VALVE_SUBSTEP_S);
-            let kv = 1.0 - (-h / v.valve_time_constant_s).exp();
+            let kv = 1.0 - exp(-h / v.valve_time_constant_s);
             let max_dp = v.valve_flow_limit_kpa_per_s * h;
             for (p, u) in self.pressures_kpa.iter_mut().zip(&self.commands) {
                 let target = u * v.supply_pressure_kpa;
@@ -300,17 +303,17 @@ impl PneumaticArm {
             let first = s.first_element;
             let last = first + self.elements_per_section;
             for i in 0..3 {
-                let off = s.spec.actuator_radius_m * s.spec.actuator_angles_rad[i].cos();
+                let off = s.spec.actuator_radius_m * cos(s.spec.actuator_angles_rad[i]);
                 let mut total = 0.0;
                 let mut ang0 = node_angle(first);
                 let (mut px, mut pz) = (
-                    rod.x[first] + off * ang0.cos(),
-                    rod.z[first] - off * ang0.sin(),
+                    rod.x[first] + off * cos(ang0),
+                    rod.z[first] - off * sin(ang0),
                 );
                 for node in first + 1..=last {
                     let ang = node_angle(node);
-                    let (qx, qz) = (rod.x[node] + off * ang.cos(), rod.z[node] - off * ang.sin());
-                    let chord = ((qx - px) * (qx - px) + (qz - pz) * (qz - pz)).sqrt();
+                    let (qx, qz) = (rod.x[node] + off * cos(ang), rod.z[node] - off * sin(ang));
+                    let chord = sqrt((qx - px) * (qx - px) + (qz - pz) * (qz - pz));
                     total += chord / sinc(0.5 * (ang - ang0));
                     (px, pz, ang0) = (qx, qz, ang);
                 }

@@ -7,6 +7,7 @@
 //! sub-steps per loop period is refused with the figures.
 
 use config_error::{Ctx, int, opt_in};
+use rod::{Disc, PneumaticArm, RodError, SectionSpec, ValveParams};
 use serde::Deserialize;
 use toml::Spanned;
 
@@ -131,9 +132,9 @@ pub(crate) fn validate(
         elements_per_section,
         rod: params,
     };
-    let plant = crate::plant::rod::RodPlant::new(arm, &cfg)
-        .map_err(|e| ctx.at("plant.rod", kind_span.clone(), e.to_string()))?;
-    let h = plant.arm().rod().max_substep_s();
+    let model =
+        arm_model(arm, &cfg).map_err(|e| ctx.at("plant.rod", kind_span.clone(), e.to_string()))?;
+    let h = model.rod().max_substep_s();
     let per_tick = (period_s / h).ceil();
     if !(per_tick <= MAX_SUBSTEPS_PER_TICK as f64) {
         let span = r.youngs_modulus_pa.as_ref().map_or(kind_span, |v| v.span());
@@ -148,4 +149,44 @@ pub(crate) fn validate(
         ));
     }
     Ok(cfg)
+}
+
+/// The rod model of `arm` (its sections and discs) with `cfg`, at rest in its start state
+/// (what `crate::plant::rod::RodPlant` runs).
+pub fn arm_model(arm: &ArmConfig, cfg: &RodPlantConfig) -> Result<PneumaticArm, RodError> {
+    let sections: Vec<SectionSpec> = arm
+        .sections
+        .iter()
+        .map(|s| {
+            let g = &s.geometry;
+            let r = g.length_limits();
+            SectionSpec {
+                actuator_radius_m: g.actuator_radius_m(),
+                actuator_angles_rad: g.actuator_angles_rad(),
+                length_min_m: r.min_m,
+                length_max_m: r.max_m,
+                full_stroke_pressure_kpa: s.full_stroke_pressure_kpa,
+            }
+        })
+        .collect();
+    let e = cfg.emulated;
+    let valves = ValveParams {
+        supply_pressure_kpa: arm.supply_pressure_kpa,
+        valve_time_constant_s: e.valve_time_constant_s,
+        valve_flow_limit_kpa_per_s: e.valve_flow_limit_kpa_per_s,
+        stroke_gain_error: e.stroke_gain_error,
+        initial_stroke_fraction: e.initial_stroke_fraction,
+    };
+    let mut pa = PneumaticArm::new(cfg.rod, cfg.elements_per_section, &sections, valves)?;
+    for (i, d) in arm.discs.iter().enumerate() {
+        let body = arm.disc_bodies.get(i).copied().unwrap_or_default();
+        pa.rod_mut().add_disc(Disc::free(
+            d.centre_x_m,
+            d.centre_z_m,
+            d.radius_m,
+            body.mass_kg,
+            body.friction,
+        )?)?;
+    }
+    Ok(pa)
 }

@@ -9,7 +9,7 @@
 //! in the same order (per actuator: pressure, then length). `docs/physics.md` is the
 //! model's specification.
 
-use rod::{Disc, PneumaticArm, RodError, SectionSpec, ValveParams};
+use rod::{PneumaticArm, RodError};
 
 use super::rng::SplitMix64;
 use super::{Plant, PlantFault, Reading};
@@ -28,40 +28,8 @@ pub struct RodPlant {
 impl RodPlant {
     /// The plant of `arm` (its sections and discs) with `cfg`, at rest in its start state.
     pub fn new(arm: &ArmConfig, cfg: &RodPlantConfig) -> Result<Self, RodError> {
-        let sections: Vec<SectionSpec> = arm
-            .sections
-            .iter()
-            .map(|s| {
-                let g = &s.geometry;
-                let r = g.length_limits();
-                SectionSpec {
-                    actuator_radius_m: g.actuator_radius_m(),
-                    actuator_angles_rad: g.actuator_angles_rad(),
-                    length_min_m: r.min_m,
-                    length_max_m: r.max_m,
-                    full_stroke_pressure_kpa: s.full_stroke_pressure_kpa,
-                }
-            })
-            .collect();
+        let pa = crate::config::rod::arm_model(arm, cfg)?;
         let e = cfg.emulated;
-        let valves = ValveParams {
-            supply_pressure_kpa: arm.supply_pressure_kpa,
-            valve_time_constant_s: e.valve_time_constant_s,
-            valve_flow_limit_kpa_per_s: e.valve_flow_limit_kpa_per_s,
-            stroke_gain_error: e.stroke_gain_error,
-            initial_stroke_fraction: e.initial_stroke_fraction,
-        };
-        let mut pa = PneumaticArm::new(cfg.rod, cfg.elements_per_section, &sections, valves)?;
-        for (i, d) in arm.discs.iter().enumerate() {
-            let body = arm.disc_bodies.get(i).copied().unwrap_or_default();
-            pa.rod_mut().add_disc(Disc::free(
-                d.centre_x_m,
-                d.centre_z_m,
-                d.radius_m,
-                body.mass_kg,
-                body.friction,
-            )?)?;
-        }
         Ok(Self {
             lengths_m: vec![0.0; pa.actuator_count()],
             arm: pa,

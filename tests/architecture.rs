@@ -33,6 +33,7 @@ const LAYERS: &[(&str, Layer)] = &[
     ("synergy", Layer::Core),
     ("link", Layer::Core),
     ("canopen", Layer::Core),
+    ("rod", Layer::Core),
     ("config-error", Layer::Support),
     ("runlog", Layer::Support),
     ("logschema", Layer::Support),
@@ -47,7 +48,6 @@ const LAYERS: &[(&str, Layer)] = &[
 /// the physics plant. Their rules apply as soon as they are members.
 const PLANNED: &[(&str, Layer)] = &[
     ("valve-node", Layer::Core),
-    ("rod", Layer::Core),
     ("valvebus", Layer::Support),
 ];
 

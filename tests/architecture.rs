@@ -44,12 +44,9 @@ const LAYERS: &[(&str, Layer)] = &[
     ("octarm", Layer::Tool),
 ];
 
-/// Crates other work is adding: the CAN move's no_std node logic and std bus manager, and
-/// the physics plant. Their rules apply as soon as they are members.
-const PLANNED: &[(&str, Layer)] = &[
-    ("valve-node", Layer::Core),
-    ("valvebus", Layer::Support),
-];
+/// Crates other work is adding: the CAN move's no_std node logic and its std
+/// bus manager. Their rules apply as soon as they are members.
+const PLANNED: &[(&str, Layer)] = &[("valve-node", Layer::Core), ("valvebus", Layer::Support)];
 
 /// Same-floor dependencies that are allowed (anything else on one floor is refused, so the
 /// floors stay meaningful).

@@ -1,26 +1,43 @@
 //! The control path of one tick, with time and inputs passed in: no clock, no socket, no
 //! file. The loop ([`crate::run`]) feeds it; tests drive it with simulated time.
 //!
+//! **Time contract.** `now` is monotonic (never earlier than the previous tick's);
+//! `plant_dt_s` and `control_dt_s` are finite, non-negative, and no longer than
+//! `safety.max_tick_gap_ms`, and so is the step from the previous tick's `now`. A tick
+//! that breaks it is not a panic (debug or release): it faults with
+//! [`Fault::TimeStep`] (the arm holds), its time is taken as the previous tick's (a
+//! backward step) and its dts as 0 (negative or not finite) or the bound (too long).
+//!
 //! Per tick ([`Core::tick`]):
 //! 1. the plant is advanced by the real elapsed time (the emulator integrates; hardware
-//!    ignores it) and read; the measured shape follows from the sensed lengths;
-//! 2. sensor dropout longer than `safety.sensor_dropout_ticks`, a refused read, or a
-//!    plant-reported fault counts as a plant fault; so do `safety.valve_write_failure_ticks`
-//!    valve writes refused in a row (a write is the tick's last step, so its refusal
-//!    counts toward the next tick's decision);
+//!    ignores it) and read; every reading is checked and fed to the state estimate
+//!    ([`Sensors`], `docs/sensing.md`): an implausible or model-disagreeing reading is
+//!    invalid, never used, counted per actuator; the measured shape follows from the
+//!    estimated lengths;
+//! 2. plant faults: a refused read or a plant-reported fault at once;
+//!    `safety.sensor_dropout_ticks` invalid readings in a row of one actuator, or more than
+//!    `safety.sensor_invalid_percent` % of the window; `safety.valve_write_failure_ticks`
+//!    valve writes refused in a row, or more than `safety.valve_write_failure_percent` %
+//!    of the window (a write is the tick's last step, so its refusal counts toward the
+//!    next tick's decision); no valid reading from every actuator within
+//!    `safety.sensor_startup_timeout_ms`; a time step outside the contract;
 //! 3. the [`Safety`] state machine decides from what the link heard ([`Arrivals`]: the
 //!    newest fresh command, and whether late or superseded ones carried e-stop): move,
 //!    hold or vent (and resynchronises the
-//!    shape setpoint to the measured shape when arming, taking over the sensed pressures
-//!    bumplessly). Only e-stop with `estop_action = vent` vents; idle, armed, holding
-//!    and other faults hold the current shape, so a pre-pressurised arm stays put;
+//!    shape setpoint to the estimated shape when arming, taking over the estimated
+//!    pressures bumplessly). Only e-stop with `estop_action = vent` vents; idle, armed,
+//!    holding and other faults hold the current shape, so a pre-pressurised arm stays put;
+//!    **no reading, no shape**: until every actuator has delivered a valid reading there
+//!    is no setpoint, the state stays Idle and the valves are left as they are
+//!    ([`Plant::keep_valves`]);
 //! 4. when moving, the synergy [`Engine`] steps the shape setpoint with the newest
 //!    command, its dt bounded by the scheduler, its speeds clamped to the configured caps;
 //!    (step 1 also computes the measured shape's contact with the arm file's discs:
 //!    [`Core::contacts`], `docs/grasp.md`);
 //! 5. the setpoint is clamped to feasible, turned into actuator lengths, and the
-//!    [`Controller`] computes valve commands (or all zero when venting), written to the
-//!    plant.
+//!    [`Controller`] computes valve commands from the estimate (NaN for an actuator
+//!    whose reading is invalid: feedforward plus its held integral), or all zero when
+//!    venting, written to the plant.
 //!
 //! Nothing here allocates after [`Core::new`].
 
@@ -32,7 +49,10 @@ use synergy::{AlphaRange, Engine, Input, ModeId, SectionSet, Speeds, StepReport}
 use crate::config::{RcsConfig, SpeedCap};
 use crate::control::{Controller, measured_shapes, shapes_to_setpoints};
 use crate::plant::{Plant, PlantFault, Reading};
-use crate::state::{Decision, Fault, Heard, Motion, OperatorFlags, Safety, State};
+use crate::sensors::{RateWindow, SensorVerdict, Sensors};
+use crate::state::{
+    Decision, Fault, Heard, Motion, OperatorFlags, PlantHealth, Safety, State, TimeFault,
+};
 use crate::timing::Timestamp;
 
 /// What one tick did.
@@ -121,8 +141,12 @@ pub struct PlantCounters {
     pub write_failures_in_a_row: u32,
     /// Sensor reads the plant refused, in total.
     pub read_failures: u64,
-    /// Ticks with at least one missing sensor reading, in total.
+    /// Ticks with at least one missing or invalid sensor reading, in total.
     pub dropout_ticks: u64,
+    /// Valve writes refused in the current failure window.
+    pub write_failures_in_window: u32,
+    /// Ticks refused by the time contract, in total.
+    pub time_faults: u64,
 }
 
 /// The settings in force after clamping the operator's request to the RCS's limits.
@@ -138,8 +162,16 @@ pub struct Core<P> {
     geometry: Vec<SectionGeometry>,
     speed_caps: [SpeedCap; 5],
     alpha: AlphaRange,
-    dropout_limit: u32,
     write_failure_limit: u32,
+    write_window: RateWindow,
+    write_trip: u32,
+    sensors: Sensors,
+    estimates: Vec<Reading>,
+    applied_valves: Vec<f64>,
+    startup_timeout_ns: u64,
+    startup_deadline: Option<Timestamp>,
+    max_gap_ns: u64,
+    last_now: Option<Timestamp>,
     plant: P,
     safety: Safety,
     engine: Engine,
@@ -151,7 +183,6 @@ pub struct Core<P> {
     valves: Vec<f64>,
     command: Option<Command>,
     input: Input,
-    dropout_ticks: u32,
     counters: PlantCounters,
     last_write_error: Option<PlantFault>,
     discs: Vec<Disc>,
@@ -193,24 +224,45 @@ impl<P: Plant> Core<P> {
         let alpha = AlphaRange::new(s.alpha_min, s.alpha_max, s.alpha_step)
             .map_err(|_| CoreError::AlphaRange)?;
         let geometry = arm.geometries();
+        let sense = config.safety.sensing;
+        let mut sensors = Sensors::new(
+            arm,
+            sense,
+            config.safety.sensor_dropout_ticks,
+            config.estimator,
+        );
         let mut readings = vec![Reading::MISSING; 3 * n];
         let _ = plant.read(&mut readings);
+        sensors.prime(&readings);
+        let mut estimates = vec![Reading::MISSING; 3 * n];
+        sensors.estimates_into(&mut estimates);
         let mut measured: Vec<PlanarShape> = geometry
             .iter()
             .map(|g| PlanarShape::straight(g.length_limits().min_m))
             .collect();
-        measured_shapes(&geometry, &readings, &mut measured);
+        measured_shapes(&geometry, &estimates, &mut measured);
         let mut setpoint = measured.clone();
         let mut length_setpoints_m = vec![0.0; 3 * n];
         shapes_to_setpoints(&geometry, &mut setpoint, &mut length_setpoints_m);
         // Hold the arm where it is (a pre-pressurised arm is not vented nor moved).
         let mut controller = Controller::new(arm, config.controller);
-        controller.start_bumpless(&length_setpoints_m, &readings);
+        controller.start_bumpless(&length_setpoints_m, &estimates);
+        let supply = arm.supply_pressure_kpa;
+        let applied_valves = estimates.iter().map(|r| r.pressure_kpa / supply).collect();
+        let ms_ns = |ms: f64| (ms * 1e6).round() as u64;
         Ok(Self {
             speed_caps: s.speed_caps,
             alpha,
-            dropout_limit: config.safety.sensor_dropout_ticks,
             write_failure_limit: config.safety.valve_write_failure_ticks,
+            write_window: RateWindow::new(sense.failure_window_ticks),
+            write_trip: sense.trip_count(sense.valve_write_failure_percent),
+            sensors,
+            estimates,
+            applied_valves,
+            startup_timeout_ns: ms_ns(sense.sensor_startup_timeout_ms),
+            startup_deadline: None,
+            max_gap_ns: ms_ns(sense.max_tick_gap_ms),
+            last_now: None,
             plant,
             safety: Safety::new(config.watchdog, config.safety.estop_action),
             engine: Engine::new(),
@@ -222,7 +274,6 @@ impl<P: Plant> Core<P> {
             valves: vec![0.0; 3 * n],
             command: None,
             input: Input::new(ModeId::Direct, n),
-            dropout_ticks: 0,
             counters: PlantCounters::default(),
             last_write_error: None,
             discs: arm.discs.clone(),
@@ -231,6 +282,50 @@ impl<P: Plant> Core<P> {
             section_contacts: vec![SectionContact::default(); arm.discs.len() * n],
             geometry,
         })
+    }
+
+    /// The time contract (module docs): the fault a tick breaking it raises, and the
+    /// (monotonic) time and bounded dts it is then run with.
+    fn check_time(
+        &mut self,
+        now: Timestamp,
+        plant_dt_s: f64,
+        control_dt_s: f64,
+    ) -> (Option<TimeFault>, Timestamp, f64, f64) {
+        let max_s = self.max_gap_ns as f64 * 1e-9;
+        let mut fault = None;
+        let mut dt = |x: f64| {
+            if !(x >= 0.0) || !x.is_finite() {
+                fault = fault.or(Some(TimeFault::BadDt));
+                0.0
+            } else if x > max_s {
+                fault = fault.or(Some(TimeFault::TooLong {
+                    step_us: (x * 1e6) as u64,
+                }));
+                max_s
+            } else {
+                x
+            }
+        };
+        let (plant_dt, control_dt) = (dt(plant_dt_s), dt(control_dt_s));
+        let mut t = now;
+        if let Some(last) = self.last_now {
+            if now < last {
+                fault = Some(TimeFault::Backward {
+                    by_us: last.as_nanos().saturating_sub(now.as_nanos()) / 1000,
+                });
+                t = last;
+            } else {
+                let gap = now.as_nanos().saturating_sub(last.as_nanos());
+                if gap > self.max_gap_ns {
+                    fault = fault.or(Some(TimeFault::TooLong {
+                        step_us: gap / 1000,
+                    }));
+                }
+            }
+        }
+        self.last_now = Some(t);
+        (fault, t, plant_dt, control_dt)
     }
 
     /// One tick at `now`. `plant_dt_s`: real time since the previous tick (the emulator
@@ -256,6 +351,11 @@ impl<P: Plant> Core<P> {
         control_dt_s: f64,
         arrivals: Arrivals<'_>,
     ) -> TickOutcome {
+        let (time_fault, now, plant_dt_s, control_dt_s) =
+            self.check_time(now, plant_dt_s, control_dt_s);
+        if time_fault.is_some() {
+            self.counters.time_faults = self.counters.time_faults.saturating_add(1);
+        }
         let mut plant_error = None;
         self.plant.advance(plant_dt_s);
         if let Err(e) = self.plant.read(&mut self.readings) {
@@ -263,29 +363,61 @@ impl<P: Plant> Core<P> {
             self.counters.read_failures = self.counters.read_failures.saturating_add(1);
             self.readings.fill(Reading::MISSING);
         }
-        if self.readings.iter().all(Reading::is_valid) {
-            self.dropout_ticks = 0;
-        } else {
-            self.dropout_ticks = self.dropout_ticks.saturating_add(1);
+        let was_ready = self.sensors.ready();
+        let verdict = self
+            .sensors
+            .assess(now, plant_dt_s, &self.readings, &self.applied_valves);
+        if !self.sensors.all_valid() {
             self.counters.dropout_ticks = self.counters.dropout_ticks.saturating_add(1);
         }
-        measured_shapes(&self.geometry, &self.readings, &mut self.measured);
+        self.sensors.estimates_into(&mut self.estimates);
+        let ready = self.sensors.ready();
+        if ready && !was_ready {
+            self.start_shape();
+        }
+        measured_shapes(&self.geometry, &self.estimates, &mut self.measured);
         self.update_contacts();
+        let startup = self.startup_fault(now, ready);
 
-        let plant_fault = self
-            .plant
-            .fault()
-            .or(plant_error)
+        let write_fault = (self.counters.write_failures_in_a_row >= self.write_failure_limit)
+            .then_some(self.last_write_error)
+            .flatten()
+            .map(Fault::ValveWrites)
             .or_else(|| {
-                (self.dropout_ticks >= self.dropout_limit).then_some(PlantFault::SensorDropout)
-            })
-            .map(Fault::Plant)
-            .or_else(|| {
-                (self.counters.write_failures_in_a_row >= self.write_failure_limit)
+                let refused = self.write_window.count();
+                (refused >= self.write_trip)
                     .then_some(self.last_write_error)
                     .flatten()
-                    .map(Fault::ValveWrites)
+                    .map(|cause| Fault::ValveWriteRate {
+                        refused,
+                        window: self.write_window.len(),
+                        cause,
+                    })
             });
+        let reported = self.plant.fault().or(plant_error);
+        let plant_fault = time_fault
+            .map(Fault::TimeStep)
+            .or(reported.map(Fault::Plant))
+            .or(verdict.map(|v| match v {
+                SensorVerdict::Run { actuator, reason } => Fault::Sensor { actuator, reason },
+                SensorVerdict::Rate {
+                    actuator,
+                    invalid,
+                    window,
+                } => Fault::SensorRate {
+                    actuator,
+                    invalid,
+                    window,
+                },
+            }))
+            .or(startup)
+            .or(write_fault);
+        let healthy = plant_fault.is_none()
+            && ready
+            && self.sensors.all_valid()
+            && self.sensors.windows_healthy()
+            && self.counters.write_failures_in_a_row == 0
+            && self.write_window.count() < self.write_trip;
         let command = arrivals.command;
         if let Some(c) = command {
             self.command = Some(*c);
@@ -301,14 +433,19 @@ impl<P: Plant> Core<P> {
             late: arrivals.late,
             new_session: arrivals.new_session,
         };
-        let decision = self.safety.step(now, heard, plant_fault);
-        if decision.resync {
+        let health = PlantHealth {
+            fault: plant_fault,
+            healthy,
+            ready,
+        };
+        let decision = self.safety.step_health(now, heard, health);
+        if decision.resync && ready {
             self.setpoint.copy_from_slice(&self.measured);
             self.engine.reset();
         }
 
         let mut report = None;
-        if decision.motion == Motion::Move {
+        if decision.motion == Motion::Move && ready {
             let mut input = self.input;
             input.dt_s = control_dt_s;
             // Cannot fail: geometry and shapes have the same, valid length.
@@ -322,31 +459,40 @@ impl<P: Plant> Core<P> {
             &mut self.setpoint,
             &mut self.length_setpoints_m,
         );
-        if decision.resync {
-            // Take over from the sensed pressures: arming does not bump the arm.
+        if decision.resync && ready {
+            // Take over from the estimated pressures: arming does not bump the arm.
             self.controller
-                .start_bumpless(&self.length_setpoints_m, &self.readings);
+                .start_bumpless(&self.length_setpoints_m, &self.estimates);
         }
-        if decision.motion == Motion::Vent {
+        let written = if decision.motion == Motion::Vent {
             self.valves.fill(0.0);
             self.controller.reset();
-        } else {
+            self.plant.write_valves(&self.valves)
+        } else if ready {
             self.controller.update(
                 &self.length_setpoints_m,
-                &self.readings,
+                self.sensors.control_readings(),
                 control_dt_s,
                 &mut self.valves,
             );
-        }
-        let write_refused = self.plant.write_valves(&self.valves).err();
+            self.plant.write_valves(&self.valves)
+        } else {
+            // No reading, no shape: the valves keep what they have.
+            self.plant.keep_valves()
+        };
+        let write_refused = written.err();
+        let c = &mut self.counters;
+        c.write_failures_in_window = self.write_window.push(write_refused.is_some());
         if let Some(e) = write_refused {
             plant_error = plant_error.or(Some(e));
             self.last_write_error = Some(e);
-            let c = &mut self.counters;
             c.write_failures = c.write_failures.saturating_add(1);
             c.write_failures_in_a_row = c.write_failures_in_a_row.saturating_add(1);
         } else {
-            self.counters.write_failures_in_a_row = 0;
+            c.write_failures_in_a_row = 0;
+            if ready || decision.motion == Motion::Vent {
+                self.applied_valves.copy_from_slice(&self.valves);
+            }
         }
         TickOutcome {
             decision,
@@ -354,6 +500,49 @@ impl<P: Plant> Core<P> {
             plant_error,
             write_refused,
         }
+    }
+
+    /// Every actuator has just delivered a valid reading: build the shape setpoint at the
+    /// estimated shape and take over the estimated pressures bumplessly.
+    fn start_shape(&mut self) {
+        measured_shapes(&self.geometry, &self.estimates, &mut self.measured);
+        self.setpoint.copy_from_slice(&self.measured);
+        shapes_to_setpoints(
+            &self.geometry,
+            &mut self.setpoint,
+            &mut self.length_setpoints_m,
+        );
+        self.controller
+            .start_bumpless(&self.length_setpoints_m, &self.estimates);
+        let supply = self
+            .controller
+            .models()
+            .first()
+            .map_or(1.0, |m| m.supply_pressure_kpa);
+        for (u, r) in self.applied_valves.iter_mut().zip(&self.estimates) {
+            *u = r.pressure_kpa / supply;
+        }
+        self.engine.reset();
+    }
+
+    /// The start-up rule: no valid reading from every actuator within the timeout of the
+    /// first tick is a fault naming how many and the first.
+    fn startup_fault(&mut self, now: Timestamp, ready: bool) -> Option<Fault> {
+        if ready {
+            return None;
+        }
+        let deadline = *self
+            .startup_deadline
+            .get_or_insert(now.plus_nanos(self.startup_timeout_ns));
+        if now < deadline {
+            return None;
+        }
+        let mut missing = self.sensors.never_read();
+        let first = missing.next()? as u16;
+        Some(Fault::SensorsAbsent {
+            missing: 1 + missing.count() as u16,
+            first,
+        })
     }
 
     /// Contact of the measured shape with every configured disc (`docs/grasp.md`). A
@@ -465,10 +654,29 @@ impl<P: Plant> Core<P> {
         &self.length_setpoints_m
     }
 
-    /// The latest sensor readings.
+    /// The latest sensor readings, raw (as read; the log keeps them).
     #[must_use]
     pub fn readings(&self) -> &[Reading] {
         &self.readings
+    }
+
+    /// The state estimate of every actuator (what control, arming and telemetry use;
+    /// NaN until every actuator has delivered a valid reading).
+    #[must_use]
+    pub fn estimates(&self) -> &[Reading] {
+        &self.estimates
+    }
+
+    /// Every actuator's sensor state (validity, reasons, counts, the estimator).
+    #[must_use]
+    pub fn sensors(&self) -> &Sensors {
+        &self.sensors
+    }
+
+    /// Every actuator has delivered a valid reading: a shape setpoint exists.
+    #[must_use]
+    pub fn sensors_ready(&self) -> bool {
+        self.sensors.ready()
     }
 
     /// The latest valve commands.

@@ -22,6 +22,10 @@
 //!   WebSocket server, behind a bounded queue that drops and counts.
 //! - [`core`]: one tick of the control path with time and inputs passed in.
 //! - [`state`]: the pure safety state machine (idle → armed → moving → holding → fault).
+//! - [`sensors`]: plausibility of every reading, per-actuator invalid counts and
+//!   windows, and the state estimate ([`estimator`]: a Kalman filter per actuator over
+//!   the valve/actuator model, with the model gate) that control uses instead of the raw
+//!   readings (`docs/sensing.md`).
 //! - [`control`]: shape setpoint → feasible → actuator lengths → feedforward + PI with
 //!   anti-windup → valve commands in `[0, 1]`.
 //! - [`plant`]: the one narrow [`plant::Plant`] trait; the emulated nine-valve plant and a
@@ -48,6 +52,7 @@
 pub mod config;
 pub mod control;
 pub mod core;
+pub mod estimator;
 pub mod live;
 pub mod live_view;
 pub mod logrec;
@@ -57,6 +62,7 @@ pub mod plant;
 pub mod replay;
 pub mod rt;
 pub mod run;
+pub mod sensors;
 pub mod state;
 pub mod tick;
 pub mod timing;

@@ -650,7 +650,13 @@ pub fn wire_fault(f: Fault) -> FaultReason {
         Fault::None => FaultReason::None,
         Fault::LinkLost => FaultReason::LinkLost,
         Fault::CommandsLate => FaultReason::CommandsLate,
-        Fault::Plant(_) | Fault::ValveWrites(_) => FaultReason::PlantFault,
+        Fault::Plant(_)
+        | Fault::ValveWrites(_)
+        | Fault::ValveWriteRate { .. }
+        | Fault::Sensor { .. }
+        | Fault::SensorRate { .. }
+        | Fault::SensorsAbsent { .. }
+        | Fault::TimeStep(_) => FaultReason::PlantFault,
         Fault::EStop => FaultReason::EStop,
     }
 }
@@ -667,7 +673,7 @@ pub(crate) fn status_fault(fault: Fault, earlier: Fault) -> String {
 /// The plant's cause, for plant and valve-write faults.
 pub(crate) fn fault_cause(f: Fault) -> Option<crate::plant::PlantFault> {
     match f {
-        Fault::Plant(p) | Fault::ValveWrites(p) => Some(p),
+        Fault::Plant(p) | Fault::ValveWrites(p) | Fault::ValveWriteRate { cause: p, .. } => Some(p),
         _ => None,
     }
 }

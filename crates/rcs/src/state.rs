@@ -44,7 +44,63 @@ use core::time::Duration;
 
 use crate::config::{EstopAction, WatchdogConfig};
 use crate::plant::PlantFault;
+use crate::sensors::SensorReason;
 use crate::timing::Timestamp;
+
+/// A time step outside the core's contract (`now` monotonic, steps bounded).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum TimeFault {
+    /// `now` went back by `by_us` microseconds.
+    Backward {
+        /// How far back (us).
+        by_us: u64,
+    },
+    /// The step (since the previous tick, or a dt handed in) was `step_us` long, more than
+    /// `safety.max_tick_gap_ms`.
+    TooLong {
+        /// The step (us).
+        step_us: u64,
+    },
+    /// A dt handed in was negative or not finite.
+    BadDt,
+}
+
+impl fmt::Display for TimeFault {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Backward { by_us } => write!(f, "the clock went back by {by_us} us"),
+            Self::TooLong { step_us } => {
+                write!(f, "a step of {step_us} us exceeds safety.max_tick_gap_ms")
+            }
+            Self::BadDt => f.write_str("a dt that is negative or not finite"),
+        }
+    }
+}
+
+/// What the plant side says to the state machine in one step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PlantHealth {
+    /// A fault to enter now (plant, valve writes, sensors, time), if any.
+    pub fault: Option<Fault>,
+    /// Healthy enough for a re-arm: no fault reported, every reading valid, the newest
+    /// valve write accepted, every failure window under its threshold.
+    pub healthy: bool,
+    /// Every actuator has delivered a valid reading: a shape setpoint exists. Until then
+    /// the machine stays Idle (only e-stop and faults leave it).
+    pub ready: bool,
+}
+
+impl PlantHealth {
+    /// Healthy and ready unless `fault`.
+    #[must_use]
+    pub fn from_fault(fault: Option<Fault>) -> Self {
+        Self {
+            fault,
+            healthy: fault.is_none(),
+            ready: true,
+        }
+    }
+}
 
 /// The RCS state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -86,9 +142,47 @@ pub enum Fault {
     CommandsLate,
     /// The plant reported a fault or its sensors dropped out.
     Plant(PlantFault),
-    /// The plant refused `safety.valve_write_failures` valve writes in a row (the newest
-    /// refusal's cause).
+    /// The plant refused `safety.valve_write_failure_ticks` valve writes in a row (the
+    /// newest refusal's cause).
     ValveWrites(PlantFault),
+    /// The plant refused more than `safety.valve_write_failure_percent` % of the valve
+    /// writes of the last `safety.failure_window_ticks` ticks.
+    ValveWriteRate {
+        /// Refused writes in the window.
+        refused: u32,
+        /// Window length (ticks).
+        window: u32,
+        /// The newest refusal's cause.
+        cause: PlantFault,
+    },
+    /// Actuator `actuator`'s reading was invalid `safety.sensor_dropout_ticks` ticks in a
+    /// row (`docs/sensing.md`).
+    Sensor {
+        /// Actuator index, base first (3 per section).
+        actuator: u16,
+        /// Why the first reading of the invalid run was invalid.
+        reason: SensorReason,
+    },
+    /// Actuator `actuator`'s reading was invalid in more than
+    /// `safety.sensor_invalid_percent` % of the last `safety.failure_window_ticks` ticks.
+    SensorRate {
+        /// Actuator index.
+        actuator: u16,
+        /// Invalid ticks in the window.
+        invalid: u32,
+        /// Window length (ticks).
+        window: u32,
+    },
+    /// Some actuators delivered no valid reading within `safety.sensor_startup_timeout_ms`
+    /// of the first tick.
+    SensorsAbsent {
+        /// How many had not.
+        missing: u16,
+        /// The first of them (base first).
+        first: u16,
+    },
+    /// The core was handed a time step outside its contract (`crate::core`).
+    TimeStep(TimeFault),
     /// The operator pressed e-stop.
     EStop,
 }
@@ -103,6 +197,11 @@ impl Fault {
             Self::CommandsLate => "commands-late",
             Self::Plant(_) => "plant-fault",
             Self::ValveWrites(_) => "valve-writes-refused",
+            Self::ValveWriteRate { .. } => "valve-write-rate",
+            Self::Sensor { .. } => "sensor-invalid",
+            Self::SensorRate { .. } => "sensor-invalid-rate",
+            Self::SensorsAbsent { .. } => "sensors-absent",
+            Self::TimeStep(_) => "time-step",
             Self::EStop => "e-stop",
         }
     }
@@ -118,6 +217,30 @@ impl fmt::Display for Fault {
             ),
             Self::Plant(p) => write!(f, "plant fault: {p}"),
             Self::ValveWrites(p) => write!(f, "valve commands refused repeatedly: {p}"),
+            Self::ValveWriteRate {
+                refused,
+                window,
+                cause,
+            } => write!(
+                f,
+                "valve commands refused in {refused} of the last {window} ticks: {cause}"
+            ),
+            Self::Sensor { actuator, reason } => {
+                write!(f, "sensor of actuator {actuator}: {reason}")
+            }
+            Self::SensorRate {
+                actuator,
+                invalid,
+                window,
+            } => write!(
+                f,
+                "sensor of actuator {actuator}: invalid in {invalid} of the last {window} ticks"
+            ),
+            Self::SensorsAbsent { missing, first } => write!(
+                f,
+                "no valid reading from {missing} actuator(s) within the start-up timeout (first: actuator {first})"
+            ),
+            Self::TimeStep(t) => write!(f, "time step refused: {t}"),
             Self::EStop => f.write_str("e-stop pressed"),
         }
     }
@@ -244,6 +367,13 @@ impl Safety {
     /// One step at `now`: `heard` is what the link delivered this tick, `plant_fault`
     /// what the plant reports (a [`Fault::Plant`] or [`Fault::ValveWrites`]).
     pub fn step(&mut self, now: Timestamp, heard: Heard, plant_fault: Option<Fault>) -> Decision {
+        self.step_health(now, heard, PlantHealth::from_fault(plant_fault))
+    }
+
+    /// [`Self::step`] with the plant's full health: re-arm needs `healthy`, and while not
+    /// `ready` the machine stays Idle (e-stop and faults still act).
+    pub fn step_health(&mut self, now: Timestamp, heard: Heard, health: PlantHealth) -> Decision {
+        let plant_fault = health.fault;
         let before = (self.state, self.fault);
         let mut resync = false;
         if let Some(f) = heard.fresh {
@@ -279,7 +409,7 @@ impl Safety {
             let rearm = heard
                 .fresh
                 .is_some_and(|f| f.rearm && !f.enable && !f.estop);
-            if rearm && plant_fault.is_none() {
+            if rearm && plant_fault.is_none() && health.healthy && health.ready {
                 self.state = State::Armed;
                 self.fault = Fault::None;
                 self.earlier_fault = Fault::None;
@@ -290,6 +420,8 @@ impl Safety {
             }
         } else if let Some(pf) = plant_fault {
             self.enter_fault(pf);
+        } else if !health.ready && self.state == State::Idle {
+            // No reading, no shape: nothing to arm to.
         } else {
             match age {
                 None => self.state = State::Idle,

@@ -394,7 +394,14 @@ fn sensor_dropout_becomes_a_plant_fault() {
     assert_eq!(sim.core.state(), State::Armed);
     sim.run(60, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
     assert_eq!(sim.core.state(), State::Fault);
-    assert!(matches!(sim.core.fault(), Fault::Plant(_)));
+    // Every reading is missing: the first actuator is named, with the reason.
+    assert_eq!(
+        sim.core.fault(),
+        Fault::Sensor {
+            actuator: 0,
+            reason: rcs::sensors::SensorReason::Missing
+        }
+    );
     assert!(sim.core.valves().iter().all(|u| u.is_finite()));
 }
 
@@ -570,7 +577,14 @@ fn a_plant_that_refuses_valve_writes_faults_the_rcs() {
     sim.run(1000, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
     assert_eq!(sim.core.plant_counters().write_failures_in_a_row, 0);
     sim.run(5, Some(rearm), 5);
-    assert_eq!(sim.core.state(), State::Armed);
+    // "Plant healthy" for re-arm includes the window: with most of the last
+    // `failure_window_ticks` writes refused, a re-arm is still refused ...
+    assert!(sim.core.plant_counters().write_failures_in_window > 100);
+    assert_eq!(sim.core.state(), State::Fault);
+    // ... and accepted once the window has drained.
+    sim.run(250, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
+    sim.run(5, Some(rearm), 5);
+    assert_eq!(sim.core.state(), State::Armed, "{}", sim.core.fault());
 }
 
 /// Occasional refused writes (never `valve_write_failure_ticks` in a row) are counted but

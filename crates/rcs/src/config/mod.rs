@@ -19,9 +19,12 @@ pub mod can;
 mod error;
 #[allow(missing_docs)]
 pub mod raw;
+pub mod sensing;
 
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
+
+pub use sensing::{EstimatorConfig, SensingSafety};
 
 use crate::timing::WaitMode;
 use octarm_kin::contact::Disc;
@@ -200,6 +203,8 @@ pub struct SafetyConfig {
     pub sensor_dropout_ticks: u32,
     /// Consecutive valve writes the plant refuses before a plant fault.
     pub valve_write_failure_ticks: u32,
+    /// Plausibility margins, failure-rate windows, start-up and time-step bounds.
+    pub sensing: SensingSafety,
 }
 
 /// Emulated plant parameters.
@@ -316,6 +321,8 @@ pub struct RcsConfig {
     pub safety: SafetyConfig,
     /// Plant.
     pub plant: PlantConfig,
+    /// State estimator.
+    pub estimator: EstimatorConfig,
     /// Controller gains.
     pub controller: ControllerGains,
     /// Synergy limits.
@@ -366,6 +373,7 @@ impl RcsConfig {
                 && t.watchdog == self.watchdog
                 && t.safety == self.safety
                 && t.plant == self.plant
+                && t.estimator == self.estimator
                 && t.controller == self.controller
                 && t.synergy == self.synergy
         })
@@ -801,6 +809,7 @@ fn validate(
         estop_action,
         sensor_dropout_ticks,
         valve_write_failure_ticks,
+        sensing: sensing::safety(ctx, s, 1e3 / loop_.rate_hz)?,
     };
 
     let p = &raw.plant;
@@ -864,6 +873,7 @@ fn validate(
             1.0,
         )?,
     };
+    let estimator = sensing::estimator(ctx, &raw.estimator, &emulated)?;
     let plant = match &p.kind {
         None => PlantConfig::Emulated(emulated),
         Some(kind) => match kind.get_ref().as_str() {
@@ -1051,6 +1061,7 @@ fn validate(
         watchdog,
         safety,
         plant,
+        estimator,
         controller,
         synergy,
         log,

@@ -24,6 +24,8 @@ pub struct RawRcs {
     #[serde(default)]
     pub plant: RawPlant,
     #[serde(default)]
+    pub estimator: RawEstimator,
+    #[serde(default)]
     pub controller: RawController,
     #[serde(default)]
     pub synergy: RawSynergy,
@@ -68,6 +70,31 @@ pub struct RawSafety {
     pub estop_action: Option<Spanned<String>>,
     pub sensor_dropout_ticks: Option<Spanned<i64>>,
     pub valve_write_failure_ticks: Option<Spanned<i64>>,
+    pub length_margin_m: Option<Spanned<f64>>,
+    pub pressure_margin_kpa: Option<Spanned<f64>>,
+    pub sensor_startup_timeout_ms: Option<Spanned<f64>>,
+    pub failure_window_ticks: Option<Spanned<i64>>,
+    pub valve_write_failure_percent: Option<Spanned<f64>>,
+    pub sensor_invalid_percent: Option<Spanned<f64>>,
+    pub max_tick_gap_ms: Option<Spanned<f64>>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawEstimator {
+    pub enabled: Option<bool>,
+    pub valve_time_constant_s: Option<Spanned<f64>>,
+    pub valve_flow_limit_kpa_per_s: Option<Spanned<f64>>,
+    pub actuator_time_constant_s: Option<Spanned<f64>>,
+    pub pressure_noise_kpa: Option<Spanned<f64>>,
+    pub length_noise_m: Option<Spanned<f64>>,
+    pub pressure_process_noise_kpa: Option<Spanned<f64>>,
+    pub length_process_noise_m: Option<Spanned<f64>>,
+    pub offset_process_noise_m: Option<Spanned<f64>>,
+    pub offset_limit_m: Option<Spanned<f64>>,
+    pub gate_length_m: Option<Spanned<f64>>,
+    pub gate_pressure_kpa: Option<Spanned<f64>>,
+    pub gate_ticks: Option<Spanned<i64>>,
 }
 
 #[derive(Debug, Default, Deserialize)]

@@ -26,6 +26,35 @@ pub struct FaultPlan {
     pub refuse_writes_window_s: Option<(f64, f64)>,
     /// Probability per write that it is refused.
     pub refuse_write_probability: f64,
+    /// One actuator's sensor misbehaving from a given time on (plausibility tests).
+    pub sensor: Option<SensorInjection>,
+    /// `(k, n)`: of every `n` valve writes, the first `k` are refused (a bus that mostly
+    /// fails, never `n` in a row).
+    pub refuse_writes_of_every: Option<(u32, u32)>,
+}
+
+/// One actuator's sensor misbehaving from `from_s` on.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorInjection {
+    /// Actuator index (base first).
+    pub actuator: usize,
+    /// Emulated time (s) from which it misbehaves.
+    pub from_s: f64,
+    /// How.
+    pub kind: SensorMisbehaviour,
+}
+
+/// How an injected sensor misbehaves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SensorMisbehaviour {
+    /// The length reads this value (full scale, 0, negative, out of range, a jump).
+    Length(f64),
+    /// The pressure reads this value.
+    Pressure(f64),
+    /// The length reads the value it had at `from_s`, exactly, from then on.
+    StuckLength,
+    /// The length drifts away from the truth at this rate (m/s).
+    LengthDrift(f64),
 }
 
 /// Wraps a plant and injects the faults of a [`FaultPlan`].
@@ -37,6 +66,8 @@ pub struct FaultyPlant<P> {
     time_s: f64,
     held: Vec<f64>,
     passed: Vec<f64>,
+    stuck_length_m: Option<f64>,
+    writes: u64,
 }
 
 impl<P: Plant> FaultyPlant<P> {
@@ -50,6 +81,8 @@ impl<P: Plant> FaultyPlant<P> {
             time_s: 0.0,
             held: vec![0.0; n],
             passed: vec![0.0; n],
+            stuck_length_m: None,
+            writes: 0,
         }
     }
 
@@ -74,7 +107,12 @@ impl<P: Plant> Plant for FaultyPlant<P> {
             .is_some_and(|(a, b)| self.time_s >= a && self.time_s < b);
         let random = self.plan.refuse_write_probability > 0.0
             && self.rng.uniform() < self.plan.refuse_write_probability;
-        if in_window || random {
+        let pattern = self
+            .plan
+            .refuse_writes_of_every
+            .is_some_and(|(k, n)| n > 0 && (self.writes % u64::from(n)) < u64::from(k));
+        self.writes += 1;
+        if in_window || random || pattern {
             return Err(PlantFault::Communication);
         }
         let stuck_now = self.time_s >= self.plan.stuck_after_s;
@@ -86,6 +124,10 @@ impl<P: Plant> Plant for FaultyPlant<P> {
             self.passed[i] = self.held[i];
         }
         self.inner.write_valves(&self.passed)
+    }
+
+    fn keep_valves(&mut self) -> Result<(), PlantFault> {
+        self.inner.keep_valves()
     }
 
     fn advance(&mut self, dt_s: f64) {
@@ -110,6 +152,21 @@ impl<P: Plant> Plant for FaultyPlant<P> {
         if self.plan.extra_length_noise_m > 0.0 {
             for r in out.iter_mut() {
                 r.length_m += self.plan.extra_length_noise_m * self.rng.normal();
+            }
+        }
+        if let Some(inj) = self.plan.sensor
+            && self.time_s >= inj.from_s
+            && let Some(r) = out.get_mut(inj.actuator)
+        {
+            match inj.kind {
+                SensorMisbehaviour::Length(v) => r.length_m = v,
+                SensorMisbehaviour::Pressure(v) => r.pressure_kpa = v,
+                SensorMisbehaviour::StuckLength => {
+                    r.length_m = *self.stuck_length_m.get_or_insert(r.length_m);
+                }
+                SensorMisbehaviour::LengthDrift(rate) => {
+                    r.length_m += rate * (self.time_s - inj.from_s);
+                }
             }
         }
         Ok(())

@@ -167,6 +167,13 @@ pub trait Plant {
     /// Commands every valve; each command is in `[0, 1]` (0 = vent / closed, 1 = fully
     /// open to supply). Values outside are clamped by the plant, NaN means 0.
     fn write_valves(&mut self, valve_commands: &[f64]) -> Result<(), PlantFault>;
+    /// This tick sends no valve command: every valve keeps what it has (the RCS calls
+    /// this until every actuator has delivered a valid reading, `docs/sensing.md`). A
+    /// plant with a bus still runs it (SYNC, heartbeats); an error is counted like a
+    /// refused write. Default: nothing to do.
+    fn keep_valves(&mut self) -> Result<(), PlantFault> {
+        Ok(())
+    }
     /// Lets `dt_s` seconds pass (the emulator integrates; hardware ignores it).
     fn advance(&mut self, dt_s: f64);
     /// Reads every actuator's sensors into `out` (missing values are NaN).
@@ -200,6 +207,9 @@ impl<P: Plant + ?Sized> Plant for Box<P> {
     }
     fn write_valves(&mut self, valve_commands: &[f64]) -> Result<(), PlantFault> {
         (**self).write_valves(valve_commands)
+    }
+    fn keep_valves(&mut self) -> Result<(), PlantFault> {
+        (**self).keep_valves()
     }
     fn advance(&mut self, dt_s: f64) {
         (**self).advance(dt_s);

@@ -379,6 +379,8 @@ pub struct CanOpenPlant<B: embedded_can::nb::Can> {
     ticks: u64,
     last_manager_heartbeat_us: Option<u64>,
     bus_fault: Option<PlantFault>,
+    /// The error of the newest SYNC tick's valve frames (None: they were all sent).
+    last_sync_write_error: Option<PlantFault>,
     counters: BusCounters,
     describe: String,
 }
@@ -431,6 +433,7 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
             slots,
             now_us: 0,
             ticks: 0,
+            last_sync_write_error: None,
             last_manager_heartbeat_us: None,
             bus_fault: None,
             counters: BusCounters::default(),
@@ -990,7 +993,16 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
             }
         }
         if !sync_tick {
-            return first_err.map_or(Ok(()), Err);
+            // No frames of this tick's valve commands go out now: they ride on the next
+            // SYNC. The write is only as good as the newest SYNC tick's, so a bus that
+            // refuses every SYNC round is refused on every tick (the write-failure rules
+            // count the ticks that should have sent frames, docs/can-protocol.md).
+            let carried = if rpdos {
+                self.last_sync_write_error
+            } else {
+                None
+            };
+            return first_err.or(carried).map_or(Ok(()), Err);
         }
         if rpdos {
             let full = f64::from(self.cfg.valve_full_scale);
@@ -1029,6 +1041,9 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
         if let Err(e) = self.send(Message::Sync { counter: None }) {
             first_err = first_err.or(Some(e));
         }
+        if rpdos {
+            self.last_sync_write_error = first_err;
+        }
         first_err.map_or(Ok(()), Err)
     }
 }
@@ -1043,6 +1058,10 @@ impl<B: embedded_can::nb::Can> Plant for CanOpenPlant<B> {
             return Err(PlantFault::SliceLength);
         }
         self.produce(valve_commands, true)
+    }
+
+    fn keep_valves(&mut self) -> Result<(), PlantFault> {
+        self.produce(&[], false)
     }
 
     fn advance(&mut self, dt_s: f64) {

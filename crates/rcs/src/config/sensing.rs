@@ -1,0 +1,263 @@
+//! What the RCS believes about its sensors, as configured: the plausibility margins, the
+//! windowed failure-rate rules, the start-up and time-step bounds (`[safety]`), and the
+//! state estimator's process model and noise settings (`[estimator]`). Kept apart from
+//! `mod.rs` so the sensing rules and their validation read in one place
+//! (`docs/sensing.md` is the specification).
+
+use super::error::Ctx;
+use super::raw::{RawEstimator, RawSafety};
+use super::{ConfigError, EmulatedConfig, opt_in, opt_int};
+
+/// The `[safety]` settings of the sensing rules (issue 19).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensingSafety {
+    /// A sensed length more than this outside the actuator's `[length_min_m,
+    /// length_max_m]` is implausible (m).
+    pub length_margin_m: f64,
+    /// A sensed pressure below `-pressure_margin_kpa` or above supply + this is
+    /// implausible (kPa).
+    pub pressure_margin_kpa: f64,
+    /// Every actuator must have delivered a valid reading within this time of the first
+    /// tick, else the RCS faults (ms).
+    pub sensor_startup_timeout_ms: f64,
+    /// Length (ticks) of the sliding window of the failure-rate rules.
+    pub failure_window_ticks: u32,
+    /// More than this percentage of refused valve writes in the window faults.
+    pub valve_write_failure_percent: f64,
+    /// More than this percentage of invalid readings of one actuator in the window faults.
+    pub sensor_invalid_percent: f64,
+    /// A tick whose time step (`now` since the previous tick, or the dt handed in) is
+    /// longer than this faults (ms).
+    pub max_tick_gap_ms: f64,
+}
+
+impl SensingSafety {
+    /// The shipped defaults (`config/rcs.toml`).
+    pub const DEFAULT: Self = Self {
+        length_margin_m: 0.005,
+        pressure_margin_kpa: 25.0,
+        sensor_startup_timeout_ms: 1000.0,
+        failure_window_ticks: 250,
+        valve_write_failure_percent: 50.0,
+        sensor_invalid_percent: 50.0,
+        max_tick_gap_ms: 1000.0,
+    };
+
+    /// Window failures that trip a rule of `percent`: the smallest count strictly above
+    /// `percent` % of the window.
+    #[must_use]
+    pub fn trip_count(&self, percent: f64) -> u32 {
+        let w = f64::from(self.failure_window_ticks);
+        ((w * percent / 100.0).floor() as u32).saturating_add(1)
+    }
+}
+
+/// The state estimator (`[estimator]`): a Kalman filter per actuator in
+/// pressure/length space (`crate::estimator`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EstimatorConfig {
+    /// Use the estimate for control, arming resync and telemetry (`false`: the newest
+    /// valid reading is used as it is; the model gate still runs).
+    pub enabled: bool,
+    /// Process model: valve pressure lag (s).
+    pub valve_time_constant_s: f64,
+    /// Process model: valve flow limit (kPa/s).
+    pub valve_flow_limit_kpa_per_s: f64,
+    /// Process model: actuator length lag (s).
+    pub actuator_time_constant_s: f64,
+    /// Measurement noise: pressure sensor standard deviation (kPa).
+    pub pressure_noise_kpa: f64,
+    /// Measurement noise: length sensor standard deviation (m).
+    pub length_noise_m: f64,
+    /// Process noise of the pressure (kPa per √s).
+    pub pressure_process_noise_kpa: f64,
+    /// Process noise of the length (m per √s).
+    pub length_process_noise_m: f64,
+    /// Process noise of the model's length offset (m per √s).
+    pub offset_process_noise_m: f64,
+    /// Largest |length offset| the filter may attribute to model error (m).
+    pub offset_limit_m: f64,
+    /// Gate: a sensed length this far from the model's open-loop prediction (m) ...
+    pub gate_length_m: f64,
+    /// ... or a sensed pressure this far from it (kPa) ...
+    pub gate_pressure_kpa: f64,
+    /// ... for this many ticks in a row makes the reading invalid.
+    pub gate_ticks: u32,
+}
+
+/// Validates the sensing keys of `[safety]`; `period_ms`: the loop period.
+pub(super) fn safety(
+    ctx: Ctx<'_>,
+    s: &RawSafety,
+    period_ms: f64,
+) -> Result<SensingSafety, ConfigError> {
+    let d = SensingSafety::DEFAULT;
+    let out = SensingSafety {
+        length_margin_m: opt_in(
+            ctx,
+            "safety.length_margin_m",
+            s.length_margin_m.as_ref(),
+            d.length_margin_m,
+            0.0,
+            0.1,
+        )?,
+        pressure_margin_kpa: opt_in(
+            ctx,
+            "safety.pressure_margin_kpa",
+            s.pressure_margin_kpa.as_ref(),
+            d.pressure_margin_kpa,
+            0.0,
+            1000.0,
+        )?,
+        sensor_startup_timeout_ms: opt_in(
+            ctx,
+            "safety.sensor_startup_timeout_ms",
+            s.sensor_startup_timeout_ms.as_ref(),
+            d.sensor_startup_timeout_ms,
+            1.0,
+            600_000.0,
+        )?,
+        failure_window_ticks: opt_int(
+            ctx,
+            "safety.failure_window_ticks",
+            s.failure_window_ticks.as_ref(),
+            i64::from(d.failure_window_ticks),
+            2,
+            100_000,
+        )? as u32,
+        valve_write_failure_percent: opt_in(
+            ctx,
+            "safety.valve_write_failure_percent",
+            s.valve_write_failure_percent.as_ref(),
+            d.valve_write_failure_percent,
+            1.0,
+            99.0,
+        )?,
+        sensor_invalid_percent: opt_in(
+            ctx,
+            "safety.sensor_invalid_percent",
+            s.sensor_invalid_percent.as_ref(),
+            d.sensor_invalid_percent,
+            1.0,
+            99.0,
+        )?,
+        max_tick_gap_ms: opt_in(
+            ctx,
+            "safety.max_tick_gap_ms",
+            s.max_tick_gap_ms.as_ref(),
+            d.max_tick_gap_ms,
+            1.0,
+            60_000.0,
+        )?,
+    };
+    if let Some(v) = &s.max_tick_gap_ms
+        && out.max_tick_gap_ms < 2.0 * period_ms
+    {
+        return Err(ctx.at(
+            "safety.max_tick_gap_ms",
+            v.span(),
+            format!("must be at least two loop periods ({} ms)", 2.0 * period_ms),
+        ));
+    }
+    Ok(out)
+}
+
+/// Validates `[estimator]`; the process model defaults to the emulator's (`e`, the
+/// validated `[plant.emulated]`), so an emulated run's filter matches its plant.
+pub(super) fn estimator(
+    ctx: Ctx<'_>,
+    r: &RawEstimator,
+    e: &EmulatedConfig,
+) -> Result<EstimatorConfig, ConfigError> {
+    let f = |key: &str, v: &Option<toml::Spanned<f64>>, default: f64, lo: f64, hi: f64| {
+        opt_in(ctx, key, v.as_ref(), default, lo, hi)
+    };
+    Ok(EstimatorConfig {
+        enabled: r.enabled.unwrap_or(true),
+        valve_time_constant_s: f(
+            "estimator.valve_time_constant_s",
+            &r.valve_time_constant_s,
+            e.valve_time_constant_s,
+            1e-4,
+            10.0,
+        )?,
+        valve_flow_limit_kpa_per_s: f(
+            "estimator.valve_flow_limit_kpa_per_s",
+            &r.valve_flow_limit_kpa_per_s,
+            e.valve_flow_limit_kpa_per_s,
+            1.0,
+            1e6,
+        )?,
+        actuator_time_constant_s: f(
+            "estimator.actuator_time_constant_s",
+            &r.actuator_time_constant_s,
+            e.actuator_time_constant_s,
+            1e-4,
+            10.0,
+        )?,
+        pressure_noise_kpa: f(
+            "estimator.pressure_noise_kpa",
+            &r.pressure_noise_kpa,
+            0.5,
+            1e-3,
+            100.0,
+        )?,
+        length_noise_m: f(
+            "estimator.length_noise_m",
+            &r.length_noise_m,
+            0.0002,
+            1e-6,
+            0.01,
+        )?,
+        pressure_process_noise_kpa: f(
+            "estimator.pressure_process_noise_kpa",
+            &r.pressure_process_noise_kpa,
+            5.0,
+            1e-6,
+            1e4,
+        )?,
+        length_process_noise_m: f(
+            "estimator.length_process_noise_m",
+            &r.length_process_noise_m,
+            0.0005,
+            1e-9,
+            1.0,
+        )?,
+        offset_process_noise_m: f(
+            "estimator.offset_process_noise_m",
+            &r.offset_process_noise_m,
+            0.0005,
+            0.0,
+            1.0,
+        )?,
+        offset_limit_m: f(
+            "estimator.offset_limit_m",
+            &r.offset_limit_m,
+            0.01,
+            0.0,
+            0.5,
+        )?,
+        gate_length_m: f(
+            "estimator.gate_length_m",
+            &r.gate_length_m,
+            0.012,
+            1e-4,
+            1.0,
+        )?,
+        gate_pressure_kpa: f(
+            "estimator.gate_pressure_kpa",
+            &r.gate_pressure_kpa,
+            40.0,
+            0.1,
+            1e4,
+        )?,
+        gate_ticks: opt_int(
+            ctx,
+            "estimator.gate_ticks",
+            r.gate_ticks.as_ref(),
+            25,
+            1,
+            100_000,
+        )? as u32,
+    })
+}

@@ -455,8 +455,19 @@ fn node_reboot_mid_run_faults_then_is_reconfigured_and_rearm_works() {
         Some(NmtState::Operational)
     );
     assert_eq!(sim.core.state(), State::Fault);
+    // The rebooted node's pressures return to what the valves are commanded; until they
+    // agree with the model again its readings stay invalid and a re-arm is refused
+    // ("plant healthy", docs/sensing.md).
     sim.tick(Some(rearm()));
-    assert_eq!(sim.core.state(), State::Armed);
+    let mut waited = 0;
+    while !sim.core.sensors().all_valid() {
+        assert_eq!(sim.core.state(), State::Fault);
+        sim.tick(None);
+        waited += 1;
+        assert!(waited < 500, "{:?}", sim.core.sensors().reason(0));
+    }
+    sim.tick(Some(rearm()));
+    assert_eq!(sim.core.state(), State::Armed, "{}", sim.core.fault());
     let c: Vec<_> = sim.core.plant().node_counters().collect();
     assert_eq!(c[0].1.restarts, 1);
 }
@@ -588,4 +599,38 @@ fn stuck_valve_emergency_is_a_fault_in_words() {
     sim.net.set_node_faults(2, NodeFaults::default());
     sim.run(2);
     assert_eq!(sim.core.plant().fault(), None);
+}
+
+/// With `sync_divisor = 2` the ticks without SYNC send no valve frames; they report the
+/// newest SYNC tick's outcome, so a bus that refuses every SYNC round's frames trips the
+/// consecutive write-failure rule within `valve_write_failure_ticks` ticks (issue 19:
+/// before, every other tick reported success and the rule could never trip).
+#[test]
+fn sync_divisor_two_still_trips_the_write_failure_rule() {
+    let cfg = config("sync_divisor = 2\ntpdo_timeout_ms = 500\nfrozen_tpdo_ms = 0\n");
+    let limit = u64::from(cfg.safety.valve_write_failure_ticks);
+    let mut sim = Sim::new(&cfg);
+    sim.run(100);
+    assert_eq!(sim.core.plant_counters().write_failures, 0);
+    // The transmit queue takes one frame per step: a SYNC round (3 RPDOs + SYNC) fails.
+    sim.net.set_faults(SimFaults {
+        tx_capacity: 1,
+        ..SimFaults::default()
+    });
+    let mut refused = 0;
+    for k in 1..=2 * limit {
+        let out = sim.tick(None);
+        refused += u64::from(out.write_refused.is_some());
+        if out.decision.state == State::Fault {
+            assert!(
+                matches!(out.decision.fault, Fault::ValveWrites(PlantFault::TxQueueFull)),
+                "{}",
+                out.decision.fault
+            );
+            assert!(k <= limit + 2, "after {k} ticks");
+            assert!(refused >= limit, "{refused}");
+            return;
+        }
+    }
+    panic!("no fault; {:?}", sim.core.plant_counters());
 }

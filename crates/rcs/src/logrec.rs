@@ -164,6 +164,12 @@ pub struct ArmRec {
     pub lengths_m: [f64; MAX_ACTUATORS],
     /// Sensed pressures (kPa).
     pub pressures_kpa: [f64; MAX_ACTUATORS],
+    /// Estimated actuator lengths (m), what control used.
+    pub estimated_lengths_m: [f64; MAX_ACTUATORS],
+    /// Estimated pressures (kPa).
+    pub estimated_pressures_kpa: [f64; MAX_ACTUATORS],
+    /// Bit i: actuator i's reading was valid this tick.
+    pub sensor_valid_mask: u64,
     /// Valve commands (0..1).
     pub valve_commands: [f64; MAX_ACTUATORS],
     /// Wake latency (µs).
@@ -291,6 +297,9 @@ pub fn arm_message(r: &ArmRec) -> rcs::Arm {
         length_setpoints_m: r.length_setpoints_m[..a].to_vec(),
         lengths_m: r.lengths_m[..a].to_vec(),
         pressures_kpa: r.pressures_kpa[..a].to_vec(),
+        estimated_lengths_m: r.estimated_lengths_m[..a].to_vec(),
+        estimated_pressures_kpa: r.estimated_pressures_kpa[..a].to_vec(),
+        sensor_valid_mask: r.sensor_valid_mask,
         valve_commands: r.valve_commands[..a].to_vec(),
         wake_latency_us: r.wake_latency_us,
         period_us: r.period_us,

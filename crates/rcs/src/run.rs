@@ -490,6 +490,8 @@ pub enum Event {
         commands_late: bool,
         /// Plant I/O failure counters.
         plant: PlantCounters,
+        /// Per-actuator sensor validity (`docs/sensing.md`).
+        sensors: crate::sensors::SensorSummary,
         /// Log records dropped so far.
         log_dropped: u64,
     },
@@ -528,9 +530,10 @@ impl Event {
                 delayed,
                 commands_late,
                 plant,
+                sensors,
                 log_dropped,
             } => tracing::info!(
-                "status: {}{} | {:.1} Hz, period p50/p99/max {}/{}/{} us, wake p99 {} us (bare-loop baseline {}), work p99 {} us, overruns {} | rejects {}, delayed {}{} | plant: valve writes refused {}, reads refused {}, dropout ticks {} | log dropped {}",
+                "status: {}{} | {:.1} Hz, period p50/p99/max {}/{}/{} us, wake p99 {} us (bare-loop baseline {}), work p99 {} us, overruns {} | rejects {}, delayed {}{} | plant: valve writes refused {} ({} in the window), reads refused {}, dropout ticks {} | {sensors} | log dropped {}",
                 State::name(state),
                 status_fault(fault, earlier_fault),
                 w.rate_hz,
@@ -549,6 +552,7 @@ impl Event {
                     ""
                 },
                 plant.write_failures,
+                plant.write_failures_in_window,
                 plant.read_failures,
                 plant.dropout_ticks,
                 log_dropped
@@ -761,7 +765,8 @@ pub fn fill_telemetry<P: Plant>(
     t.tip_m = tip.map_or([f32::NAN; 3], |v| [v[0] as f32, v[1] as f32, v[2] as f32]);
     let n = measured.len().min(link::MAX_SECTIONS);
     t.section_count = n as u8;
-    let (r, v) = (core.readings(), core.valves());
+    // The state estimate, not the raw readings (those stay in the log).
+    let (r, v) = (core.estimates(), core.valves());
     for (i, s) in t.sections.iter_mut().take(n).enumerate() {
         let a = |j: usize| 3 * i + j;
         *s = SectionTelemetry {
@@ -855,6 +860,9 @@ pub fn arm_record<P: Plant>(
         length_setpoints_m: [0.0; logrec::MAX_ACTUATORS],
         lengths_m: [0.0; logrec::MAX_ACTUATORS],
         pressures_kpa: [0.0; logrec::MAX_ACTUATORS],
+        estimated_lengths_m: [0.0; logrec::MAX_ACTUATORS],
+        estimated_pressures_kpa: [0.0; logrec::MAX_ACTUATORS],
+        sensor_valid_mask: core.sensors().valid_mask(),
         valve_commands: [0.0; logrec::MAX_ACTUATORS],
         wake_latency_us: sat_u32(t.wake_latency_ns / 1000),
         period_us: sat_u32(t.period_ns / 1000),
@@ -880,6 +888,9 @@ pub fn arm_record<P: Plant>(
     {
         rec.lengths_m[i] = r.length_m;
         rec.pressures_kpa[i] = r.pressure_kpa;
+        let e = core.estimates()[i];
+        rec.estimated_lengths_m[i] = e.length_m;
+        rec.estimated_pressures_kpa[i] = e.pressure_kpa;
         rec.length_setpoints_m[i] = core.length_setpoints_m()[i];
         rec.valve_commands[i] = core.valves()[i];
     }

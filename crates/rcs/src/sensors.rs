@@ -201,6 +201,59 @@ pub enum SensorVerdict {
     },
 }
 
+/// Most actuators a [`SensorSummary`] carries (16 sections).
+pub const MAX_ACTUATORS: usize = 48;
+
+/// Every actuator's sensor state in a few words, by value (the status line).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SensorSummary {
+    /// Actuators of the arm.
+    pub actuators: u8,
+    /// Invalid readings so far, per actuator (saturating).
+    pub invalid_total: [u32; MAX_ACTUATORS],
+    /// Bit `i`: actuator `i`'s reading is invalid now.
+    pub invalid_now: u64,
+    /// Bit `i`: actuator `i` has not yet delivered a valid reading.
+    pub waiting: u64,
+}
+
+impl fmt::Display for SensorSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let list = |f: &mut fmt::Formatter<'_>, bits: u64| -> fmt::Result {
+            let mut first = true;
+            for i in (0..64).filter(|i| bits >> i & 1 == 1) {
+                write!(f, "{}{i}", if first { "" } else { ", " })?;
+                first = false;
+            }
+            Ok(())
+        };
+        if self.waiting != 0 {
+            f.write_str("waiting for sensors: actuators ")?;
+            return list(f, self.waiting);
+        }
+        let mut any = false;
+        for (i, n) in self
+            .invalid_total
+            .iter()
+            .enumerate()
+            .take(usize::from(self.actuators))
+        {
+            if *n > 0 {
+                f.write_str(if any { ", " } else { "invalid readings: " })?;
+                write!(f, "actuator {i} {n}")?;
+                if self.invalid_now >> i & 1 == 1 {
+                    f.write_str(" (now)")?;
+                }
+                any = true;
+            }
+        }
+        if !any {
+            f.write_str("every reading valid")?;
+        }
+        Ok(())
+    }
+}
+
 /// Every actuator's sensor state and estimate.
 #[derive(Debug, Clone)]
 pub struct Sensors {
@@ -523,6 +576,38 @@ impl Sensors {
         }
     }
 
+    /// The summary for the status line.
+    #[must_use]
+    pub fn summary(&self) -> SensorSummary {
+        let mut s = SensorSummary {
+            actuators: self.tracks.len().min(MAX_ACTUATORS) as u8,
+            invalid_total: [0; MAX_ACTUATORS],
+            invalid_now: 0,
+            waiting: 0,
+        };
+        for (i, t) in self.tracks.iter().enumerate().take(MAX_ACTUATORS) {
+            s.invalid_total[i] = u32::try_from(t.total).unwrap_or(u32::MAX);
+            if !t.valid {
+                s.invalid_now |= 1 << i;
+            }
+            if !t.ever_valid {
+                s.waiting |= 1 << i;
+            }
+        }
+        s
+    }
+
+    /// Bit `i`: actuator `i`'s reading is valid this tick (telemetry, log).
+    #[must_use]
+    pub fn valid_mask(&self) -> u64 {
+        self.tracks
+            .iter()
+            .enumerate()
+            .take(64)
+            .filter(|(_, t)| t.valid)
+            .fold(0, |m, (i, _)| m | 1 << i)
+    }
+
     /// The estimator.
     #[must_use]
     pub fn estimator(&self) -> &Estimator {
@@ -533,6 +618,22 @@ impl Sensors {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn summary_says_who_is_waiting_or_invalid() {
+        let mut s = SensorSummary {
+            actuators: 9,
+            invalid_total: [0; MAX_ACTUATORS],
+            invalid_now: 0,
+            waiting: 1 << 3 | 1 << 7,
+        };
+        assert_eq!(s.to_string(), "waiting for sensors: actuators 3, 7");
+        s.waiting = 0;
+        assert_eq!(s.to_string(), "every reading valid");
+        s.invalid_total[4] = 12;
+        s.invalid_now = 1 << 4;
+        assert_eq!(s.to_string(), "invalid readings: actuator 4 12 (now)");
+    }
 
     #[test]
     fn window_counts_the_last_len_ticks() {

@@ -322,6 +322,7 @@ impl<P: Plant> LoopTick<P> {
                 delayed: self.net.delayed(),
                 commands_late: self.net.commands_late(),
                 plant: core.plant_counters(),
+                sensors: core.sensors().summary(),
                 log_dropped: log.dropped(),
             });
         }

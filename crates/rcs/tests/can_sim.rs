@@ -623,7 +623,10 @@ fn sync_divisor_two_still_trips_the_write_failure_rule() {
         refused += u64::from(out.write_refused.is_some());
         if out.decision.state == State::Fault {
             assert!(
-                matches!(out.decision.fault, Fault::ValveWrites(PlantFault::TxQueueFull)),
+                matches!(
+                    out.decision.fault,
+                    Fault::ValveWrites(PlantFault::TxQueueFull)
+                ),
                 "{}",
                 out.decision.fault
             );

@@ -650,8 +650,11 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
 
     /// Long random sequences of authentic commands (fresh and late, any flags), gaps
-    /// that trip the watchdog, refused writes and sensor dropouts, with either e-stop
-    /// action. For every tick:
+    /// that trip the watchdog, refused writes, sensor dropouts and an implausible sensor
+    /// (full scale, zero, negative, a jump, an impossible pressure, stuck) on a random
+    /// actuator from a random time on, with either e-stop action. For every tick:
+    /// - an invalid reading is never handed to the controller, and a sensor fault names
+    ///   an actuator whose readings were invalid;
     /// - no motion unless the newest fresh command holds enable without e-stop;
     /// - e-stop, fresh or late, is honoured in every state (state, fault and action);
     /// - no exit from e-stop without a fresh re-arm with enable released;
@@ -664,6 +667,7 @@ proptest! {
         vent in any::<bool>(),
         faults in (0.0..0.05f64, 0.0..0.02f64, 0.0..2.0f64, 0.0..0.3f64),
         steps in proptest::collection::vec((any_arrival(), 1u64..40), 1..60),
+        sensor in proptest::option::of((0usize..9, 0.0..3.0f64, 0usize..6)),
     ) {
         let mut cfg = config();
         cfg.safety.estop_action = if vent {
@@ -675,6 +679,18 @@ proptest! {
             refuse_write_probability: faults.0,
             dropout_probability: faults.1,
             refuse_writes_window_s: Some((faults.2, faults.2 + faults.3)),
+            sensor: sensor.map(|(actuator, from_s, kind)| {
+                use rcs::plant::faulty::SensorMisbehaviour as M;
+                let kind = [
+                    M::Length(6.5535),
+                    M::Length(0.0),
+                    M::Length(-0.05),
+                    M::Length(0.336),
+                    M::Pressure(900.0),
+                    M::StuckLength,
+                ][kind];
+                rcs::plant::faulty::SensorInjection { actuator, from_s, kind }
+            }),
             ..FaultPlan::default()
         };
         let mut core = Core::new(&cfg, FaultyPlant::new(emulated(&cfg), plan, 5)).expect("core");
@@ -714,6 +730,15 @@ proptest! {
 
                 if std::env::var_os("SAFETY_COVERAGE").is_some() {
                     eprintln!("COV {:?} {:?} {}", d.state, d.fault, before_fault == Fault::EStop && d.fault != Fault::EStop);
+                }
+                let sn = core.sensors();
+                for i in 0..9 {
+                    if !sn.is_valid(i) {
+                        prop_assert!(sn.control_readings()[i].length_m.is_nan(), "invalid reading of {} used", i);
+                    }
+                }
+                if d.fault_changed && let Fault::Sensor { actuator, .. } = d.fault {
+                    prop_assert!(sn.invalid_total(usize::from(actuator)) > 0);
                 }
                 if d.motion == Motion::Move {
                     let c = newest.expect("moving needs a command");

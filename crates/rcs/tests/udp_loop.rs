@@ -25,6 +25,19 @@ fn start(log: bool) -> Rcs {
 }
 
 fn start_with_discs(log: bool, discs: Vec<octarm_kin::contact::Disc>) -> Rcs {
+    start_with(log, discs, None)
+}
+
+/// The real loop over the emulated plant wrapped in the fault injector with `plan`.
+fn start_faulty(plan: rcs::plant::faulty::FaultPlan) -> Rcs {
+    start_with(false, Vec::new(), Some(plan))
+}
+
+fn start_with(
+    log: bool,
+    discs: Vec<octarm_kin::contact::Disc>,
+    plan: Option<rcs::plant::faulty::FaultPlan>,
+) -> Rcs {
     let dir = tempfile::tempdir().expect("tempdir");
     let mut cfg = RcsConfig::builtin().expect("valid");
     cfg.arm.discs = discs;
@@ -34,7 +47,10 @@ fn start_with_discs(log: bool, discs: Vec<octarm_kin::contact::Disc>) -> Rcs {
     cfg.log.enabled = log;
     cfg.loop_.baseline_s = 0.0;
     cfg.loop_.status_interval_s = 0.5;
-    let plant = plant_from_config(&cfg).expect("plant");
+    let mut plant = plant_from_config(&cfg).expect("plant");
+    if let Some(plan) = plan {
+        plant = Box::new(rcs::plant::faulty::FaultyPlant::new(plant, plan, 3));
+    }
     let prepared = prepare(cfg, plant).expect("prepare");
     assert!(prepared.key().created, "first run makes the key");
     let key = link::keyfile::load(&prepared.key().path).expect("key is loadable by the OCU side");
@@ -467,4 +483,62 @@ fn a_command_held_back_and_released_late_is_not_applied() {
     assert_eq!(rec.len(), 1, "{rec:?}");
     let late_us = rec[0].excess_delay_us.expect("excess delay logged");
     assert!(late_us > 250_000, "late by {late_us} us");
+}
+
+/// Through the real loop (issue 19): a length sensor reading CAN full scale on actuator 4
+/// of a holding arm faults the RCS naming the actuator and the reason; telemetry says
+/// Fault, and the status/log name it (the final fault of the run).
+#[test]
+fn an_implausible_sensor_faults_the_real_loop_naming_the_actuator() {
+    use rcs::plant::faulty::{FaultPlan, SensorInjection, SensorMisbehaviour};
+    let rcs = start_faulty(FaultPlan {
+        sensor: Some(SensorInjection {
+            actuator: 4,
+            from_s: 1.0,
+            kind: SensorMisbehaviour::Length(6.5535),
+        }),
+        ..FaultPlan::default()
+    });
+    let mut ocu = Ocu::connect(rcs.handle.local_addr, &rcs.key);
+    ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
+        t.state == RcsState::Armed
+    });
+    let t = ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
+        t.state == RcsState::Fault
+    });
+    assert_ne!(t.fault, FaultReason::None);
+    let s = rcs.handle.stop_and_join().expect("stop");
+    assert_eq!(
+        s.final_fault,
+        rcs::state::Fault::Sensor {
+            actuator: 4,
+            reason: rcs::sensors::SensorReason::LengthOutOfRange
+        }
+    );
+}
+
+/// Through the real loop: with no valid reading at all, commands do not arm the RCS (it
+/// stays Idle, the valves untouched) and it faults after the start-up timeout.
+#[test]
+fn no_reading_no_shape_in_the_real_loop() {
+    use rcs::plant::faulty::FaultPlan;
+    let rcs = start_faulty(FaultPlan {
+        dropout_window_s: Some((0.0, 1e6)),
+        ..FaultPlan::default()
+    });
+    let mut ocu = Ocu::connect(rcs.handle.local_addr, &rcs.key);
+    ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
+        t.state == RcsState::Idle
+    });
+    ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
+        t.state == RcsState::Fault
+    });
+    let s = rcs.handle.stop_and_join().expect("stop");
+    assert_eq!(
+        s.final_fault,
+        rcs::state::Fault::SensorsAbsent {
+            missing: 9,
+            first: 0
+        }
+    );
 }

@@ -16,7 +16,8 @@
 //! one datagram + verify + session/sequence + delay gate + the `WouldBlock` recvfrom that
 //! ends the drain), `link_accept` (parse + HMAC verify + session checks from bytes),
 //! `delay_gate`, `safety_step`, `synergy_step`, `clamp_lengths` (clamp to feasible,
-//! shape → lengths), `controller`, `plant` (emulator advance + read + valve write),
+//! shape → lengths), `controller`, `sensors_estimate` (plausibility, model gate and
+//! Kalman filter of every actuator, issue 19), `plant` (emulator advance + read + valve write),
 //! `core_tick` (all of the core), `telemetry_sign` (fill + emit + HMAC sign),
 //! `telemetry_send` (the same plus the sendto), `log_enqueue` (build the arm record +
 //! enqueue). Baselines in the same run: `baseline/clock_read` and `baseline/clock_pair`
@@ -446,6 +447,37 @@ fn parts(c: &mut Criterion) {
                     ctl.update(black_box(&set), black_box(&readings), 0.001, &mut valves);
                     black_box(valves[0])
                 })
+            });
+        }
+
+        // sensors_estimate: plausibility, model gate and Kalman update of every
+        // actuator (`rcs::sensors::Sensors::assess`), on fresh noisy readings each tick.
+        {
+            let mut plant = emulated(&cfg);
+            let mut readings = vec![Reading::MISSING; 3 * n];
+            let _ = plant.read(&mut readings);
+            let mut sensors = octarm::rcs::sensors::Sensors::new(
+                &cfg.arm,
+                cfg.safety.sensing,
+                cfg.safety.sensor_dropout_ticks,
+                cfg.estimator,
+            );
+            sensors.prime(&readings);
+            let applied: Vec<f64> = plant.commands().collect();
+            let mut now = Timestamp::from_nanos(0);
+            group.bench_function(BenchmarkId::new("sensors_estimate", n), |b| {
+                b.iter_batched_ref(
+                    || {
+                        plant.advance(0.001);
+                        let _ = plant.read(&mut readings);
+                        readings.clone()
+                    },
+                    |r| {
+                        now = now.plus_nanos(PERIOD_NS);
+                        black_box(sensors.assess(now, 0.001, r, &applied))
+                    },
+                    BatchSize::SmallInput,
+                )
             });
         }
 

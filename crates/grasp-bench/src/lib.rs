@@ -27,3 +27,4 @@ pub mod episode;
 pub mod policy;
 pub mod table;
 pub mod task;
+pub mod wander;

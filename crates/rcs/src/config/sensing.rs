@@ -261,3 +261,64 @@ pub(super) fn estimator(
         )? as u32,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{BUILTIN_ARM_TOML, PlantConfig, RcsConfig};
+
+    #[test]
+    fn shipped_values_are_the_defaults_and_the_model_follows_the_emulator() {
+        let c = RcsConfig::builtin().expect("valid");
+        assert_eq!(c.safety.sensing, SensingSafety::DEFAULT);
+        let PlantConfig::Emulated(e) = c.plant else {
+            panic!("emulated")
+        };
+        assert_eq!(c.estimator.valve_time_constant_s, e.valve_time_constant_s);
+        assert_eq!(
+            c.estimator.actuator_time_constant_s,
+            e.actuator_time_constant_s
+        );
+        // 50 % of 250 ticks: 126 refusals trip (more than half).
+        assert_eq!(c.safety.sensing.trip_count(50.0), 126);
+        let bare = RcsConfig::from_strs("arm = \"a.toml\"\n", BUILTIN_ARM_TOML).expect("valid");
+        assert_eq!(bare.safety.sensing, c.safety.sensing);
+        assert_eq!(bare.estimator, c.estimator);
+    }
+
+    #[test]
+    fn bad_values_name_key_and_line() {
+        let cases = [
+            (
+                "[safety]\nfailure_window_ticks = 1\n",
+                "safety.failure_window_ticks",
+                2,
+            ),
+            (
+                "[safety]\n\nvalve_write_failure_percent = 100\n",
+                "safety.valve_write_failure_percent",
+                3,
+            ),
+            (
+                "[safety]\nmax_tick_gap_ms = 3\n",
+                "safety.max_tick_gap_ms",
+                2,
+            ),
+            ("[estimator]\ngate_ticks = 0\n", "estimator.gate_ticks", 2),
+            (
+                "[estimator]\nlength_noise_m = -1.0\n",
+                "estimator.length_noise_m",
+                2,
+            ),
+        ];
+        for (body, key, line) in cases {
+            let src = format!("arm = \"a.toml\"\n{body}");
+            let e = RcsConfig::from_strs(&src, BUILTIN_ARM_TOML).expect_err(body);
+            assert_eq!(
+                (e.key(), e.line()),
+                (Some(key), Some(line + 1)),
+                "{body}: {e}"
+            );
+        }
+    }
+}

@@ -4,7 +4,7 @@
 //! | offset | size | field | type / unit | valid |
 //! |---|---|---|---|---|
 //! | 6 | 16 | session | [`SessionId`] | current or pending session |
-//! | 22 | 8 | sequence | u64 | strictly increasing within a session |
+//! | 22 | 8 | sequence | u64 | ≥ 1, strictly increasing within a session |
 //! | 30 | 8 | sent_at_us | u64, µs, sender clock | any (latency only) |
 //! | 38 | 1 | mode | [`Mode`] code | 0..=4 |
 //! | 39 | 1 | flags | bit 0 enable, bit 1 estop, bit 2 rearm, bit 3 sweep_right | bits 4..7 zero |
@@ -169,6 +169,7 @@ impl Command {
     /// Check every field against its documented range (what the receiver checks after
     /// the tag).
     pub fn validate(&self) -> Result<(), RejectReason> {
+        check::sequence(self.sequence)?;
         check::unit_interval_signed(self.stick_x)?;
         check::unit_interval_signed(self.stick_y)?;
         check::section_mask(self.active_sections)?;
@@ -211,7 +212,7 @@ impl Command {
 
     fn decode_body(mut r: Reader<'_>) -> Result<Self, RejectReason> {
         let session = SessionId(r.array()?);
-        let sequence = r.u64()?;
+        let sequence = check::sequence(r.u64()?)?;
         let sent_at_us = r.u64()?;
         let mode = Mode::from_code(r.u8()?)?;
         let flags = CommandFlags::from_bits(r.u8()?)?;

@@ -290,13 +290,17 @@ impl TelemetryReceiver {
         Ok(welcome)
     }
 
-    /// Accept telemetry: length, header, tag, enum codes, session, strictly increasing
+    /// Accept telemetry: length, header, tag, enum codes, session, the Welcome's section
+    /// count (`OutOfRange` if telemetry describes another arm), strictly increasing
     /// sequence.
     pub fn accept_telemetry(&mut self, datagram: &[u8]) -> Result<Telemetry, RejectReason> {
         let t = Telemetry::parse(datagram, &self.auth)?;
         let session = self.session.ok_or(RejectReason::NotConnected)?;
         if t.session != session {
             return Err(RejectReason::WrongSession);
+        }
+        if self.section_count != Some(t.section_count) {
+            return Err(RejectReason::OutOfRange);
         }
         if self.last_telemetry.is_some_and(|last| t.sequence <= last) {
             return Err(RejectReason::Replayed);
@@ -477,7 +481,7 @@ mod tests {
         let n = ocu.emit_command(&mut cmd, &mut buf).expect("emit");
         rcs.accept_command(&buf[..n]).expect("command");
         let mut t = Telemetry {
-            section_count: 1,
+            section_count: 3,
             ..Telemetry::default()
         };
         rcs.next_telemetry_sequence = Some(u64::MAX);

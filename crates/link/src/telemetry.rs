@@ -24,7 +24,7 @@
 //! | 94 | 4 | overruns | u32 |
 //! | 98 | 4 | wake_latency_p99_us | u32 |
 //! | 102 | 4 | rejected | u32, datagrams rejected so far (sum of `reject_counts`) |
-//! | 106 | 1 | link_flags | bit 0: `commands_late`; bit 1: `sweep_right` in force; other bits reserved (0) |
+//! | 106 | 1 | link_flags | bit 0: `commands_late`; bit 1: `sweep_right` in force; bit 2: `estop_vents`; other bits reserved (0) |
 //! | 107 | 4 | delayed | u32, authentic commands dropped as late so far |
 //! | 111 | 4 | last_excess_delay_us | u32, µs, lateness of the newest authentic command |
 //! | 115 | 4 | valve_write_failures | u32, valve writes the plant refused so far |
@@ -34,17 +34,22 @@
 //! | 131 | 4 | bus_timeouts | u32, node timeouts on the bus |
 //! | 135 | 4 | bus_errors | u32, node and bus errors |
 //! | 139 | 68 | reject_counts | 17 × u32, per [`RejectReason`] in index order |
-//! | 207 | 12 | tip_m | 3 × f32, m, base frame |
-//! | 219 | 1 | section_count n | u8, 1..=16 |
-//! | 220 | 1 | disc_count d | u8, 0..=8 |
-//! | 221 | 44·n | sections | n × [`SectionTelemetry`], base first |
-//! | 221+44n | 28·d | discs | d × [`DiscTelemetry`], in arm-file order |
-//! | 221+44n+28d | 16 | tag | |
+//! | 207 | 4 | loop_rate_hz | f32, Hz, ticks per second of RCS time in the last statistics window |
+//! | 211 | 4 | hellos_answered | u32, Welcomes sent so far |
+//! | 215 | 4 | hellos_superseded | u32, valid Hellos left unanswered for a later one of the same tick |
+//! | 219 | 8 | sensor_invalid | u64 actuator mask, bit 3·i+j: no valid reading this tick |
+//! | 227 | 12 | tip_m | 3 × f32, m, base frame |
+//! | 239 | 1 | section_count n | u8, 1..=16 |
+//! | 240 | 1 | disc_count d | u8, 0..=8 |
+//! | 241 | 44·n | sections | n × [`SectionTelemetry`], base first |
+//! | 241+44n | 28·d | discs | d × [`DiscTelemetry`], in arm-file order |
+//! | 241+44n+28d | 16 | tag | |
 //!
 //! A section record (44 bytes, 11 × f32): `length_m`, `signed_curvature_per_m`,
 //! `actuator_lengths_m[0..3]`, `pressures_kpa[0..3]`, `valve_commands[0..3]`.
-//! Section and state floats are not range-checked (NaN means "not available"); enum codes
-//! are. A disc record (28 bytes) is checked: see [`DiscTelemetry`].
+//! Section and state floats are not range-checked (NaN means "not available"); enum codes,
+//! `link_flags`, `sensor_invalid` (no bit at or beyond 3·n) and the disc records are: see
+//! [`DiscTelemetry`] (its masks have no bit at or beyond n).
 
 use crate::auth::Authenticator;
 use crate::command::Mode;
@@ -226,8 +231,8 @@ impl SectionTelemetry {
 /// | 0 | 4 | `centre_x_m` | f32, m, finite |
 /// | 4 | 4 | `centre_z_m` | f32, m, finite |
 /// | 8 | 4 | `radius_m` | f32, m, finite, > 0 |
-/// | 12 | 4 | `touching` | u32 section mask, bits 16..32 zero |
-/// | 16 | 4 | `penetrating` | u32 section mask, a subset of `touching` |
+/// | 12 | 4 | `touching` | u32 section mask, no bit at or beyond the section count n |
+/// | 16 | 4 | `penetrating` | u32 section mask, no bit at or beyond n, a subset of `touching` |
 /// | 20 | 4 | `min_clearance_m` | f32, m, finite (< 0: penetrating that deep) |
 /// | 24 | 4 | `wrap_rad` | f32, rad, finite, signed |
 ///
@@ -252,13 +257,14 @@ pub struct DiscTelemetry {
 }
 
 impl DiscTelemetry {
-    /// Checks the record's rules (the table above).
-    pub fn check(&self) -> Result<(), RejectReason> {
+    /// Checks the record's rules (the table above) for an arm of `section_count`
+    /// sections: no mask bit at or beyond it.
+    pub fn check(&self, section_count: u8) -> Result<(), RejectReason> {
         check::finite(self.centre_x_m)?;
         check::finite(self.centre_z_m)?;
         check::positive(self.radius_m)?;
-        check::section_mask(self.touching)?;
-        check::section_mask(self.penetrating)?;
+        check::section_mask_of(self.touching, section_count)?;
+        check::section_mask_of(self.penetrating, section_count)?;
         if self.penetrating & !self.touching != 0 {
             return Err(RejectReason::OutOfRange);
         }
@@ -277,7 +283,7 @@ impl DiscTelemetry {
         w.f32(self.wrap_rad);
     }
 
-    fn read(r: &mut Reader<'_>) -> Result<Self, RejectReason> {
+    fn read(r: &mut Reader<'_>, section_count: u8) -> Result<Self, RejectReason> {
         let d = Self {
             centre_x_m: r.f32()?,
             centre_z_m: r.f32()?,
@@ -287,7 +293,7 @@ impl DiscTelemetry {
             min_clearance_m: r.f32()?,
             wrap_rad: r.f32()?,
         };
-        d.check()?;
+        d.check(section_count)?;
         Ok(d)
     }
 }
@@ -321,6 +327,11 @@ pub struct LinkStatus {
     /// How much later than the session's best one-way delay the newest authentic command
     /// arrived, µs (saturating).
     pub last_excess_delay_us: u32,
+    /// Welcomes the RCS sent so far (one per answered Hello).
+    pub hellos_answered: u32,
+    /// Valid Hellos the RCS did not answer because a later valid Hello was read in the same
+    /// tick and replaced the pending session they would have been offered.
+    pub hellos_superseded: u32,
 }
 
 /// Plant input/output failures the RCS counted.
@@ -344,6 +355,10 @@ pub struct PlantIo {
 const LINK_FLAG_COMMANDS_LATE: u8 = 0x01;
 /// Bit of `link_flags`: [`Telemetry::sweep_right`].
 const LINK_FLAG_SWEEP_RIGHT: u8 = 0x02;
+/// Bit of `link_flags`: [`Telemetry::estop_vents`].
+const LINK_FLAG_ESTOP_VENTS: u8 = 0x04;
+/// Every defined bit of `link_flags`.
+const LINK_FLAGS_DEFINED: u8 = LINK_FLAG_COMMANDS_LATE | LINK_FLAG_SWEEP_RIGHT | LINK_FLAG_ESTOP_VENTS;
 
 /// One telemetry message.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -390,6 +405,15 @@ pub struct Telemetry {
     pub reject_counts: [u32; RejectReason::COUNT],
     /// The tuned sweep curves right (in force; the default, left, is `false`).
     pub sweep_right: bool,
+    /// The RCS's configured e-stop action is `vent` (every valve 0 while in Fault/EStop);
+    /// `false`: `hold` (the shape stays under control).
+    pub estop_vents: bool,
+    /// Ticks the control loop ran per second of RCS time over its last statistics window
+    /// (NaN: not available yet).
+    pub loop_rate_hz: f32,
+    /// Bit `3·i + j`: actuator `j` of section `i` has no valid reading this tick (a refused
+    /// read or a dropout; the RCS holds its last valid value). No bit at or beyond `3·n`.
+    pub sensor_invalid: u64,
     /// Tip position in the base frame, m.
     pub tip_m: [f32; 3],
     /// Number of valid entries in `sections` (1..=16); only those go on the wire.
@@ -437,8 +461,11 @@ impl Telemetry {
         check::disc_count(self.disc_count).map_err(EmitError::InvalidField)?;
         let sections = self.active_section_slice();
         let discs = self.active_disc_slice();
+        check::actuator_mask_of(self.sensor_invalid, self.section_count)
+            .map_err(EmitError::InvalidField)?;
         for d in discs {
-            d.check().map_err(EmitError::InvalidField)?;
+            d.check(self.section_count)
+                .map_err(EmitError::InvalidField)?;
         }
         wire::seal(out, self.wire_len(), MessageType::Telemetry, auth, |w| {
             w.bytes(&self.session.0);
@@ -474,7 +501,12 @@ impl Telemetry {
             } else {
                 0
             };
-            w.u8(late | right);
+            let vents = if self.estop_vents {
+                LINK_FLAG_ESTOP_VENTS
+            } else {
+                0
+            };
+            w.u8(late | right | vents);
             w.u32(l.delayed);
             w.u32(l.last_excess_delay_us);
             w.u32(self.plant_io.valve_write_failures);
@@ -486,6 +518,10 @@ impl Telemetry {
             for c in self.reject_counts {
                 w.u32(c);
             }
+            w.f32(self.loop_rate_hz);
+            w.u32(l.hellos_answered);
+            w.u32(l.hellos_superseded);
+            w.u64(self.sensor_invalid);
             for v in self.tip_m {
                 w.f32(v);
             }
@@ -510,7 +546,8 @@ impl Telemetry {
             Some(telemetry_len(usize::from(n), usize::from(k)))
         };
         let mut r = wire::open(datagram, MessageType::Telemetry, expected, auth)?;
-        let sweep_right;
+        let flags_byte;
+        let t_hellos;
         let mut t = Telemetry {
             session: SessionId(r.array()?),
             sequence: r.u64()?,
@@ -537,14 +574,17 @@ impl Telemetry {
             rejected: r.u32()?,
             link_status: {
                 let flags = r.u8()?;
-                if flags & !(LINK_FLAG_COMMANDS_LATE | LINK_FLAG_SWEEP_RIGHT) != 0 {
+                if flags & !LINK_FLAGS_DEFINED != 0 {
                     return Err(RejectReason::ReservedBits);
                 }
-                sweep_right = flags & LINK_FLAG_SWEEP_RIGHT != 0;
+                flags_byte = flags;
                 LinkStatus {
                     commands_late: flags & LINK_FLAG_COMMANDS_LATE != 0,
                     delayed: r.u32()?,
                     last_excess_delay_us: r.u32()?,
+                    // Read after the reject counts, below.
+                    hellos_answered: 0,
+                    hellos_superseded: 0,
                 }
             },
             plant_io: PlantIo {
@@ -562,14 +602,21 @@ impl Telemetry {
                 }
                 c
             },
+            loop_rate_hz: r.f32()?,
+            sensor_invalid: {
+                t_hellos = [r.u32()?, r.u32()?];
+                r.u64()?
+            },
             tip_m: [r.f32()?, r.f32()?, r.f32()?],
             section_count: check::section_count(r.u8()?)?,
             disc_count: check::disc_count(r.u8()?)?,
             sections: [SectionTelemetry::default(); MAX_SECTIONS],
             discs: [DiscTelemetry::default(); MAX_DISCS],
-            sweep_right: false,
+            sweep_right: flags_byte & LINK_FLAG_SWEEP_RIGHT != 0,
+            estop_vents: flags_byte & LINK_FLAG_ESTOP_VENTS != 0,
         };
-        t.sweep_right = sweep_right;
+        [t.link_status.hellos_answered, t.link_status.hellos_superseded] = t_hellos;
+        check::actuator_mask_of(t.sensor_invalid, t.section_count)?;
         for i in 0..usize::from(t.section_count) {
             let s = SectionTelemetry::read(&mut r)?;
             if let Some(slot) = t.sections.get_mut(i) {
@@ -577,7 +624,7 @@ impl Telemetry {
             }
         }
         for i in 0..usize::from(t.disc_count) {
-            let d = DiscTelemetry::read(&mut r)?;
+            let d = DiscTelemetry::read(&mut r, t.section_count)?;
             if let Some(slot) = t.discs.get_mut(i) {
                 *slot = d;
             }

@@ -5,7 +5,7 @@
 //! | offset | size | field | value |
 //! |---|---|---|---|
 //! | 0 | 4 | magic | ASCII `OCTL` (`4f 43 54 4c`) |
-//! | 4 | 1 | version | [`VERSION`] (3) |
+//! | 4 | 1 | version | [`VERSION`] (4) |
 //! | 5 | 1 | message type | [`MessageType`] code |
 //! | 6 | … | body | per message type, little-endian |
 //! | len−16 | 16 | tag | first 16 bytes of HMAC-SHA256(key, bytes `0..len−16`) |
@@ -22,7 +22,7 @@ use crate::error::RejectReason;
 /// The four magic bytes every datagram starts with (`OCTL`).
 pub const MAGIC: [u8; 4] = *b"OCTL";
 /// The protocol version this crate speaks.
-pub const VERSION: u8 = 3;
+pub const VERSION: u8 = 4;
 /// Header length: magic, version, message type.
 pub const HEADER_LEN: usize = 6;
 /// Length of the truncated HMAC-SHA256 tag at the end of every datagram.
@@ -43,7 +43,7 @@ pub const WELCOME_LEN: usize = HEADER_LEN + 16 + 16 + 1 + TAG_LEN;
 /// Length of a `Command` datagram.
 pub const COMMAND_LEN: usize = HEADER_LEN + 67 + TAG_LEN;
 /// Offset of the section count byte in a `Telemetry` datagram.
-pub const TELEMETRY_SECTION_COUNT_OFFSET: usize = 219;
+pub const TELEMETRY_SECTION_COUNT_OFFSET: usize = 239;
 /// Offset of the disc count byte in a `Telemetry` datagram (right after the section count).
 pub const TELEMETRY_DISC_COUNT_OFFSET: usize = TELEMETRY_SECTION_COUNT_OFFSET + 1;
 /// Length of the fixed part of a `Telemetry` datagram (everything but section and disc
@@ -270,6 +270,38 @@ pub(crate) mod check {
         }
     }
 
+    /// A section mask of an arm of `n` sections: no bit at or beyond `n` (nor 16..31).
+    pub(crate) fn section_mask_of(m: u32, n: u8) -> Result<u32, RejectReason> {
+        let allowed = (1u32 << u32::from(n).min(MAX_SECTIONS as u32)) - 1;
+        if m & !allowed == 0 {
+            Ok(m)
+        } else {
+            Err(RejectReason::OutOfRange)
+        }
+    }
+
+    /// An actuator mask of an arm of `n` sections (bit `3·i + j`): no bit at or beyond
+    /// `3·n`, else `ReservedBits`.
+    pub(crate) fn actuator_mask_of(m: u64, n: u8) -> Result<u64, RejectReason> {
+        let bits = 3 * u32::from(n).min(MAX_SECTIONS as u32);
+        let allowed = (1u64 << bits) - 1;
+        if m & !allowed == 0 {
+            Ok(m)
+        } else {
+            Err(RejectReason::ReservedBits)
+        }
+    }
+
+    /// A command sequence number: 1 or more (0 would read as "nothing applied yet" in
+    /// telemetry's `last_applied_command`).
+    pub(crate) fn sequence(s: u64) -> Result<u64, RejectReason> {
+        if s >= 1 {
+            Ok(s)
+        } else {
+            Err(RejectReason::OutOfRange)
+        }
+    }
+
     pub(crate) fn section_index(i: u8) -> Result<u8, RejectReason> {
         if usize::from(i) < MAX_SECTIONS {
             Ok(i)
@@ -357,10 +389,10 @@ mod tests {
         assert_eq!(HELLO_LEN, 46);
         assert_eq!(WELCOME_LEN, 55);
         assert_eq!(COMMAND_LEN, 89);
-        assert_eq!(TELEMETRY_FIXED_LEN, 237);
-        assert_eq!(telemetry_len(3, 0), 369);
-        assert_eq!(telemetry_len(3, 2), 425);
-        assert_eq!(MAX_DATAGRAM_LEN, 1165);
+        assert_eq!(TELEMETRY_FIXED_LEN, 257);
+        assert_eq!(telemetry_len(3, 0), 389);
+        assert_eq!(telemetry_len(3, 2), 445);
+        assert_eq!(MAX_DATAGRAM_LEN, 1185);
     }
 
     #[test]

@@ -238,6 +238,8 @@ fn authentic_but_invalid_fields_get_their_own_reasons() {
             RejectReason::UnknownMessageType,
         ),
         (signed_command(|d| d[0] = b'X'), RejectReason::BadMagic),
+        // Sequence 0 is never valid (telemetry's `last_applied_command` = 0 means "none").
+        (signed_command(|d| d[22..30].fill(0)), RejectReason::OutOfRange),
     ];
     for (i, (d, want)) in cases.iter().enumerate() {
         assert_eq!(Command::parse(d, &a), Err(*want), "case {i}");
@@ -272,10 +274,12 @@ fn telemetry_enum_codes_and_section_count_are_checked() {
         Telemetry::parse(&patched(55, 6), &a).map(|t| t.fault),
         Ok(link::FaultReason::CommandsLate)
     );
-    // link_flags: bit 0 is commands_late, bit 1 sweep_right, the others are reserved.
+    // link_flags: bit 0 is commands_late, bit 1 sweep_right, bit 2 estop_vents, the others
+    // are reserved.
     assert!(Telemetry::parse(&patched(106, 1), &a).is_ok_and(|t| t.link_status.commands_late));
     assert!(Telemetry::parse(&patched(106, 2), &a).is_ok_and(|t| t.sweep_right));
-    for bit in 2..8 {
+    assert!(Telemetry::parse(&patched(106, 4), &a).is_ok_and(|t| t.estop_vents));
+    for bit in 3..8 {
         assert_eq!(
             Telemetry::parse(&patched(106, 1 << bit), &a),
             Err(RejectReason::ReservedBits)
@@ -287,13 +291,35 @@ fn telemetry_enum_codes_and_section_count_are_checked() {
     );
     // A section count that does not match the length is a length error.
     assert_eq!(
-        Telemetry::parse(&patched(219, 3), &a),
+        Telemetry::parse(&patched(239, 3), &a),
         Err(RejectReason::BadLength)
     );
     assert_eq!(
-        Telemetry::parse(&patched(219, 0), &a),
+        Telemetry::parse(&patched(239, 0), &a),
         Err(RejectReason::BadLength)
     );
+    // Shorter than the section and disc count bytes: a length error too.
+    for len in [22, 100, 220, 239, 240] {
+        assert_eq!(
+            Telemetry::parse(&resign(buf[..len].to_vec()), &a),
+            Err(RejectReason::BadLength),
+            "{len} bytes"
+        );
+    }
+    // sensor_invalid: bit 3·i + j for the n = 2 sections' 6 actuators, none beyond.
+    let mask_at = |m: u64| {
+        let mut d = buf.clone();
+        d[219..227].copy_from_slice(&m.to_le_bytes());
+        resign(d)
+    };
+    assert!(Telemetry::parse(&mask_at(0b10_0001), &a).is_ok_and(|t| t.sensor_invalid == 0b10_0001));
+    for bit in [6, 47, 63] {
+        assert_eq!(
+            Telemetry::parse(&mask_at(1 << bit), &a),
+            Err(RejectReason::ReservedBits),
+            "bit {bit}"
+        );
+    }
     // Emitting an invalid count is refused.
     for n in [0u8, 17, 255] {
         let bad = Telemetry {
@@ -350,9 +376,12 @@ fn telemetry_disc_count_and_records_are_checked() {
         );
     }
     // Each rule of the record, patched into the second record on the wire.
-    let rec = 221 + 44 * 3 + 28;
+    let rec = 241 + 44 * 3 + 28;
     let f = |v: f32| v.to_le_bytes();
-    let cases: [(usize, [u8; 4], RejectReason); 10] = [
+    let cases: [(usize, [u8; 4], RejectReason); 12] = [
+        // Masks name sections of this arm only (n = 3: bits 0..2).
+        (12, 0b1000u32.to_le_bytes(), RejectReason::OutOfRange),
+        (16, 0b1000u32.to_le_bytes(), RejectReason::OutOfRange),
         (0, f(f32::NAN), RejectReason::NonFinite),
         (4, f(f32::INFINITY), RejectReason::NonFinite),
         (8, f(0.0), RejectReason::OutOfRange),
@@ -488,13 +517,14 @@ proptest! {
                 d[54] = small[0];
                 d[55] = small[1];
                 d[56] = small[2] % 5;
-                d[106] = small[3] % 4;
-                d[219] = n;
-                d[220] = k;
-                // Make some disc records valid so that the accept path is reached: radius
-                // 1 m, masks 0, clearance and wrap 0.
+                d[106] = small[3] % 8;
+                d[239] = n;
+                d[240] = k;
+                // Make some disc records and the actuator mask valid so that the accept
+                // path is reached: radius 1 m, masks 0, clearance and wrap 0.
                 if small[3] < 4 {
-                    let first = 221 + 44 * usize::from(n);
+                    d[219..227].fill(0);
+                    let first = 241 + 44 * usize::from(n);
                     for rec in d[first..len - 16].chunks_exact_mut(28) {
                         rec[..4].fill(0);
                         rec[4..8].fill(0);

@@ -343,7 +343,7 @@ proptest! {
     /// increases within the current session.
     #[test]
     fn authentic_commands_move_state_only_when_accepted(
-        picks in prop::collection::vec((0u8..4, prop_oneof![0u64..8, any::<u64>()]), 1..80),
+        picks in prop::collection::vec((0u8..4, prop_oneof![1u64..8, 1u64..=u64::MAX]), 1..80),
     ) {
         let mut p = Pair::new();
         p.connect();

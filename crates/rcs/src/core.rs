@@ -441,6 +441,12 @@ impl<P: Plant> Core<P> {
         self.safety.earlier_fault()
     }
 
+    /// What an e-stop does (`safety.estop_action`).
+    #[must_use]
+    pub fn estop_action(&self) -> crate::config::EstopAction {
+        self.safety.estop_action()
+    }
+
     /// Plant I/O failure counters.
     #[must_use]
     pub fn plant_counters(&self) -> PlantCounters {

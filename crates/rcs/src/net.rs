@@ -226,6 +226,12 @@ pub struct LinkCounters {
     pub commands_late: bool,
     /// Its lateness over the session's best delay (µs).
     pub last_excess_delay_us: u64,
+    /// Welcomes sent (one per answered Hello).
+    pub hellos_answered: u32,
+    /// Valid Hellos left unanswered because a later one was read in the same drain.
+    pub hellos_superseded: u32,
+    /// The session telemetry is stamped with (the current one), if any.
+    pub session: Option<SessionId>,
 }
 
 /// A session offer answered this tick.
@@ -246,6 +252,8 @@ pub struct Net {
     commands_late: bool,
     last_excess_delay_us: u64,
     used_session: Option<SessionId>,
+    hellos_answered: u32,
+    hellos_superseded: u32,
     peer: Option<SocketAddr>,
     buf: Box<[u8; MAX_DATAGRAM_LEN + 1]>,
     out: Box<[u8; MAX_DATAGRAM_LEN]>,
@@ -275,6 +283,8 @@ impl Net {
             commands_late: false,
             last_excess_delay_us: 0,
             used_session: None,
+            hellos_answered: 0,
+            hellos_superseded: 0,
             peer: None,
             buf: Box::new([0; MAX_DATAGRAM_LEN + 1]),
             out: Box::new([0; MAX_DATAGRAM_LEN]),
@@ -315,7 +325,17 @@ impl Net {
             delayed: self.delayed,
             commands_late: self.commands_late,
             last_excess_delay_us: self.last_excess_delay_us,
+            hellos_answered: self.hellos_answered,
+            hellos_superseded: self.hellos_superseded,
+            session: self.acceptor.current_session(),
         }
+    }
+
+    /// Valid Hellos answered with a Welcome, and left unanswered because a later one of
+    /// the same drain replaced the session they would have been offered.
+    #[must_use]
+    pub fn hellos(&self) -> (u32, u32) {
+        (self.hellos_answered, self.hellos_superseded)
     }
 
     /// The newest accepted command of the current session was dropped as late.
@@ -400,7 +420,11 @@ impl Net {
                         on_accept(&older, older_from);
                     }
                 }
-                Ok(Inbound::Welcome(w)) if !rng_failed => welcome = Some((w, from)),
+                Ok(Inbound::Welcome(w)) if !rng_failed => {
+                    if welcome.replace((w, from)).is_some() {
+                        self.hellos_superseded = self.hellos_superseded.saturating_add(1);
+                    }
+                }
                 Ok(Inbound::Welcome(_)) => {
                     // Never offer a predictable session id.
                     self.acceptor.end_sessions();
@@ -421,6 +445,7 @@ impl Net {
             if self.socket.send_to(w.as_bytes(), to).is_err() {
                 self.send_errors += 1;
             }
+            self.hellos_answered = self.hellos_answered.saturating_add(1);
             on_offer(Offered { to });
         }
         let Some((cmd, from, len, late_us)) = newest else {

@@ -712,6 +712,15 @@ pub fn fill_telemetry<P: Plant>(
         commands_late: link.commands_late,
         delayed: link.delayed,
         last_excess_delay_us: sat_u32(link.last_excess_delay_us),
+        hellos_answered: link.hellos_answered,
+        hellos_superseded: link.hellos_superseded,
+    };
+    t.estop_vents = core.estop_action() == crate::config::EstopAction::Vent;
+    // NaN (not available) until the loop has run a tick.
+    t.loop_rate_hz = if stats.ticks == 0 {
+        f32::NAN
+    } else {
+        stats.rate_hz as f32
     };
     t.reject_counts = link.reject_counts;
     let p = core.plant_counters();
@@ -726,9 +735,19 @@ pub fn fill_telemetry<P: Plant>(
     };
     t.state = wire_state(core.state());
     t.fault = wire_fault(core.fault());
+    // The last used command of the session this telemetry goes to (§4.4): 0 until that
+    // session's first command is used (a late one never is).
+    match core.command() {
+        Some(c) if Some(c.session) == link.session => {
+            t.last_applied_command = c.sequence;
+            t.echo_sent_at_us = c.sent_at_us;
+        }
+        _ => {
+            t.last_applied_command = 0;
+            t.echo_sent_at_us = 0;
+        }
+    }
     if let Some(c) = core.command() {
-        t.last_applied_command = c.sequence;
-        t.echo_sent_at_us = c.sent_at_us;
         t.mode = c.mode;
     }
     let input = core.input();
@@ -756,6 +775,13 @@ pub fn fill_telemetry<P: Plant>(
     let n = measured.len().min(link::MAX_SECTIONS);
     t.section_count = n as u8;
     let (r, v) = (core.readings(), core.valves());
+    // Bit 3·i + j: actuator j of section i has no valid reading this tick.
+    t.sensor_invalid = r
+        .iter()
+        .take(3 * n)
+        .enumerate()
+        .filter(|(_, reading)| !reading.is_valid())
+        .fold(0u64, |m, (k, _)| m | (1u64 << k));
     for (i, s) in t.sections.iter_mut().take(n).enumerate() {
         let a = |j: usize| 3 * i + j;
         *s = SectionTelemetry {

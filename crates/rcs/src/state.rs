@@ -229,6 +229,12 @@ impl Safety {
         self.state
     }
 
+    /// What an e-stop does (`safety.estop_action`; telemetry's `estop_vents`).
+    #[must_use]
+    pub fn estop_action(&self) -> EstopAction {
+        self.estop_action
+    }
+
     /// Current fault.
     #[must_use]
     pub fn fault(&self) -> Fault {

@@ -144,6 +144,13 @@ pub fn telemetry_with(
         sections[..secs.len()].copy_from_slice(&secs);
         let mut discs = [DiscTelemetry::default(); MAX_DISCS];
         discs[..disc_list.len()].copy_from_slice(&disc_list);
+        // Disc masks name only sections of this arm.
+        let in_arm = (1u32 << n) - 1;
+        for d in &mut discs[..disc_list.len()] {
+            d.touching &= in_arm;
+            d.penetrating &= in_arm;
+        }
+        let actuators = (1u64 << (3 * u32::from(n))) - 1;
         Telemetry {
             session: SessionId(session),
             sequence: times[0],
@@ -172,6 +179,8 @@ pub fn telemetry_with(
                 commands_late,
                 delayed: io[0],
                 last_excess_delay_us: io[1],
+                hellos_answered: io[2] ^ io[5],
+                hellos_superseded: io[3] ^ io[6],
             },
             plant_io: PlantIo {
                 valve_write_failures: io[2],
@@ -183,6 +192,9 @@ pub fn telemetry_with(
             },
             reject_counts,
             sweep_right: commands_late ^ (io[0] % 2 == 1),
+            estop_vents: io[1] % 2 == 1,
+            loop_rate_hz: rates.0,
+            sensor_invalid: (times[0] ^ times[3]) & actuators,
             tip_m: [tip.0, tip.1, tip.2],
             section_count: n,
             sections,
@@ -199,6 +211,7 @@ pub fn idle_command() -> Command {
         active_sections: 0b111,
         max_curvature_rate_per_m_s: 1.0,
         max_length_rate_m_s: 0.01,
+        sequence: 1,
         ..Command::default()
     }
 }

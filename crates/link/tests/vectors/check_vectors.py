@@ -9,6 +9,8 @@
    must rebuild every vector (contiguous offsets, sizes matching types, same bytes).
 
 Run: python3 check_vectors.py  (exit 0 = all match).
+     python3 check_vectors.py --write  (after a layout change: rewrite the .hex files and
+     the section 12 hex blocks of docs/protocol.md from this script's layout, then check).
 """
 import hashlib
 import hmac
@@ -21,7 +23,7 @@ KEY = bytes(range(32))
 NONCE = bytes(range(0xA0, 0xB0))
 SESSION = bytes(range(0xC0, 0xD0))
 HERE = pathlib.Path(__file__).parent
-VERSION = 3
+VERSION = 4
 N_REJECT_REASONS = 17
 # Reject-reason indices (docs/protocol.md section 6 table).
 BAD_TAG, REPLAYED = 5, 14
@@ -51,7 +53,7 @@ def command(seq, sent, mode, flags, direct, sx, sy, active, tuned, wrap, alpha, 
 
 
 def telemetry(seq, t, last, echo, state, fault, mode, direct, masks, alpha, kdot, ldot,
-              stats, rejected, link, io, rejects, tip, sections, discs=()):
+              stats, rejected, link, io, rejects, v4, tip, sections, discs=()):
     body = SESSION + struct.pack("<QQQQ", seq, t, last, echo)
     body += struct.pack("<BBBB", state, fault, mode, direct)
     body += struct.pack("<III", *masks)
@@ -60,6 +62,8 @@ def telemetry(seq, t, last, echo, state, fault, mode, direct, masks, alpha, kdot
     body += struct.pack("<BII", *link) + struct.pack("<IIIIII", *io)
     assert len(rejects) == N_REJECT_REASONS
     body += struct.pack(f"<{N_REJECT_REASONS}I", *rejects)
+    # (loop_rate_hz, hellos_answered, hellos_superseded, sensor_invalid)
+    body += struct.pack("<fIIQ", *v4)
     body += struct.pack("<fff", *tip)
     body += bytes([len(sections), len(discs)])
     for s in sections:
@@ -83,6 +87,12 @@ for i in range(3):
 v5_discs = [(0.125, 0.5, 0.0625, 0b110, 0b100, -0.001953125, 1.5),
             (-0.25, 0.375, 0.03125, 0, 0, 0.125, 0.0)]
 
+# The fields version 4 added: loop_rate_hz, hellos_answered, hellos_superseded,
+# sensor_invalid (v5: actuator 2 of section 2, bit 8, has no valid reading).
+V5_V4 = (487.5, 2, 1, 0x100)
+V6_V4 = (nan, 1, 0, 0)
+V6_SECTION = [0.2, nan, 0.2, 0.2, 0.2, nan, nan, nan, 0.0, 0.0, 0.0]
+
 vectors = {
     "v1_hello": hello(NONCE, 1_000_000),
     "v2_welcome": welcome(NONCE, SESSION, 3),
@@ -96,15 +106,34 @@ vectors = {
     "v5_telemetry": telemetry(7, 5_000_000, 1, 1_020_000, 2, 0, 1, 2, (0b111, 0b100, 0b110),
                               1.5, 2.0, 0.0625, (2000, 2150, 4800, 3, 90), 12,
                               (0, 2, 1_500), (4, 1, 60_000, 45_000, 2, 3), V5_REJECTS,
-                              (0.125, -0.5, 0.75), v5_sections, v5_discs),
-    # state 4 = Fault, fault 3 = EStop; link_flags 3 = commands_late + sweep_right; NaN = n/a
+                              V5_V4, (0.125, -0.5, 0.75), v5_sections, v5_discs),
+    # state 4 = Fault, fault 3 = EStop; link_flags 7 = commands_late + sweep_right +
+    # estop_vents; NaN = n/a
     "v6_telemetry": telemetry(8, 5_600_000, 2, 1_040_000, 4, 3, 0, 0, (1, 0, 0),
-                              0.0, 0.5, 0.0, (0, 0, 0, 0, 0), 0, (3, 7, 150_000), (0, 0, 0, 0, 0, 0),
-                              V6_REJECTS, (0.0, 0.0, 0.2),
-                              [[0.2, nan, 0.2, 0.2, 0.2, nan, nan, nan, 0.0, 0.0, 0.0]]),
+                              0.0, 0.5, 0.0, (0, 0, 0, 0, 0), 0, (7, 7, 150_000), (0, 0, 0, 0, 0, 0),
+                              V6_REJECTS, V6_V4, (0.0, 0.0, 0.6), [V6_SECTION] * 3),
 }
 
 ok = True
+DOC_PATH = (HERE / "../../../../docs/protocol.md").resolve()
+
+
+def wrapped(hexstr, width=64):
+    return "\n".join(hexstr[i:i + width] for i in range(0, len(hexstr), width))
+
+
+if "--write" in sys.argv[1:]:
+    # Rewrite each vector file, and replace the hex block that follows each vector's
+    # heading ("**V5 Telemetry**" ...) in section 12 of the spec.
+    doc = DOC_PATH.read_text()
+    for i, (name, datagram) in enumerate(vectors.items(), start=1):
+        (HERE / f"{name}.hex").write_text(datagram.hex() + "\n")
+        head = doc.index(f"**V{i} ")
+        start = doc.index("```\n", head) + 4
+        end = doc.index("```", start)
+        doc = doc[:start] + wrapped(datagram.hex()) + "\n" + doc[end:]
+        print(f"wrote {name} ({len(datagram)} bytes)")
+    DOC_PATH.write_text(doc)
 
 
 def check(what, good, detail=""):
@@ -118,7 +147,7 @@ def check(what, good, detail=""):
 
 # --- The spec itself: docs/protocol.md --------------------------------------------------
 # 1. The hex blocks of section 12 are the .hex files (so doc, files, Python and Rust agree).
-DOC = (HERE / "../../../../docs/protocol.md").resolve().read_text()
+DOC = DOC_PATH.read_text()
 blocks = ["".join(b.split()) for b in re.findall(r"```\n([0-9a-f\n]+)```", DOC)]
 for name in vectors:
     want = (HERE / f"{name}.hex").read_text().strip()
@@ -142,7 +171,7 @@ def doc_table(heading):
         if len(cells) >= 3 and re.fullmatch(r"[0-9]+", cells[0]):
             size = int(cells[1]) if cells[1].isdigit() else cells[1]  # "44·n"
             rows.append((int(cells[0]), size, cells[2], cells[3] if len(cells) > 3 else ""))
-        elif len(cells) >= 3 and re.match(r"[0-9]+\+", cells[0]):  # "119+44n | 16 | tag"
+        elif len(cells) >= 3 and re.match(r"[0-9]+\+", cells[0]):  # "241+44n | 16 | tag"
             rows.append((cells[0], cells[1], cells[2], cells[3]))
     return rows
 
@@ -203,7 +232,7 @@ def cmd_values(seq, sent, mode, flags, direct, sx, sy, act, tun, wrap, alpha, kd
 
 
 def tel_values(seq, t, last, echo, state, fault, mode, direct, masks, alpha, kdot, ldot,
-               stats, rejected, link, io, rejects, tip, n, d):
+               stats, rejected, link, io, rejects, v4, tip, n, d):
     return {"session": SESSION, "sequence": seq, "rcs_time_us": t,
             "last_applied_command": last, "echo_sent_at_us": echo, "state": state,
             "fault": fault, "mode": mode, "direct_section": direct,
@@ -216,7 +245,9 @@ def tel_values(seq, t, last, echo, state, fault, mode, direct, masks, alpha, kdo
             "valve_write_failures": io[0], "sensor_read_failures": io[1],
             "bus_rx_frames": io[2], "bus_tx_frames": io[3], "bus_timeouts": io[4],
             "bus_errors": io[5],
-            "reject_counts": rejects, "tip_m": tip, "section_count": n, "disc_count": d}
+            "reject_counts": rejects, "loop_rate_hz": v4[0], "hellos_answered": v4[1],
+            "hellos_superseded": v4[2], "sensor_invalid": v4[3],
+            "tip_m": tip, "section_count": n, "disc_count": d}
 
 
 def disc(v):
@@ -232,14 +263,14 @@ from_doc = {
     "v5_telemetry": build_from_doc(4, "### 4.4 Telemetry", tel_values(
         7, 5_000_000, 1, 1_020_000, 2, 0, 1, 2, (7, 4, 6), 1.5, 2.0, 0.0625,
         (2000, 2150, 4800, 3, 90), 12, (0, 2, 1_500), (4, 1, 60_000, 45_000, 2, 3), V5_REJECTS,
-        (0.125, -0.5, 0.75), 3, 2), [sec(s) for s in v5_sections], [disc(d) for d in v5_discs]),
+        V5_V4, (0.125, -0.5, 0.75), 3, 2), [sec(s) for s in v5_sections], [disc(d) for d in v5_discs]),
     "v6_telemetry": build_from_doc(4, "### 4.4 Telemetry", tel_values(
         8, 5_600_000, 2, 1_040_000, 4, 3, 0, 0, (1, 0, 0), 0.0, 0.5, 0.0, (0, 0, 0, 0, 0), 0,
-        (3, 7, 150_000), (0, 0, 0, 0, 0, 0), V6_REJECTS,
-        (0.0, 0.0, 0.2), 1, 0), [sec([0.2, nan, 0.2, 0.2, 0.2, nan, nan, nan, 0.0, 0.0, 0.0])]),
+        (7, 7, 150_000), (0, 0, 0, 0, 0, 0), V6_REJECTS,
+        V6_V4, (0.0, 0.0, 0.6), 3, 0), [sec(V6_SECTION)] * 3),
 }
 lengths = {"v1_hello": 46, "v2_welcome": 55, "v3_command": 89, "v4_command": 89,
-           "v5_telemetry": 237 + 44 * 3 + 28 * 2, "v6_telemetry": 237 + 44}
+           "v5_telemetry": 257 + 44 * 3 + 28 * 2, "v6_telemetry": 257 + 44 * 3}
 for name, d in from_doc.items():
     check(f"{name} rebuilt from the section 4 tables", d == vectors[name],
           f"doc tables give {d.hex()}")

@@ -115,6 +115,8 @@ pub fn v5_telemetry() -> Telemetry {
             commands_late: false,
             delayed: 2,
             last_excess_delay_us: 1_500,
+            hellos_answered: 2,
+            hellos_superseded: 1,
         },
         plant_io: PlantIo {
             valve_write_failures: 4,
@@ -132,6 +134,10 @@ pub fn v5_telemetry() -> Telemetry {
             c
         },
         sweep_right: false,
+        estop_vents: false,
+        loop_rate_hz: 487.5,
+        // Actuator 2 of section 2 (bit 8) has no valid reading.
+        sensor_invalid: 0x100,
         tip_m: [0.125, -0.5, 0.75],
         section_count: 3,
         sections,
@@ -165,13 +171,16 @@ pub fn v5_telemetry() -> Telemetry {
 
 pub fn v6_telemetry() -> Telemetry {
     let mut sections = [SectionTelemetry::default(); MAX_SECTIONS];
-    sections[0] = SectionTelemetry {
-        length_m: 0.2,
-        signed_curvature_per_m: f32::NAN,
-        actuator_lengths_m: [0.2, 0.2, 0.2],
-        pressures_kpa: [f32::NAN, f32::NAN, f32::NAN],
-        valve_commands: [0.0, 0.0, 0.0],
-    };
+    // The arm of the Welcome (v2): 3 sections, all alike.
+    for s in sections.iter_mut().take(3) {
+        *s = SectionTelemetry {
+            length_m: 0.2,
+            signed_curvature_per_m: f32::NAN,
+            actuator_lengths_m: [0.2, 0.2, 0.2],
+            pressures_kpa: [f32::NAN, f32::NAN, f32::NAN],
+            valve_commands: [0.0, 0.0, 0.0],
+        };
+    }
     Telemetry {
         session: SESSION,
         sequence: 8,
@@ -194,12 +203,17 @@ pub fn v6_telemetry() -> Telemetry {
             commands_late: true,
             delayed: 7,
             last_excess_delay_us: 150_000,
+            hellos_answered: 1,
+            hellos_superseded: 0,
         },
         plant_io: PlantIo::default(),
         reject_counts: [0; RejectReason::COUNT],
         sweep_right: true,
-        tip_m: [0.0, 0.0, 0.2],
-        section_count: 1,
+        estop_vents: true,
+        loop_rate_hz: f32::NAN,
+        sensor_invalid: 0,
+        tip_m: [0.0, 0.0, 0.6],
+        section_count: 3,
         sections,
         disc_count: 0,
         discs: [DiscTelemetry::default(); MAX_DISCS],

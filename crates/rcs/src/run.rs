@@ -705,6 +705,11 @@ pub(crate) fn timing_record<P: Plant>(
     }
 }
 
+/// The low `bits` bits set (at most 64).
+fn mask_of(bits: usize) -> u64 {
+    if bits >= 64 { u64::MAX } else { (1u64 << bits) - 1 }
+}
+
 fn sat_u32(v: u64) -> u32 {
     u32::try_from(v).unwrap_or(u32::MAX)
 }
@@ -722,6 +727,15 @@ pub fn fill_telemetry<P: Plant>(
         commands_late: link.commands_late,
         delayed: link.delayed,
         last_excess_delay_us: sat_u32(link.last_excess_delay_us),
+        hellos_answered: link.hellos_answered,
+        hellos_superseded: link.hellos_superseded,
+    };
+    t.estop_vents = core.estop_action() == crate::config::EstopAction::Vent;
+    // NaN (not available) until the loop has run a tick.
+    t.loop_rate_hz = if stats.ticks == 0 {
+        f32::NAN
+    } else {
+        stats.rate_hz as f32
     };
     t.reject_counts = link.reject_counts;
     let p = core.plant_counters();
@@ -736,9 +750,19 @@ pub fn fill_telemetry<P: Plant>(
     };
     t.state = wire_state(core.state());
     t.fault = wire_fault(core.fault());
+    // The last used command of the session this telemetry goes to (§4.4): 0 until that
+    // session's first command is used (a late one never is).
+    match core.command() {
+        Some(c) if Some(c.session) == link.session => {
+            t.last_applied_command = c.sequence;
+            t.echo_sent_at_us = c.sent_at_us;
+        }
+        _ => {
+            t.last_applied_command = 0;
+            t.echo_sent_at_us = 0;
+        }
+    }
     if let Some(c) = core.command() {
-        t.last_applied_command = c.sequence;
-        t.echo_sent_at_us = c.sent_at_us;
         t.mode = c.mode;
     }
     let input = core.input();
@@ -767,6 +791,9 @@ pub fn fill_telemetry<P: Plant>(
     t.section_count = n as u8;
     // The state estimate, not the raw readings (those stay in the log).
     let (r, v) = (core.estimates(), core.valves());
+    // Bit 3·i + j: actuator j of section i has no valid reading this tick (missing,
+    // implausible or disagreeing with the model: docs/sensing.md).
+    t.sensor_invalid = !core.sensors().valid_mask() & mask_of(3 * n);
     for (i, s) in t.sections.iter_mut().take(n).enumerate() {
         let a = |j: usize| 3 * i + j;
         *s = SectionTelemetry {

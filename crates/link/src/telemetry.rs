@@ -127,11 +127,21 @@ pub enum FaultReason {
     /// Authentic commands keep arriving later than the RCS's delay bound (network delay
     /// grew, or the OCU's clock jumped): the OCU should start a new session.
     CommandsLate = 6,
+    /// One actuator's sensor reading was invalid for too long or too often (missing,
+    /// implausible, or disagreeing with the RCS's model); the RCS's status line and log
+    /// name the actuator and the reason.
+    SensorFault = 7,
+    /// Not every actuator delivered a valid reading within the RCS's start-up timeout:
+    /// the RCS never built a shape setpoint and left the valves untouched.
+    SensorsAbsent = 8,
+    /// The RCS's own clock or tick step broke its contract (went back, or a step longer
+    /// than its bound).
+    TimeStep = 9,
 }
 
 impl FaultReason {
     /// Every reason, in code order.
-    pub const ALL: [FaultReason; 7] = [
+    pub const ALL: [FaultReason; 10] = [
         FaultReason::None,
         FaultReason::LinkLost,
         FaultReason::PlantFault,
@@ -139,6 +149,9 @@ impl FaultReason {
         FaultReason::LimitViolation,
         FaultReason::ConfigMismatch,
         FaultReason::CommandsLate,
+        FaultReason::SensorFault,
+        FaultReason::SensorsAbsent,
+        FaultReason::TimeStep,
     ];
 
     /// Decode a fault code.
@@ -151,6 +164,9 @@ impl FaultReason {
             4 => Ok(FaultReason::LimitViolation),
             5 => Ok(FaultReason::ConfigMismatch),
             6 => Ok(FaultReason::CommandsLate),
+            7 => Ok(FaultReason::SensorFault),
+            8 => Ok(FaultReason::SensorsAbsent),
+            9 => Ok(FaultReason::TimeStep),
             _ => Err(RejectReason::UnknownFault),
         }
     }
@@ -358,7 +374,8 @@ const LINK_FLAG_SWEEP_RIGHT: u8 = 0x02;
 /// Bit of `link_flags`: [`Telemetry::estop_vents`].
 const LINK_FLAG_ESTOP_VENTS: u8 = 0x04;
 /// Every defined bit of `link_flags`.
-const LINK_FLAGS_DEFINED: u8 = LINK_FLAG_COMMANDS_LATE | LINK_FLAG_SWEEP_RIGHT | LINK_FLAG_ESTOP_VENTS;
+const LINK_FLAGS_DEFINED: u8 =
+    LINK_FLAG_COMMANDS_LATE | LINK_FLAG_SWEEP_RIGHT | LINK_FLAG_ESTOP_VENTS;
 
 /// One telemetry message.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -615,7 +632,10 @@ impl Telemetry {
             sweep_right: flags_byte & LINK_FLAG_SWEEP_RIGHT != 0,
             estop_vents: flags_byte & LINK_FLAG_ESTOP_VENTS != 0,
         };
-        [t.link_status.hellos_answered, t.link_status.hellos_superseded] = t_hellos;
+        [
+            t.link_status.hellos_answered,
+            t.link_status.hellos_superseded,
+        ] = t_hellos;
         check::actuator_mask_of(t.sensor_invalid, t.section_count)?;
         for i in 0..usize::from(t.section_count) {
             let s = SectionTelemetry::read(&mut r)?;

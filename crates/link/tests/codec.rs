@@ -239,7 +239,10 @@ fn authentic_but_invalid_fields_get_their_own_reasons() {
         ),
         (signed_command(|d| d[0] = b'X'), RejectReason::BadMagic),
         // Sequence 0 is never valid (telemetry's `last_applied_command` = 0 means "none").
-        (signed_command(|d| d[22..30].fill(0)), RejectReason::OutOfRange),
+        (
+            signed_command(|d| d[22..30].fill(0)),
+            RejectReason::OutOfRange,
+        ),
     ];
     for (i, (d, want)) in cases.iter().enumerate() {
         assert_eq!(Command::parse(d, &a), Err(*want), "case {i}");
@@ -267,8 +270,12 @@ fn telemetry_enum_codes_and_section_count_are_checked() {
         Err(RejectReason::UnknownState)
     );
     assert_eq!(
-        Telemetry::parse(&patched(55, 7), &a),
+        Telemetry::parse(&patched(55, 10), &a),
         Err(RejectReason::UnknownFault)
+    );
+    assert_eq!(
+        Telemetry::parse(&patched(55, 9), &a).map(|t| t.fault),
+        Ok(link::FaultReason::TimeStep)
     );
     assert_eq!(
         Telemetry::parse(&patched(55, 6), &a).map(|t| t.fault),

@@ -654,13 +654,12 @@ pub fn wire_fault(f: Fault) -> FaultReason {
         Fault::None => FaultReason::None,
         Fault::LinkLost => FaultReason::LinkLost,
         Fault::CommandsLate => FaultReason::CommandsLate,
-        Fault::Plant(_)
-        | Fault::ValveWrites(_)
-        | Fault::ValveWriteRate { .. }
-        | Fault::Sensor { .. }
-        | Fault::SensorRate { .. }
-        | Fault::SensorsAbsent { .. }
-        | Fault::TimeStep(_) => FaultReason::PlantFault,
+        Fault::Plant(_) | Fault::ValveWrites(_) | Fault::ValveWriteRate { .. } => {
+            FaultReason::PlantFault
+        }
+        Fault::Sensor { .. } | Fault::SensorRate { .. } => FaultReason::SensorFault,
+        Fault::SensorsAbsent { .. } => FaultReason::SensorsAbsent,
+        Fault::TimeStep(_) => FaultReason::TimeStep,
         Fault::EStop => FaultReason::EStop,
     }
 }
@@ -707,7 +706,11 @@ pub(crate) fn timing_record<P: Plant>(
 
 /// The low `bits` bits set (at most 64).
 fn mask_of(bits: usize) -> u64 {
-    if bits >= 64 { u64::MAX } else { (1u64 << bits) - 1 }
+    if bits >= 64 {
+        u64::MAX
+    } else {
+        (1u64 << bits) - 1
+    }
 }
 
 fn sat_u32(v: u64) -> u32 {

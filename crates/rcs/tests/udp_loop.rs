@@ -506,7 +506,8 @@ fn an_implausible_sensor_faults_the_real_loop_naming_the_actuator() {
     let t = ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
         t.state == RcsState::Fault
     });
-    assert_ne!(t.fault, FaultReason::None);
+    assert_eq!(t.fault, FaultReason::SensorFault);
+    assert_ne!(t.sensor_invalid & 1 << 4, 0, "actuator 4 flagged invalid");
     let s = rcs.handle.stop_and_join().expect("stop");
     assert_eq!(
         s.final_fault,
@@ -530,9 +531,10 @@ fn no_reading_no_shape_in_the_real_loop() {
     ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
         t.state == RcsState::Idle
     });
-    ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
+    let t = ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
         t.state == RcsState::Fault
     });
+    assert_eq!(t.fault, FaultReason::SensorsAbsent);
     let s = rcs.handle.stop_and_join().expect("stop");
     assert_eq!(
         s.final_fault,

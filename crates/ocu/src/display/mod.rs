@@ -127,6 +127,13 @@ pub fn fault_words(fault: FaultReason) -> &'static str {
         FaultReason::CommandsLate => {
             "commands arrive late: the network delay grew, or this computer slept"
         }
+        FaultReason::SensorFault => {
+            "sensor fault: an actuator's readings were invalid (the RCS status names it)"
+        }
+        FaultReason::SensorsAbsent => {
+            "no sensor readings at start-up: the RCS never took control of the valves"
+        }
+        FaultReason::TimeStep => "the RCS's clock misbehaved (time went back or stalled)",
     }
 }
 

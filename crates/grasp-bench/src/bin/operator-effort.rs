@@ -15,8 +15,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         contact_cost();
         return Ok(());
     }
-    // `--sensor-noise`: keep the emulator's sensor noise (the table is made without it).
-    let noise = std::env::args().any(|a| a == "--sensor-noise");
+    // The table is made with the emulator's sensor noise on (the RCS controls on its state
+    // estimate, docs/sensing.md); `--no-sensor-noise` turns the noise off.
+    let noise = !std::env::args().any(|a| a == "--no-sensor-noise");
     // `--only ARM_PREFIX TASK_PREFIX POLICY_PREFIX`: one episode (with GRASP_TRACE=1 to trace).
     let args: Vec<String> = std::env::args().collect();
     let only = args

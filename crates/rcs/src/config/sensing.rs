@@ -4,9 +4,10 @@
 //! `mod.rs` so the sensing rules and their validation read in one place
 //! (`docs/sensing.md` is the specification).
 
-use super::error::Ctx;
+use config_error::{ConfigError, Ctx, opt_in, opt_int};
+
+use super::EmulatedConfig;
 use super::raw::{RawEstimator, RawSafety};
-use super::{ConfigError, EmulatedConfig, opt_in, opt_int};
 
 /// The `[safety]` settings of the sensing rules (issue 19).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -16,7 +16,6 @@ use octarm_kin::PlanarShape;
 use octarm_kin::forward::tip_pose;
 use rcs::config::{BUILTIN_RCS_TOML, PlantConfig, RcsConfig};
 use rcs::core::Core;
-use rcs::plant::Plant;
 use rcs::plant::emulated::EmulatedPlant;
 use rcs::timing::Timestamp;
 

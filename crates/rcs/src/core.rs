@@ -29,7 +29,8 @@
 //!    holding and other faults hold the current shape, so a pre-pressurised arm stays put;
 //!    **no reading, no shape**: until every actuator has delivered a valid reading there
 //!    is no setpoint, the state stays Idle and the valves are left as they are
-//!    ([`Plant::keep_valves`]);
+//!    ([`Plant::keep_valves`]); Idle (no operator yet) leaves them so too, and the
+//!    setpoint is built at arming from the estimate;
 //! 4. when moving, the synergy [`Engine`] steps the shape setpoint with the newest
 //!    command, its dt bounded by the scheduler, its speeds clamped to the configured caps;
 //!    (step 1 also computes the measured shape's contact with the arm file's discs:
@@ -58,7 +59,8 @@ use crate::timing::Timestamp;
 /// What one tick did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TickOutcome {
-    /// The state machine's decision.
+    /// The state machine's decision (`resync` also set on the settling resyncs of an
+    /// Armed arm, see [`crate::config::EstimatorConfig::settle_ms`]).
     pub decision: Decision,
     /// The synergy's report, when it ran.
     pub report: Option<StepReport>,
@@ -172,6 +174,8 @@ pub struct Core<P> {
     startup_deadline: Option<Timestamp>,
     max_gap_ns: u64,
     last_now: Option<Timestamp>,
+    settle_ns: u64,
+    ready_at: Option<Timestamp>,
     plant: P,
     safety: Safety,
     engine: Engine,
@@ -263,6 +267,8 @@ impl<P: Plant> Core<P> {
             startup_deadline: None,
             max_gap_ns: ms_ns(sense.max_tick_gap_ms),
             last_now: None,
+            settle_ns: ms_ns(config.estimator.settle_ms),
+            ready_at: None,
             plant,
             safety: Safety::new(config.watchdog, config.safety.estop_action),
             engine: Engine::new(),
@@ -375,6 +381,14 @@ impl<P: Plant> Core<P> {
         if ready && !was_ready {
             self.start_shape();
         }
+        // Until the estimate has seen `estimator.settle_ms` of readings, an Armed (still)
+        // arm keeps resynchronising its setpoint to it: the setpoint the operator moves
+        // from is then a settled estimate, not a few noisy samples.
+        let ready_at = *self.ready_at.get_or_insert(now);
+        let settled = ready && now.saturating_since(ready_at).as_nanos() >= u128::from(self.settle_ns);
+        if !ready {
+            self.ready_at = None;
+        }
         measured_shapes(&self.geometry, &self.estimates, &mut self.measured);
         self.update_contacts();
         let startup = self.startup_fault(now, ready);
@@ -438,7 +452,10 @@ impl<P: Plant> Core<P> {
             healthy,
             ready,
         };
-        let decision = self.safety.step_health(now, heard, health);
+        let mut decision = self.safety.step_health(now, heard, health);
+        if ready && !settled && decision.state == State::Armed {
+            decision.resync = true;
+        }
         if decision.resync && ready {
             self.setpoint.copy_from_slice(&self.measured);
             self.engine.reset();
@@ -468,7 +485,7 @@ impl<P: Plant> Core<P> {
             self.valves.fill(0.0);
             self.controller.reset();
             self.plant.write_valves(&self.valves)
-        } else if ready {
+        } else if ready && decision.state != State::Idle {
             self.controller.update(
                 &self.length_setpoints_m,
                 self.sensors.control_readings(),
@@ -477,7 +494,12 @@ impl<P: Plant> Core<P> {
             );
             self.plant.write_valves(&self.valves)
         } else {
-            // No reading, no shape: the valves keep what they have.
+            // No reading, no shape; and Idle (no operator yet) leaves the valves as they
+            // are: a pre-pressurised arm stays put, and the setpoint is first built at
+            // arming, from the estimate (not from the first noisy samples).
+            if ready {
+                self.valves.copy_from_slice(&self.applied_valves);
+            }
             self.plant.keep_valves()
         };
         let write_refused = written.err();

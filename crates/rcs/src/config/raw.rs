@@ -95,6 +95,7 @@ pub struct RawEstimator {
     pub gate_length_m: Option<Spanned<f64>>,
     pub gate_pressure_kpa: Option<Spanned<f64>>,
     pub gate_ticks: Option<Spanned<i64>>,
+    pub settle_ms: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Default, Deserialize)]

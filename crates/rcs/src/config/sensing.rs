@@ -84,6 +84,10 @@ pub struct EstimatorConfig {
     pub gate_pressure_kpa: f64,
     /// ... for this many ticks in a row makes the reading invalid.
     pub gate_ticks: u32,
+    /// Until the estimate has seen this long of readings from every actuator (ms), an
+    /// Armed arm resynchronises its setpoint to the estimate every tick (it holds still),
+    /// so the setpoint motion starts from is a settled estimate, not a few noisy samples.
+    pub settle_ms: f64,
 }
 
 /// Validates the sensing keys of `[safety]`; `period_ms`: the loop period.
@@ -220,14 +224,14 @@ pub(super) fn estimator(
         length_process_noise_m: f(
             "estimator.length_process_noise_m",
             &r.length_process_noise_m,
-            0.0005,
+            0.0001,
             1e-9,
             1.0,
         )?,
         offset_process_noise_m: f(
             "estimator.offset_process_noise_m",
             &r.offset_process_noise_m,
-            0.0005,
+            0.0002,
             0.0,
             1.0,
         )?,
@@ -260,6 +264,13 @@ pub(super) fn estimator(
             1,
             100_000,
         )? as u32,
+        settle_ms: f(
+            "estimator.settle_ms",
+            &r.settle_ms,
+            500.0,
+            0.0,
+            60_000.0,
+        )?,
     })
 }
 

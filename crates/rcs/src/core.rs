@@ -382,8 +382,9 @@ impl<P: Plant> Core<P> {
             self.start_shape();
         }
         // Until the estimate has seen `estimator.settle_ms` of readings, an Armed (still)
-        // arm keeps resynchronising its setpoint to it: the setpoint the operator moves
-        // from is then a settled estimate, not a few noisy samples.
+        // arm leaves its valves as they are and keeps resynchronising its setpoint to the
+        // estimate: control and motion then start from a settled estimate, not a few
+        // noisy samples.
         let ready_at = *self.ready_at.get_or_insert(now);
         let settled = ready && now.saturating_since(ready_at).as_nanos() >= u128::from(self.settle_ns);
         if !ready {
@@ -453,7 +454,8 @@ impl<P: Plant> Core<P> {
             ready,
         };
         let mut decision = self.safety.step_health(now, heard, health);
-        if ready && !settled && decision.state == State::Armed {
+        let settling = ready && !settled && decision.state == State::Armed;
+        if settling {
             decision.resync = true;
         }
         if decision.resync && ready {
@@ -485,7 +487,7 @@ impl<P: Plant> Core<P> {
             self.valves.fill(0.0);
             self.controller.reset();
             self.plant.write_valves(&self.valves)
-        } else if ready && decision.state != State::Idle {
+        } else if ready && decision.state != State::Idle && !settling {
             self.controller.update(
                 &self.length_setpoints_m,
                 self.sensors.control_readings(),

@@ -85,7 +85,8 @@ pub struct EstimatorConfig {
     /// ... for this many ticks in a row makes the reading invalid.
     pub gate_ticks: u32,
     /// Until the estimate has seen this long of readings from every actuator (ms), an
-    /// Armed arm resynchronises its setpoint to the estimate every tick (it holds still),
+    /// Armed arm leaves its valves as they are and resynchronises its setpoint to the
+    /// estimate every tick,
     /// so the setpoint motion starts from is a settled estimate, not a few noisy samples.
     pub settle_ms: f64,
 }

@@ -29,8 +29,9 @@
 //!    holding and other faults hold the current shape, so a pre-pressurised arm stays put;
 //!    **no reading, no shape**: until every actuator has delivered a valid reading there
 //!    is no setpoint, the state stays Idle and the valves are left as they are
-//!    ([`Plant::keep_valves`]); Idle (no operator yet) leaves them so too, and the
-//!    setpoint is built at arming from the estimate;
+//!    ([`Plant::keep_valves`]); after arming, until the estimate has settled
+//!    (`estimator.settle_ms`), an Armed arm leaves them so too and its setpoint follows
+//!    the estimate;
 //! 4. when moving, the synergy [`Engine`] steps the shape setpoint with the newest
 //!    command, its dt bounded by the scheduler, its speeds clamped to the configured caps;
 //!    (step 1 also computes the measured shape's contact with the arm file's discs:
@@ -386,7 +387,8 @@ impl<P: Plant> Core<P> {
         // estimate: control and motion then start from a settled estimate, not a few
         // noisy samples.
         let ready_at = *self.ready_at.get_or_insert(now);
-        let settled = ready && now.saturating_since(ready_at).as_nanos() >= u128::from(self.settle_ns);
+        let settled =
+            ready && now.saturating_since(ready_at).as_nanos() >= u128::from(self.settle_ns);
         if !ready {
             self.ready_at = None;
         }
@@ -487,7 +489,7 @@ impl<P: Plant> Core<P> {
             self.valves.fill(0.0);
             self.controller.reset();
             self.plant.write_valves(&self.valves)
-        } else if ready && decision.state != State::Idle && !settling {
+        } else if ready && !settling {
             self.controller.update(
                 &self.length_setpoints_m,
                 self.sensors.control_readings(),
@@ -496,9 +498,8 @@ impl<P: Plant> Core<P> {
             );
             self.plant.write_valves(&self.valves)
         } else {
-            // No reading, no shape; and Idle (no operator yet) leaves the valves as they
-            // are: a pre-pressurised arm stays put, and the setpoint is first built at
-            // arming, from the estimate (not from the first noisy samples).
+            // No reading, no shape (or the estimate still settling after arming): the
+            // valves keep what they have.
             if ready {
                 self.valves.copy_from_slice(&self.applied_valves);
             }

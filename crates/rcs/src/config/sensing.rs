@@ -265,13 +265,7 @@ pub(super) fn estimator(
             1,
             100_000,
         )? as u32,
-        settle_ms: f(
-            "estimator.settle_ms",
-            &r.settle_ms,
-            500.0,
-            0.0,
-            60_000.0,
-        )?,
+        settle_ms: f("estimator.settle_ms", &r.settle_ms, 500.0, 0.0, 60_000.0)?,
     })
 }
 

@@ -997,12 +997,7 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
             // SYNC. The write is only as good as the newest SYNC tick's, so a bus that
             // refuses every SYNC round is refused on every tick (the write-failure rules
             // count the ticks that should have sent frames, docs/can-protocol.md).
-            let carried = if rpdos {
-                self.last_sync_write_error
-            } else {
-                None
-            };
-            return first_err.or(carried).map_or(Ok(()), Err);
+            return first_err.or(self.last_sync_write_error).map_or(Ok(()), Err);
         }
         if rpdos {
             let full = f64::from(self.cfg.valve_full_scale);
@@ -1041,9 +1036,7 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
         if let Err(e) = self.send(Message::Sync { counter: None }) {
             first_err = first_err.or(Some(e));
         }
-        if rpdos {
-            self.last_sync_write_error = first_err;
-        }
+        self.last_sync_write_error = first_err;
         first_err.map_or(Ok(()), Err)
     }
 }

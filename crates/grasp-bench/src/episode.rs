@@ -210,7 +210,8 @@ pub fn run(
             let tip = obs.section_base(n);
             let tb = obs.section_base(n - 1);
             eprintln!(
-                "t {t_s:5.2} tip ({:.3},{:.3}) tipbase ({:.3},{:.3}) wrap {:6.3} minclr {:7.4} touch {:b} pen {:b} act {:?}",
+                "t {t_s:5.2} {} tip ({:.3},{:.3}) tipbase ({:.3},{:.3}) wrap {:6.3} minclr {:7.4} touch {:b} pen {:b} act {:?}",
+                sim.core.fault(),
                 tip.0,
                 tip.1,
                 tb.0,

@@ -222,7 +222,9 @@ fn pre_pressurised_arm_is_held_where_it_is_until_the_operator_moves_it() {
 fn curling_reach_from_start_curls_the_tip_left_first() {
     let cfg = config();
     let mut sim = Sim::new(&cfg, emulated(&cfg));
-    sim.run(10, Some(cmd(Mode::CurlingReach, 0.0, 0.0, false)), 10);
+    // Past the estimator's settling (estimator.settle_ms), when the setpoint stops
+    // following the estimate.
+    sim.run(300, Some(cmd(Mode::CurlingReach, 0.0, 0.0, false)), 10);
     assert_eq!(sim.core.state(), State::Armed);
     let start = sim.core.setpoint().to_vec();
     let g = sim.core.geometry().to_vec();
@@ -275,7 +277,7 @@ fn curling_reach_from_start_curls_the_tip_left_first() {
 fn enable_released_holds_the_shape() {
     let cfg = config();
     let mut sim = Sim::new(&cfg, emulated(&cfg));
-    sim.run(10, Some(cmd(Mode::CurlingReach, 0.0, 0.0, false)), 10);
+    sim.run(300, Some(cmd(Mode::CurlingReach, 0.0, 0.0, false)), 10);
     sim.run(100, Some(cmd(Mode::CurlingReach, -1.0, 0.0, false)), 10);
     assert_eq!(sim.core.state(), State::Armed);
     let held = sim.core.setpoint().to_vec();

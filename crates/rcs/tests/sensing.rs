@@ -363,7 +363,13 @@ fn twenty_four_of_twenty_five_refusals_fault_under_the_window_rule() {
     };
     assert_eq!(window, s.failure_window_ticks);
     assert!(f64::from(refused) > f64::from(window) * s.valve_write_failure_percent / 100.0);
-    assert!(k < u64::from(s.failure_window_ticks), "after {k} ticks");
+    // Writes start after the estimate has settled (no valve write before): then the
+    // window fills within its length.
+    let settle = (cfg.estimator.settle_ms * 1e6) as u64 / DT_NS;
+    assert!(
+        k < settle + u64::from(s.failure_window_ticks),
+        "after {k} ticks"
+    );
     assert!(
         fault
             .to_string()

@@ -47,6 +47,9 @@ impl Sim {
     fn new(action: EstopAction) -> Self {
         let mut cfg = RcsConfig::builtin().expect("shipped config");
         cfg.safety.estop_action = action;
+        // These statements are about the state machine: no settling of the estimate
+        // (docs/sensing.md §3) in between.
+        cfg.estimator.settle_ms = 0.0;
         let PlantConfig::Emulated(e) = cfg.plant else {
             panic!("emulated by default")
         };

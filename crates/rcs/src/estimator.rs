@@ -207,6 +207,8 @@ impl Estimator {
     }
 
     /// Feeds the valid reading `r` of actuator `i` into its filter.
+    // Matrix algebra by index reads as the formulas in the module docs.
+    #[allow(clippy::needless_range_loop)]
     pub fn update(&mut self, i: usize, r: &Reading) {
         let c = &self.cfg;
         let Some(f) = self.filters.get_mut(i) else {

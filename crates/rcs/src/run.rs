@@ -455,6 +455,9 @@ impl RcsHandle {
 
 /// Something the operator should see, sent by value from the loop thread to the thread
 /// that prints (see [`RcsHandle::join`]).
+// By value on purpose: the loop thread never allocates, and the large variant (the status
+// line, with per-actuator sensor counts) is sent once per status interval.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Event {
     /// A session was offered to an OCU.

@@ -383,9 +383,9 @@ fn twenty_four_of_twenty_five_refusals_fault_under_the_window_rule() {
 #[test]
 fn backward_or_over_long_time_steps_fault_and_never_panic() {
     let cfg = config();
-    let gap_ns = (cfg.safety.sensing.max_tick_gap_ms * 1e6) as u64;
     type Bad = fn(u64) -> (u64, f64, f64);
-    let cases: [(&str, Bad, fn(TimeFault) -> bool); 5] = [
+    type Want = fn(TimeFault) -> bool;
+    let cases: [(&str, Bad, Want); 5] = [
         (
             "backward",
             |now| (now - 3 * DT_NS, DT_S, DT_S),
@@ -431,7 +431,6 @@ fn backward_or_over_long_time_steps_fault_and_never_panic() {
         if t > sim.k * DT_NS {
             sim.k = t / DT_NS;
         }
-        let _ = gap_ns;
         sim.run(20, rearm());
         assert_eq!(
             sim.core.state(),

@@ -5,7 +5,6 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use link::{Command, CommandFlags, Mode, SessionId};
 use logschema::rcs;
 use octarm_kin::PlanarShape;
 
@@ -78,6 +77,25 @@ pub enum ReadError {
         /// Why.
         source: runlog::RunLogError,
     },
+    /// The file is not an MCAP file at all (e.g. a configuration file given by mistake).
+    #[error("{path}: not an MCAP file (no MCAP magic at its start): give a run log (.mcap)")]
+    NotMcap {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The log failed its integrity checks: nothing is replayed.
+    #[error(
+        "{path}: corrupted log, not replayed: {corruption}; the last tick before it is {}",
+        last_tick.map_or_else(|| "none (no tick was read)".to_owned(), |t| t.to_string())
+    )]
+    Corrupted {
+        /// The log.
+        path: PathBuf,
+        /// Where and why (chunk, byte offset).
+        corruption: Box<runlog::Corruption>,
+        /// The last tick read from intact chunks before the damage.
+        last_tick: Option<u64>,
+    },
     /// A record the replay needs is missing.
     #[error("{path}: no {what} in this log (is it an RCS log of this version?)")]
     Missing {
@@ -125,36 +143,31 @@ fn shapes(lengths_m: &[f64], curvatures_per_m: &[f64]) -> Vec<PlanarShape> {
         .collect()
 }
 
-fn command(c: &rcs::AppliedCommand) -> Result<Command, String> {
-    let small =
-        |what: &str, v: u32| u8::try_from(v).map_err(|_| format!("{what} {v} out of range"));
-    let mode = small("mode", c.mode)?;
-    let flags = small("flags", c.flags)?;
-    Ok(Command {
-        session: SessionId::default(),
-        sequence: c.sequence,
-        sent_at_us: 0,
-        mode: Mode::from_code(mode).map_err(|e| format!("mode {mode}: {e:?}"))?,
-        flags: CommandFlags::from_bits(flags).map_err(|e| format!("flags {flags:#x}: {e:?}"))?,
-        direct_section: small("direct_section", c.direct_section)?,
-        stick_x: c.stick_x,
-        stick_y: c.stick_y,
-        active_sections: c.active_sections,
-        tuned_sections: c.tuned_sections,
-        wrapping_sections: c.wrapping_sections,
-        alpha: c.alpha,
-        max_curvature_rate_per_m_s: c.max_curvature_rate_per_m_s,
-        max_length_rate_m_s: c.max_length_rate_m_s,
-    })
-}
-
 impl Recording {
     /// Reads `path` (also a file cut short: up to its last complete chunk).
     pub fn read(path: &Path) -> Result<Self, ReadError> {
-        let back = runlog::read_back(path).map_err(|source| ReadError::Log {
+        let log_error = |source| ReadError::Log {
             path: path.to_path_buf(),
             source,
-        })?;
+        };
+        let back = runlog::read_back(path).map_err(log_error)?;
+        if let runlog::Integrity::Corrupted(corruption) = back.integrity {
+            if corruption.place == "start magic" {
+                return Err(ReadError::NotMcap {
+                    path: path.to_path_buf(),
+                });
+            }
+            let (_, arms) = runlog::read_checked(path, &["/rcs/arm"]).map_err(log_error)?;
+            let last_tick = arms.iter().rev().find_map(|m| {
+                use prost::Message as _;
+                rcs::Arm::decode(m.data.as_slice()).ok().map(|a| a.tick)
+            });
+            return Err(ReadError::Corrupted {
+                path: path.to_path_buf(),
+                corruption: Box::new(corruption),
+                last_tick,
+            });
+        }
         let config = logschema::read_topic::<rcs::Config>(path)?;
         let Some(c) = config.into_iter().next().map(|d| d.message) else {
             return Err(ReadError::Missing {
@@ -167,11 +180,13 @@ impl Recording {
         for d in logschema::read_topic::<rcs::Arm>(path)? {
             let a = d.message;
             let command = match &a.command {
-                Some(c) => Some(command(c).map_err(|message| ReadError::Decode {
-                    path: path.to_path_buf(),
-                    topic: "/rcs/arm",
-                    index: d.sequence as usize,
-                    message,
+                Some(c) => Some(crate::logrec::command_of_applied(c).map_err(|message| {
+                    ReadError::Decode {
+                        path: path.to_path_buf(),
+                        topic: "/rcs/arm",
+                        index: d.sequence as usize,
+                        message,
+                    }
                 })?),
                 None => None,
             };

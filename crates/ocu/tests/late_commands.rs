@@ -63,7 +63,10 @@ fn intent(enable: bool, rearm: bool, estop: bool, stick_y: f32) -> CommandIntent
 
 impl Rig {
     fn new() -> Self {
-        let cfg = RcsConfig::builtin().expect("shipped config");
+        let mut cfg = RcsConfig::builtin().expect("shipped config");
+        // The rig jumps the RCS's time by whole seconds in one tick (a suspended host); the
+        // core's time contract would fault such a step (docs/sensing.md §6).
+        cfg.safety.sensing.max_tick_gap_ms = 60_000.0;
         let PlantConfig::Emulated(e) = cfg.plant else {
             panic!("emulated by default")
         };

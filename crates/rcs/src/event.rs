@@ -9,6 +9,9 @@ use crate::timing::StatsSnapshot;
 
 /// Something the operator should see, sent by value from the loop thread to the thread
 /// that prints (see [`crate::run::RcsHandle::join`]).
+// By value on purpose: the loop thread never allocates, and the large variant (the status
+// line, with per-actuator sensor counts) is sent once per status interval.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Event {
     /// A session was offered to an OCU.
@@ -44,6 +47,8 @@ pub enum Event {
         commands_late: bool,
         /// Plant I/O failure counters.
         plant: PlantCounters,
+        /// Per-actuator sensor validity (`docs/sensing.md`).
+        sensors: crate::sensors::SensorSummary,
         /// Log records dropped so far.
         log_dropped: u64,
     },
@@ -82,9 +87,10 @@ impl Event {
                 delayed,
                 commands_late,
                 plant,
+                sensors,
                 log_dropped,
             } => tracing::info!(
-                "status: {}{} | {:.1} Hz, period p50/p99/max {}/{}/{} us, wake p99 {} us (bare-loop baseline {}), work p99 {} us, overruns {} | rejects {}, delayed {}{} | plant: valve writes refused {}, reads refused {}, dropout ticks {} | log dropped {}",
+                "status: {}{} | {:.1} Hz, period p50/p99/max {}/{}/{} us, wake p99 {} us (bare-loop baseline {}), work p99 {} us, overruns {} | rejects {}, delayed {}{} | plant: valve writes refused {} ({} in the window), reads refused {}, dropout ticks {} | {sensors} | log dropped {}",
                 State::name(state),
                 status_fault(fault, earlier_fault),
                 w.rate_hz,
@@ -103,6 +109,7 @@ impl Event {
                     ""
                 },
                 plant.write_failures,
+                plant.write_failures_in_window,
                 plant.read_failures,
                 plant.dropout_ticks,
                 log_dropped

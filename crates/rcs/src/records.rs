@@ -18,7 +18,7 @@ use crate::timing::{StatsSnapshot, Timestamp};
 /// The plant's cause, for plant and valve-write faults.
 pub(crate) fn fault_cause(f: Fault) -> Option<crate::plant::PlantFault> {
     match f {
-        Fault::Plant(p) | Fault::ValveWrites(p) => Some(p),
+        Fault::Plant(p) | Fault::ValveWrites(p) | Fault::ValveWriteRate { cause: p, .. } => Some(p),
         _ => None,
     }
 }
@@ -95,6 +95,9 @@ pub fn arm_record<P: Plant>(
         length_setpoints_m: [0.0; logrec::MAX_ACTUATORS],
         lengths_m: [0.0; logrec::MAX_ACTUATORS],
         pressures_kpa: [0.0; logrec::MAX_ACTUATORS],
+        estimated_lengths_m: [0.0; logrec::MAX_ACTUATORS],
+        estimated_pressures_kpa: [0.0; logrec::MAX_ACTUATORS],
+        sensor_valid_mask: core.sensors().valid_mask(),
         valve_commands: [0.0; logrec::MAX_ACTUATORS],
         wake_latency_us: sat_u32(t.wake_latency_ns / 1000),
         period_us: sat_u32(t.period_ns / 1000),
@@ -121,6 +124,9 @@ pub fn arm_record<P: Plant>(
     {
         rec.lengths_m[i] = r.length_m;
         rec.pressures_kpa[i] = r.pressure_kpa;
+        let e = core.estimates()[i];
+        rec.estimated_lengths_m[i] = e.length_m;
+        rec.estimated_pressures_kpa[i] = e.pressure_kpa;
         rec.length_setpoints_m[i] = core.length_setpoints_m()[i];
         rec.valve_commands[i] = core.valves()[i];
     }

@@ -12,8 +12,8 @@
 //!   status line, once per `loop.status_interval_s`);
 //! - `whole/no_log`: `at_rate` with the run log off (the log's share, by difference).
 //!
-//! Each part of the tick is also timed alone, in the same run: `net_drain` (recvfrom of
-//! one datagram + verify + session/sequence + delay gate + the `WouldBlock` recvfrom that
+//! Each part of the tick is also timed alone, in the same run: `net_drain` (recvmsg of
+//! one datagram + verify + session/sequence + delay gate + the `WouldBlock` recvmsg that
 //! ends the drain), `link_accept` (parse + HMAC verify + session checks from bytes),
 //! `delay_gate`, `safety_step`, `synergy_step`, `clamp_lengths` (clamp to feasible,
 //! shape → lengths), `controller`, `plant` (emulator advance + read + valve write),
@@ -277,7 +277,7 @@ fn parts(c: &mut Criterion) {
             let mut ocu = LoopbackOcu::new(&key, net.local_addr().expect("addr")).expect("ocu");
             ocu.send_hello([3; 16], 0).expect("hello");
             for _ in 0..2000 {
-                net.drain(0, |_| {}, |_, _| {}, |_| {});
+                net.drain(&clock, |_| {}, |_, _, _| {}, |_| {});
                 if ocu.poll() {
                     break;
                 }
@@ -294,7 +294,7 @@ fn parts(c: &mut Criterion) {
                         cmd.sent_at_us = clock.now().as_nanos() / 1000;
                         ocu.send(&mut cmd).expect("send");
                         let t0 = clock.now();
-                        let got = net.drain(t0.as_nanos() / 1000, |_| {}, |_, _| {}, |_| {});
+                        let got = net.drain(&clock, |_| {}, |_, _, _| {}, |_| {});
                         let ns = clock.now().as_nanos() - t0.as_nanos();
                         total += ns;
                         if samples.len() < samples.capacity() {

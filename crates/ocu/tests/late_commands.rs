@@ -19,7 +19,7 @@ use rcs::core::{Arrivals, Core};
 use rcs::net::{DelayGate, Drained, Net};
 use rcs::plant::emulated::EmulatedPlant;
 use rcs::state::{Fault, State};
-use rcs::timing::{StatsSnapshot, Timestamp};
+use rcs::timing::{MockClock, StatsSnapshot, Timestamp};
 
 const PERIOD_US: u64 = 20_000;
 const TICK_US: u64 = 2_000;
@@ -109,9 +109,11 @@ impl Rig {
         loop {
             let handled = std::cell::Cell::new(0);
             let bump = || handled.set(handled.get() + 1);
+            // The RCS clock stands at `now_us` for the whole drain (simulated time).
+            let clock = MockClock::new(now_us * 1000);
             let d = self
                 .net
-                .drain(now_us, |_| bump(), |_, _| bump(), |_| bump());
+                .drain(&clock, |_| bump(), |_, _, _| bump(), |_| bump());
             if handled.get() > 0 || d != Drained::default() || !expect || Instant::now() > deadline
             {
                 return d;

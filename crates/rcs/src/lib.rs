@@ -12,7 +12,8 @@
 //!   (`rcs-live-loop`); [`loopback`]: a scripted OCU on loopback and synthetic arms.
 //! - [`replay`]: a run re-run from its own log, bit for bit, or on another configuration
 //!   (what-if), with the first difference or a side-by-side summary.
-//! - [`net`]: non-blocking UDP, the link crate's acceptor, reject counters, telemetry.
+//! - [`net`]: non-blocking UDP, the link crate's acceptor, reject counters, telemetry;
+//!   [`arrival`]: each datagram's kernel arrival time on the RCS's monotonic clock.
 //! - [`logrec`]: the MCAP records (per-tick arm state, commands, rejects, states, timing,
 //!   Foxglove transforms and scene), encoded in the runlog writer thread: the RCS's own
 //!   records as protobuf (the `logschema` crate's `.proto`, prost types), the 3D view as
@@ -45,6 +46,7 @@
 //! the arm past its limits.
 #![warn(missing_docs)]
 
+pub mod arrival;
 pub mod config;
 pub mod control;
 pub mod core;

@@ -76,8 +76,11 @@ const POINTS_PER_SECTION: usize = 8;
 /// An accepted command.
 #[derive(Debug, Clone, Copy)]
 pub struct CommandRec {
-    /// Receive time (ns, monotonic clock of the RCS).
+    /// Receive time (ns, monotonic clock of the RCS): the wake time of the tick that read it.
     pub received_mono_ns: u64,
+    /// Arrival time (ns, same clock): the kernel's receive stamp converted, or the read
+    /// time ([`crate::arrival`]).
+    pub arrived_mono_ns: u64,
     /// Sender address.
     pub from: SocketAddr,
     /// Sequence.
@@ -329,6 +332,7 @@ fn applied_command(c: &link::Command) -> rcs::AppliedCommand {
 pub fn command_message(r: &CommandRec) -> rcs::Command {
     rcs::Command {
         received_mono_ns: r.received_mono_ns,
+        arrived_mono_ns: r.arrived_mono_ns,
         from: r.from.to_string(),
         sequence: r.sequence,
         sent_at_us: r.sent_at_us,

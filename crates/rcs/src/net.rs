@@ -23,7 +23,14 @@
 //! command is a new baseline); motion resumes only after a re-arm. Older commands drained
 //! in the same tick are superseded anyway and
 //! are not judged, so a stall of the RCS itself (commands waiting in the socket) does not
-//! count as delay. Limits: the first command of a session sets the baseline, so a link
+//! count as delay.
+//!
+//! **Arrival times.** The gate, its floor and the command log use each datagram's arrival
+//! time on the RCS's monotonic clock ([`crate::arrival`]: the kernel's `SO_TIMESTAMPNS`
+//! stamp, converted; the read time where there is none), never the tick's wake time: a
+//! datagram read after a stall of the RCS thread would otherwise carry a time from before
+//! it arrived, lower the floor by the stall, and make every later fresh command look late
+//! (issue 20). Limits: the first command of a session sets the baseline, so a link
 //! that is slow from the start is not flagged; the delay can grow unnoticed at
 //! `watchdog.clock_drift_ppm` of elapsed time; the OCU must stamp `sent_at_us` from a
 //! monotonic clock (a client that does not stamp at all is rejected as delayed after the
@@ -38,7 +45,9 @@ use link::{
     RejectReason, SessionId, Telemetry, keyfile,
 };
 
+use crate::arrival::{self, ArrivalStamps};
 use crate::config::WatchdogConfig;
+use crate::timing::{Clock, Timestamp};
 
 /// Largest number of datagrams read in one tick (a flood cannot starve the loop; the
 /// rest is read next tick).
@@ -254,6 +263,8 @@ pub struct Net {
     used_session: Option<SessionId>,
     hellos_answered: u32,
     hellos_superseded: u32,
+    stamps: ArrivalStamps,
+    kernel_stamps: bool,
     peer: Option<SocketAddr>,
     buf: Box<[u8; MAX_DATAGRAM_LEN + 1]>,
     out: Box<[u8; MAX_DATAGRAM_LEN]>,
@@ -274,6 +285,7 @@ impl Net {
             .set_nonblocking(true)
             .map_err(|source| NetError::Bind { addr, source })?;
         let acceptor = CommandAcceptor::new(key, section_count).map_err(NetError::SectionCount)?;
+        let kernel_stamps = arrival::enable_kernel_stamps(&socket);
         Ok(Self {
             socket,
             acceptor,
@@ -285,6 +297,8 @@ impl Net {
             used_session: None,
             hellos_answered: 0,
             hellos_superseded: 0,
+            stamps: ArrivalStamps::new(0),
+            kernel_stamps,
             peer: None,
             buf: Box::new([0; MAX_DATAGRAM_LEN + 1]),
             out: Box::new([0; MAX_DATAGRAM_LEN]),
@@ -360,6 +374,19 @@ impl Net {
             .filter(|(_, n)| *n > 0)
     }
 
+    /// The kernel agreed to stamp arrivals (`SO_TIMESTAMPNS`); otherwise every arrival is
+    /// the read time.
+    #[must_use]
+    pub fn kernel_stamps(&self) -> bool {
+        self.kernel_stamps
+    }
+
+    /// How the arrival times so far were obtained ([`ArrivalStamps`] counters).
+    #[must_use]
+    pub fn arrival_stamps(&self) -> &ArrivalStamps {
+        &self.stamps
+    }
+
     /// Telemetry send failures.
     #[must_use]
     pub fn send_errors(&self) -> u64 {
@@ -372,52 +399,82 @@ impl Net {
         self.peer
     }
 
-    /// Reads every waiting datagram (up to [`MAX_DATAGRAMS_PER_TICK`]) at `now_us` (RCS
-    /// monotonic clock, µs): answers Hellos, counts and reports rejects, and returns the
-    /// newest accepted command unless it is late ([`DelayGate`]; then it is reported as
-    /// [`RejectKind::Delayed`] and [`Drained::late_by_us`] says so), plus whether any
-    /// accepted command carried e-stop. Every command that is used or superseded goes
-    /// through `on_accept` (for the log); a delayed one does not.
-    pub fn drain(
+    /// Reads every waiting datagram (up to [`MAX_DATAGRAMS_PER_TICK`]), each stamped with
+    /// its arrival time on `clock` (the RCS's monotonic clock; [`crate::arrival`]): answers
+    /// the newest Hello of the drain and counts the others as superseded, counts and
+    /// reports rejects, and returns the newest accepted command unless it is late
+    /// ([`DelayGate`], on arrival times; then it is reported as [`RejectKind::Delayed`]
+    /// and [`Drained::late_by_us`] says so), plus whether any accepted command carried
+    /// e-stop. Every command that is used or superseded goes through `on_accept` with its
+    /// arrival time (for the log); a delayed one does not.
+    pub fn drain<C: Clock + ?Sized>(
         &mut self,
-        now_us: u64,
+        clock: &C,
         mut on_reject: impl FnMut(Rejected),
-        mut on_accept: impl FnMut(&Command, SocketAddr),
+        mut on_accept: impl FnMut(&Command, SocketAddr, Timestamp),
         mut on_offer: impl FnMut(Offered),
     ) -> Drained {
-        let mut newest: Option<(Command, SocketAddr, usize, u64)> = None;
+        let mut newest: Option<(Command, SocketAddr, usize, u64, Timestamp)> = None;
         let mut estop = false;
         // Only the newest Hello's Welcome can ever start a session (each Hello replaces the
-        // pending session), so answer only the last of the drain: Hellos an OCU retried
-        // while the RCS was starting would otherwise draw Welcomes for nonces it has
-        // already replaced, which it must reject (`NonceMismatch`).
+        // pending session), so answer only the last of the drain and count the others as
+        // superseded (telemetry's `hellos_superseded`): their Welcomes would offer sessions
+        // that are no longer pending, which the OCU rejects (`NonceMismatch`).
         let mut welcome: Option<(link::WelcomeDatagram, SocketAddr)> = None;
+        // The clock just before the next receive call: the lower bound of any arrival
+        // that call returns (the socket was seen empty up to then, or it returned earlier
+        // datagrams).
+        let mut before_recv = clock.now();
         for _ in 0..MAX_DATAGRAMS_PER_TICK {
-            let (len, from) = match self.socket.recv_from(&mut self.buf[..]) {
-                Ok(x) => x,
-                Err(e) if e.kind() == io::ErrorKind::WouldBlock => break,
+            let got = arrival::recv_stamped(&self.socket, &mut self.buf[..]);
+            let read_mono = clock.now();
+            let received = match got {
+                Ok(r) => r,
+                Err(e) if e.kind() == io::ErrorKind::WouldBlock => {
+                    self.stamps.empty_since(before_recv.as_nanos());
+                    break;
+                }
                 Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
                 // ICMP errors of earlier sends (ECONNREFUSED) and the like: not a datagram.
                 Err(_) => continue,
             };
-            let datagram = &self.buf[..len];
+            let (arrived_ns, _) = self.stamps.arrival(
+                received.kernel_real_ns,
+                arrival::real_now_ns(),
+                read_mono.as_nanos(),
+            );
+            let arrived = Timestamp::from_nanos(arrived_ns);
+            before_recv = read_mono;
+            let from = received.from;
+            // A datagram the buffer cut is longer than any valid one: its length says so
+            // (`BadLength`, docs/protocol.md §1), it is never parsed from the cut bytes.
+            let len = if received.truncated {
+                self.buf.len() + 1
+            } else {
+                received.len
+            };
+            let datagram = &self.buf[..received.len.min(self.buf.len())];
             let mut rng_failed = false;
-            let result = self.acceptor.handle(datagram, || {
-                random_bytes().unwrap_or_else(|_| {
-                    rng_failed = true;
-                    [0; 16]
+            let result = if received.truncated {
+                Err(RejectReason::BadLength)
+            } else {
+                self.acceptor.handle(datagram, || {
+                    random_bytes().unwrap_or_else(|_| {
+                        rng_failed = true;
+                        [0; 16]
+                    })
                 })
-            });
+            };
             match result {
                 Ok(Inbound::Command(cmd)) => {
                     // Every accepted command feeds the monitor (its best-delay floor);
                     // only the newest is judged: older ones are superseded anyway.
-                    let late_us = self.gate.observe(&cmd, now_us);
+                    let late_us = self.gate.observe(&cmd, arrived_ns / 1000);
                     estop |= cmd.flags.estop;
-                    if let Some((older, older_from, _, _)) =
-                        newest.replace((cmd, from, len, late_us))
+                    if let Some((older, older_from, _, _, older_at)) =
+                        newest.replace((cmd, from, len, late_us, arrived))
                     {
-                        on_accept(&older, older_from);
+                        on_accept(&older, older_from, older_at);
                     }
                 }
                 Ok(Inbound::Welcome(w)) if !rng_failed => {
@@ -448,7 +505,7 @@ impl Net {
             self.hellos_answered = self.hellos_answered.saturating_add(1);
             on_offer(Offered { to });
         }
-        let Some((cmd, from, len, late_us)) = newest else {
+        let Some((cmd, from, len, late_us, arrived)) = newest else {
             return Drained::default();
         };
         // Authentic and the newest: telemetry follows it even when it is late, so the OCU
@@ -472,7 +529,7 @@ impl Net {
                 new_session: false,
             };
         }
-        on_accept(&cmd, from);
+        on_accept(&cmd, from, arrived);
         let new_session = self.used_session != Some(cmd.session);
         self.used_session = Some(cmd.session);
         Drained {
@@ -504,7 +561,13 @@ impl Net {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::timing::MockClock;
     use link::TelemetryReceiver;
+
+    /// The RCS clock stopped at `now_us` (µs).
+    fn at(now_us: u64) -> MockClock {
+        MockClock::new(now_us * 1000)
+    }
 
     const GATE: DelayGate = DelayGate::new(100_000, 200);
 
@@ -522,7 +585,7 @@ mod tests {
         client.send_to(&b[..n], addr).expect("send");
         let mut offers = 0;
         for _ in 0..200 {
-            net.drain(0, |_| {}, |_, _| {}, |_| offers += 1);
+            net.drain(&at(0), |_| {}, |_, _, _| {}, |_| offers += 1);
             if offers > 0 {
                 break;
             }
@@ -552,7 +615,7 @@ mod tests {
     fn drain_full(net: &mut Net, now_us: u64) -> (Drained, Vec<Rejected>, usize) {
         std::thread::sleep(std::time::Duration::from_millis(30));
         let (mut rej, mut acc) = (Vec::new(), 0);
-        let d = net.drain(now_us, |r| rej.push(r), |_, _| acc += 1, |_| {});
+        let d = net.drain(&at(now_us), |r| rej.push(r), |_, _, _| acc += 1, |_| {});
         (d, rej, acc)
     }
 
@@ -572,7 +635,7 @@ mod tests {
         assert_eq!(net.rejected_total(), 1);
         assert_eq!(net.peer(), Some(client.local_addr().expect("addr")));
         assert_eq!(
-            net.drain(0, |_| {}, |_, _| {}, |_| {}),
+            net.drain(&at(0), |_| {}, |_, _, _| {}, |_| {}),
             Drained::default(),
             "socket drained"
         );
@@ -597,7 +660,7 @@ mod tests {
         }
         std::thread::sleep(std::time::Duration::from_millis(30));
         let mut offers = 0;
-        net.drain(0, |_| {}, |_, _| {}, |_| offers += 1);
+        net.drain(&at(0), |_| {}, |_, _, _| {}, |_| offers += 1);
         assert_eq!(offers, 1);
         let (n, _) = client.recv_from(&mut b).expect("a welcome");
         assert!(ocu.on_welcome(&b[..n]).is_ok(), "for the newest Hello");
@@ -675,8 +738,10 @@ mod tests {
         let RejectKind::Delayed { excess_delay_us } = rej[0].reason else {
             panic!("{:?}", rej[0])
         };
+        // Judged on its arrival: held 300 ms, then ~30 ms in the socket before the read
+        // (the real time the test waits), which is not counted as delay.
         assert!(
-            excess_delay_us.abs_diff(300_000) < 1_000,
+            (250_000..=301_000).contains(&excess_delay_us),
             "{excess_delay_us}"
         );
         assert_eq!(rej[0].reason.name(), "delayed");
@@ -753,5 +818,115 @@ mod tests {
         assert_eq!(c.map(|c| c.sequence), Some(21));
         assert!(rej.is_empty(), "{rej:?}");
         assert_eq!((accepted, net.delayed()), (20, 0));
+    }
+
+    /// Issue 20: the RCS thread stalls for 150 ms *inside* a drain while a burst is queued
+    /// and the OCU keeps sending (real socket, real monotonic clock: the kernel stamps are
+    /// real time). Datagrams read after the stall keep their arrival times, so the floor
+    /// stays true: every fresh command after the stall is used, and a command genuinely
+    /// held back 150 ms is still caught. (Judged on a time taken before the read, the
+    /// commands that arrived during the stall would have lowered the floor by up to 150 ms
+    /// and every later fresh command would have been dropped as late.)
+    #[test]
+    fn a_stall_inside_a_drain_with_a_burst_queued_keeps_fresh_commands_on_time() {
+        use crate::timing::MonotonicClock;
+        use std::sync::mpsc;
+        use std::time::Duration;
+        let key = Key::from_bytes([11; 32]);
+        let (mut net, addr, client, mut ocu) = connected(&key);
+        let clock = MonotonicClock;
+        let mono_us = move || clock.now().as_nanos() / 1000;
+        // The OCU: a command every 20 ms stamped on the same monotonic clock (any offset
+        // would do), then one held back 150 ms on the way.
+        let (done_tx, done_rx) = mpsc::channel();
+        let sender = std::thread::spawn(move || {
+            for _ in 0..40 {
+                send_at(&mut ocu, &client, addr, mono_us());
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            send_at(&mut ocu, &client, addr, mono_us().saturating_sub(150_000));
+            done_tx.send(()).expect("main thread waits");
+        });
+        let mut late = Vec::new();
+        let mut used = 0u32;
+        let mut read_after_stall = 0u32;
+        let mut drains = 0u32;
+        let mut sender_done = false;
+        loop {
+            drains += 1;
+            if drains == 100 {
+                // A burst queues up while the RCS does not drain for 60 ms.
+                std::thread::sleep(Duration::from_millis(60));
+            }
+            let mut stalled = false;
+            let mut accepted_after = 0u32;
+            let d = net.drain(
+                &clock,
+                |_| {},
+                |_, _, _| {
+                    if drains == 100 && !stalled {
+                        // The stall, mid-drain: the OCU goes on sending meanwhile.
+                        stalled = true;
+                        std::thread::sleep(Duration::from_millis(150));
+                    } else if stalled {
+                        accepted_after += 1;
+                    }
+                },
+                |_| {},
+            );
+            if drains == 100 {
+                assert!(stalled, "a burst was queued and drained");
+                read_after_stall = accepted_after + u32::from(d.command.is_some() || d.late_by_us.is_some());
+            }
+            used += u32::from(d.command.is_some());
+            if let Some(l) = d.late_by_us {
+                late.push(l);
+            }
+            if sender_done && d == Drained::default() {
+                break;
+            }
+            sender_done |= done_rx.try_recv().is_ok();
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        sender.join().expect("sender");
+        assert!(read_after_stall >= 3, "commands sent during the stall were read after it: {read_after_stall}");
+        // Only the held-back command was late, judged ~150 ms over the floor.
+        assert_eq!(late.len(), 1, "fresh commands judged late: {late:?}");
+        assert!(late[0] >= 140_000, "{late:?}");
+        assert_eq!(net.delayed(), 1);
+        assert!(used >= 10, "{used}");
+        assert!(net.kernel_stamps(), "SO_TIMESTAMPNS in use");
+        assert!(net.arrival_stamps().kernel() >= 40, "{:?}", net.arrival_stamps());
+    }
+
+    /// The mechanism of issue 20 on made-up clocks: stamping the datagrams of a burst with a
+    /// time from before a stall lowers the floor by the stall, and fresh commands look late.
+    /// Stamped with their arrivals, the same commands are on time.
+    #[test]
+    fn stamps_from_before_a_stall_corrupt_the_floor_arrivals_do_not() {
+        let cmd = |sent_at_us: u64| Command {
+            session: SessionId([1; 16]),
+            sent_at_us,
+            ..Command::default()
+        };
+        // One-way delay 1 ms, same clock. Commands every 20 ms; the RCS stalls 150 ms
+        // after taking its tick time at 100 ms.
+        let sent = |k: u64| k * 20_000;
+        let mut by_tick_time = GATE;
+        let mut by_arrival = GATE;
+        for k in 0..=5 {
+            by_tick_time.observe(&cmd(sent(k)), sent(k) + 1_000);
+            by_arrival.observe(&cmd(sent(k)), sent(k) + 1_000);
+        }
+        // Sent at 120..240 ms during the stall, read after it: the old stamp is 100 ms.
+        for k in 6..=12 {
+            by_tick_time.observe(&cmd(sent(k)), 100_000);
+            by_arrival.observe(&cmd(sent(k)), sent(k) + 1_000);
+        }
+        let fresh = cmd(sent(13));
+        let old = by_tick_time.observe(&fresh, sent(13) + 1_000);
+        let new = by_arrival.observe(&fresh, sent(13) + 1_000);
+        assert!(by_tick_time.is_late(old), "the defect: {old} us");
+        assert!(!by_arrival.is_late(new) && new < 1_000, "{new} us");
     }
 }

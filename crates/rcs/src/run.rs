@@ -1055,9 +1055,15 @@ pub fn run_loop<P: Plant, C: Clock>(
     })
 }
 
-pub(crate) fn command_record(c: &link::Command, from: SocketAddr, now: Timestamp) -> CommandRec {
+pub(crate) fn command_record(
+    c: &link::Command,
+    from: SocketAddr,
+    now: Timestamp,
+    arrived: Timestamp,
+) -> CommandRec {
     CommandRec {
         received_mono_ns: now.as_nanos(),
+        arrived_mono_ns: arrived.as_nanos(),
         from,
         sequence: c.sequence,
         sent_at_us: c.sent_at_us,

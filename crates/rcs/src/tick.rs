@@ -5,8 +5,9 @@
 //! One step, in order:
 //! 1. the wake-up figures go into the loop statistics;
 //! 2. the socket is drained to the newest authentic, fresh command ([`Net::drain`]:
-//!    receive, verify, session, sequence and delay checks; late commands and e-stops
-//!    reported), rejects and accepted commands are logged;
+//!    receive with the kernel's arrival time, verify, session, sequence and delay checks
+//!    on that time; late commands and e-stops reported), rejects and accepted commands
+//!    are logged;
 //! 3. [`Core::tick_arrivals`]: plant step and read, watchdog and state machine, synergy,
 //!    clamp, shape → lengths, controller, valve write; a state or fault change is logged
 //!    and reported;
@@ -14,7 +15,9 @@
 //!    clock read right after the valve write, and the sequence of the command applied: the
 //!    input-to-valve latency join, docs/performance.md), the Foxglove transforms and scene
 //!    at `log.scene_rate_hz`;
-//! 5. telemetry is filled, signed and sent at `link.telemetry_rate_hz`;
+//! 5. telemetry is filled, signed and sent every `1 / link.telemetry_rate_hz` of RCS time
+//!    ([`TelemetrySchedule`]: on the first tick at or after each deadline, whatever ticks
+//!    a stall cost; deadlines a stall skipped are not made up in a burst);
 //! 6. every `loop.status_interval_s` the statistics window is closed, logged and reported;
 //! 7. the work time (wake-up to here) is recorded.
 //!
@@ -62,7 +65,7 @@ pub struct LoopTick<P> {
     pub(crate) accepted: u64,
     telemetry: Telemetry,
     tick: u64,
-    telemetry_every: u64,
+    telemetry_schedule: TelemetrySchedule,
     scene_every: u64,
     status_every: u64,
     baseline_wake_p99_us: Option<u64>,
@@ -71,6 +74,43 @@ pub struct LoopTick<P> {
     spun_ns: u64,
     holds: u64,
     faults: u64,
+}
+
+/// When telemetry is due, on the RCS's clock: every `period_ns` from the first tick,
+/// whatever ticks are lost (docs/protocol.md §8).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TelemetrySchedule {
+    period_ns: u64,
+    next_ns: Option<u64>,
+}
+
+impl TelemetrySchedule {
+    /// One frame every `period_ns` (at least 1 ns).
+    #[must_use]
+    pub const fn new(period_ns: u64) -> Self {
+        Self {
+            period_ns: if period_ns == 0 { 1 } else { period_ns },
+            next_ns: None,
+        }
+    }
+
+    /// The schedule for `rate_hz` frames per second.
+    #[must_use]
+    pub fn from_rate_hz(rate_hz: f64) -> Self {
+        Self::new((1e9 / rate_hz).round() as u64)
+    }
+
+    /// Whether a frame is due at `now_ns` (then the next deadline moves on past `now_ns`:
+    /// deadlines a stall skipped are dropped, not sent in a burst). The first call is due.
+    pub fn due(&mut self, now_ns: u64) -> bool {
+        let next = *self.next_ns.get_or_insert(now_ns);
+        if now_ns < next {
+            return false;
+        }
+        let skipped = (now_ns - next) / self.period_ns;
+        self.next_ns = Some(next.saturating_add((skipped + 1).saturating_mul(self.period_ns)));
+        true
+    }
 }
 
 /// Every `rate / hz` ticks, at least every tick.
@@ -113,7 +153,7 @@ impl<P: Plant> LoopTick<P> {
             accepted: 0,
             telemetry: Telemetry::default(),
             tick: 0,
-            telemetry_every: every(rate, cfg.link.telemetry_rate_hz),
+            telemetry_schedule: TelemetrySchedule::from_rate_hz(cfg.link.telemetry_rate_hz),
             scene_every: every(rate, cfg.log.scene_rate_hz),
             status_every: ((cfg.loop_.status_interval_s * rate).round() as u64).max(1),
             baseline_wake_p99_us: None,
@@ -207,7 +247,7 @@ impl<P: Plant> LoopTick<P> {
 
         let mut rejected_now = self.net.rejected_total();
         let drained = self.net.drain(
-            now.as_nanos() / 1000,
+            clock,
             |r| {
                 if let RejectKind::Link(_) = r.reason {
                     rejected_now = rejected_now.saturating_add(1);
@@ -227,12 +267,12 @@ impl<P: Plant> LoopTick<P> {
                     }),
                 );
             },
-            |c, from| {
+            |c, from, arrived| {
                 *accepted += 1;
                 log.send(
                     CH_COMMAND,
                     now,
-                    LogRecord::Command(command_record(c, from, now)),
+                    LogRecord::Command(command_record(c, from, now, arrived)),
                 );
             },
             |o| events(Event::Offered(o.to)),
@@ -292,7 +332,7 @@ impl<P: Plant> LoopTick<P> {
             log.send(CH_SCENE, now, LogRecord::Scene(rec));
         }
         let mut telemetry_sent = false;
-        if tick.is_multiple_of(self.telemetry_every) {
+        if self.telemetry_schedule.due(now.as_nanos()) {
             let now_us = now.as_nanos() / 1000;
             fill_telemetry(
                 &mut self.telemetry,
@@ -337,5 +377,53 @@ impl<P: Plant> LoopTick<P> {
             scene,
             status,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::TelemetrySchedule;
+
+    const MS: u64 = 1_000_000;
+
+    /// Sends at each tick from `ticks_ns` the schedule says is due; returns those times.
+    fn sent(s: &mut TelemetrySchedule, ticks_ns: impl IntoIterator<Item = u64>) -> Vec<u64> {
+        ticks_ns.into_iter().filter(|&t| s.due(t)).collect()
+    }
+
+    #[test]
+    fn telemetry_is_due_every_period_of_rcs_time_at_the_nominal_rate() {
+        let mut s = TelemetrySchedule::from_rate_hz(50.0);
+        let got = sent(&mut s, (0..100).map(|k| k * 2 * MS));
+        assert_eq!(got, (0..10).map(|k| k * 20 * MS).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn lost_ticks_do_not_lower_the_telemetry_rate() {
+        // The loop runs at 400 Hz instead of 500 (ticks 2.5 ms apart): still one frame
+        // per 20 ms deadline, on the first tick at or after it.
+        let mut s = TelemetrySchedule::from_rate_hz(50.0);
+        let got = sent(&mut s, (0..400).map(|k| k * 2_500_000));
+        assert_eq!(got.len(), 50, "{got:?}");
+        for (k, t) in got.iter().enumerate() {
+            let deadline = k as u64 * 20 * MS;
+            assert!((deadline..deadline + 2_500_000).contains(t), "{k}: {t}");
+        }
+        // Ticks only every 7 ms (a loaded machine): every deadline still gets its frame
+        // as long as a tick falls before the next one.
+        let mut s = TelemetrySchedule::from_rate_hz(50.0);
+        assert_eq!(sent(&mut s, (0..300).map(|k| k * 7 * MS)).len(), 105);
+    }
+
+    #[test]
+    fn a_stall_skips_deadlines_without_a_burst_after_it() {
+        let mut s = TelemetrySchedule::from_rate_hz(50.0);
+        assert!(s.due(0));
+        // 150 ms without a tick: one frame after it, then the schedule goes on.
+        assert!(s.due(150 * MS));
+        assert!(!s.due(152 * MS), "no catch-up burst");
+        assert!(!s.due(159 * MS));
+        assert!(s.due(160 * MS));
+        assert!(s.due(180 * MS));
     }
 }

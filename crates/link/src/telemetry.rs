@@ -358,7 +358,8 @@ const LINK_FLAG_SWEEP_RIGHT: u8 = 0x02;
 /// Bit of `link_flags`: [`Telemetry::estop_vents`].
 const LINK_FLAG_ESTOP_VENTS: u8 = 0x04;
 /// Every defined bit of `link_flags`.
-const LINK_FLAGS_DEFINED: u8 = LINK_FLAG_COMMANDS_LATE | LINK_FLAG_SWEEP_RIGHT | LINK_FLAG_ESTOP_VENTS;
+const LINK_FLAGS_DEFINED: u8 =
+    LINK_FLAG_COMMANDS_LATE | LINK_FLAG_SWEEP_RIGHT | LINK_FLAG_ESTOP_VENTS;
 
 /// One telemetry message.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -615,7 +616,10 @@ impl Telemetry {
             sweep_right: flags_byte & LINK_FLAG_SWEEP_RIGHT != 0,
             estop_vents: flags_byte & LINK_FLAG_ESTOP_VENTS != 0,
         };
-        [t.link_status.hellos_answered, t.link_status.hellos_superseded] = t_hellos;
+        [
+            t.link_status.hellos_answered,
+            t.link_status.hellos_superseded,
+        ] = t_hellos;
         check::actuator_mask_of(t.sensor_invalid, t.section_count)?;
         for i in 0..usize::from(t.section_count) {
             let s = SectionTelemetry::read(&mut r)?;

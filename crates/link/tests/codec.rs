@@ -239,7 +239,10 @@ fn authentic_but_invalid_fields_get_their_own_reasons() {
         ),
         (signed_command(|d| d[0] = b'X'), RejectReason::BadMagic),
         // Sequence 0 is never valid (telemetry's `last_applied_command` = 0 means "none").
-        (signed_command(|d| d[22..30].fill(0)), RejectReason::OutOfRange),
+        (
+            signed_command(|d| d[22..30].fill(0)),
+            RejectReason::OutOfRange,
+        ),
     ];
     for (i, (d, want)) in cases.iter().enumerate() {
         assert_eq!(Command::parse(d, &a), Err(*want), "case {i}");

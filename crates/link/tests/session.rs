@@ -87,6 +87,32 @@ fn handshake_then_commands_and_telemetry_flow() {
     assert_eq!(Some(got.session), p.ocu.session());
 }
 
+/// §7 OCU rule 4: telemetry describing another arm than the Welcome's is rejected
+/// (`OutOfRange`) and does not advance the telemetry sequence.
+#[test]
+fn telemetry_whose_section_count_differs_from_the_welcome_is_rejected() {
+    let mut p = Pair::new();
+    p.connect();
+    let c1 = p.command();
+    p.rcs.accept_command(&c1).expect("first command");
+    let mut buf = [0u8; MAX_DATAGRAM_LEN];
+    for n in [1u8, 2, 4, 16] {
+        let mut t = Telemetry {
+            section_count: n,
+            ..Telemetry::default()
+        };
+        let len = p.rcs.emit_telemetry(&mut t, &mut buf).expect("emit");
+        assert_eq!(
+            p.ocu.accept_telemetry(&buf[..len]),
+            Err(RejectReason::OutOfRange),
+            "{n} sections"
+        );
+    }
+    assert_eq!(p.ocu.last_telemetry_sequence(), None, "nothing accepted");
+    let good = p.telemetry();
+    assert!(p.ocu.accept_telemetry(&good).is_ok());
+}
+
 #[test]
 fn replayed_and_reordered_commands_are_dropped_without_state_change() {
     let mut p = Pair::new();

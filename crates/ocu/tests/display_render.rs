@@ -356,3 +356,26 @@ fn discs_are_drawn_in_the_arm_panel_with_their_contact() {
             .unwrap();
     }
 }
+
+/// Protocol v4: the e-stop action the RCS applies (telemetry's `estop_vents`) and the
+/// loop's achieved rate (`loop_rate_hz`) are shown.
+#[test]
+fn the_estop_action_and_the_loop_rate_are_shown() {
+    let mut term = Terminal::new(TestBackend::new(140, 36)).unwrap();
+    for (vents, want) in [(true, "arm vented"), (false, "shape held")] {
+        let mut t = telemetry(RcsState::Fault, FaultReason::EStop);
+        t.estop_vents = vents;
+        t.loop_rate_hz = 412.4;
+        term.draw(|f| draw(f, &snapshot(Some(t)))).unwrap();
+        let s = text(&term);
+        assert!(s.contains(want), "{s}");
+        assert!(s.contains("loop 412 Hz"), "{s}");
+    }
+    // Another fault says nothing about the e-stop; an unknown rate is not shown.
+    let mut t = telemetry(RcsState::Fault, FaultReason::LinkLost);
+    t.estop_vents = true;
+    t.loop_rate_hz = f32::NAN;
+    term.draw(|f| draw(f, &snapshot(Some(t)))).unwrap();
+    let s = text(&term);
+    assert!(!s.contains("vented") && !s.contains(" Hz │"), "{s}");
+}

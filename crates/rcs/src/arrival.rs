@@ -225,7 +225,10 @@ mod tests {
     #[test]
     fn without_a_stamp_the_read_time_is_used_and_counted() {
         let mut s = ArrivalStamps::new(0);
-        assert_eq!(s.arrival(None, 7, 42 * MS), (42 * MS, StampSource::ReadTime));
+        assert_eq!(
+            s.arrival(None, 7, 42 * MS),
+            (42 * MS, StampSource::ReadTime)
+        );
         assert_eq!(s.read_time(), 1);
     }
 
@@ -258,7 +261,10 @@ mod tests {
         let mut b = [0u8; 8];
         let r = recv_stamped(&rx, &mut b).expect("recv");
         let after = real_now_ns();
-        assert_eq!((r.len, r.truncated, r.from), (1, false, tx.local_addr().expect("addr")));
+        assert_eq!(
+            (r.len, r.truncated, r.from),
+            (1, false, tx.local_addr().expect("addr"))
+        );
         if cfg!(target_os = "linux") {
             assert!(on, "SO_TIMESTAMPNS refused");
             let k = r.kernel_real_ns.expect("a kernel stamp");

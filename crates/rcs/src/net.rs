@@ -662,6 +662,18 @@ mod tests {
         let mut offers = 0;
         net.drain(&at(0), |_| {}, |_, _, _| {}, |_| offers += 1);
         assert_eq!(offers, 1);
+        assert_eq!(
+            net.hellos(),
+            (1, 2),
+            "one answered, two superseded and counted"
+        );
+        assert_eq!(
+            (
+                net.counters().hellos_answered,
+                net.counters().hellos_superseded
+            ),
+            (1, 2)
+        );
         let (n, _) = client.recv_from(&mut b).expect("a welcome");
         assert!(ocu.on_welcome(&b[..n]).is_ok(), "for the newest Hello");
         assert!(client.recv_from(&mut b).is_err(), "and no other");
@@ -876,7 +888,8 @@ mod tests {
             );
             if drains == 100 {
                 assert!(stalled, "a burst was queued and drained");
-                read_after_stall = accepted_after + u32::from(d.command.is_some() || d.late_by_us.is_some());
+                read_after_stall =
+                    accepted_after + u32::from(d.command.is_some() || d.late_by_us.is_some());
             }
             used += u32::from(d.command.is_some());
             if let Some(l) = d.late_by_us {
@@ -889,14 +902,21 @@ mod tests {
             std::thread::sleep(Duration::from_millis(2));
         }
         sender.join().expect("sender");
-        assert!(read_after_stall >= 3, "commands sent during the stall were read after it: {read_after_stall}");
+        assert!(
+            read_after_stall >= 3,
+            "commands sent during the stall were read after it: {read_after_stall}"
+        );
         // Only the held-back command was late, judged ~150 ms over the floor.
         assert_eq!(late.len(), 1, "fresh commands judged late: {late:?}");
         assert!(late[0] >= 140_000, "{late:?}");
         assert_eq!(net.delayed(), 1);
         assert!(used >= 10, "{used}");
         assert!(net.kernel_stamps(), "SO_TIMESTAMPNS in use");
-        assert!(net.arrival_stamps().kernel() >= 40, "{:?}", net.arrival_stamps());
+        assert!(
+            net.arrival_stamps().kernel() >= 40,
+            "{:?}",
+            net.arrival_stamps()
+        );
     }
 
     /// The mechanism of issue 20 on made-up clocks: stamping the datagrams of a burst with a

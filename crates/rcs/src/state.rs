@@ -86,7 +86,7 @@ pub enum Fault {
     CommandsLate,
     /// The plant reported a fault or its sensors dropped out.
     Plant(PlantFault),
-    /// The plant refused `safety.valve_write_failures` valve writes in a row (the newest
+    /// The plant refused `safety.valve_write_failure_ticks` valve writes in a row (the newest
     /// refusal's cause).
     ValveWrites(PlantFault),
     /// The operator pressed e-stop.

@@ -56,6 +56,8 @@ struct Ocu {
     latest: Option<Telemetry>,
     /// Origin of the send timestamps (`sent_at_us`, a monotonic clock, as the real OCU).
     t0: Instant,
+    /// Hellos sent so far.
+    hellos: u32,
 }
 
 impl Ocu {
@@ -70,12 +72,14 @@ impl Ocu {
             buf: [0; MAX_DATAGRAM_LEN],
             latest: None,
             t0: Instant::now(),
+            hellos: 0,
         };
         let deadline = Instant::now() + Duration::from_secs(5);
         while o.link.session().is_none() {
             assert!(Instant::now() < deadline, "no Welcome from the RCS");
             let n = o.link.hello([7; 16], 1, &mut o.buf).expect("hello");
             o.sock.send_to(&o.buf[..n], rcs).expect("send");
+            o.hellos += 1;
             o.pump();
         }
         o
@@ -467,4 +471,54 @@ fn a_command_held_back_and_released_late_is_not_applied() {
     assert_eq!(rec.len(), 1, "{rec:?}");
     let late_us = rec[0].excess_delay_us.expect("excess delay logged");
     assert!(late_us > 250_000, "late by {late_us} us");
+}
+
+/// Issue 20 items 2 and 3 through the real loop: every valid Hello of a burst is either
+/// answered or counted (`hellos_answered + hellos_superseded` = Hellos sent), telemetry
+/// carries the loop's achieved rate and the e-stop action, and it runs on RCS time: never
+/// more than one datagram per 20 ms period (no burst after a stall).
+#[test]
+fn hellos_are_answered_or_counted_and_telemetry_runs_on_rcs_time() {
+    let rcs = start(false);
+    let addr = rcs.handle.local_addr;
+    // Another client hammering the RCS with valid Hellos.
+    let other = UdpSocket::bind("127.0.0.1:0").expect("bind");
+    let mut rival = TelemetryReceiver::new(&rcs.key);
+    let mut b = [0u8; MAX_DATAGRAM_LEN];
+    const BURST: u32 = 64;
+    for i in 0..BURST {
+        let nonce = [u8::try_from(i).expect("small"); 16];
+        let n = rival.hello(nonce, 1, &mut b).expect("hello");
+        other.send_to(&b[..n], addr).expect("send");
+    }
+    let mut ocu = Ocu::connect(addr, &rcs.key);
+    let t = ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
+        t.state == RcsState::Armed && t.loop_rate_hz.is_finite()
+    });
+    let l = t.link_status;
+    assert_eq!(
+        l.hellos_answered + l.hellos_superseded,
+        BURST + ocu.hellos,
+        "every valid Hello answered or counted: {l:?}"
+    );
+    assert!(l.hellos_answered >= 1);
+    assert!(t.loop_rate_hz > 0.0, "{}", t.loop_rate_hz);
+    assert!(!t.estop_vents, "the shipped config holds on e-stop");
+    // One telemetry datagram per 20 ms of RCS time at most: count the sequence numbers
+    // spent over a span of RCS time.
+    let first = t;
+    let end = Instant::now() + Duration::from_millis(600);
+    while Instant::now() < end {
+        ocu.send(cmd(0.0, 0.0, false));
+        ocu.pump();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let last = ocu.latest.expect("telemetry keeps coming");
+    let frames = last.sequence - first.sequence;
+    let periods = (last.rcs_time_us - first.rcs_time_us) / 20_000;
+    assert!(
+        frames >= 1 && frames <= periods + 1,
+        "{frames} frames in {periods} periods"
+    );
+    rcs.handle.stop_and_join().expect("stop");
 }

@@ -130,6 +130,17 @@ pub fn fault_words(fault: FaultReason) -> &'static str {
     }
 }
 
+/// What the RCS's e-stop does, for an e-stop fault (telemetry's `estop_vents`); empty
+/// for other faults.
+#[must_use]
+pub fn estop_action_words(t: &Telemetry) -> &'static str {
+    match (t.fault, t.estop_vents) {
+        (FaultReason::EStop, true) => " (arm vented: every valve at 0)",
+        (FaultReason::EStop, false) => " (shape held under control)",
+        _ => "",
+    }
+}
+
 /// The enable gate in plain words.
 #[must_use]
 pub fn gate_words(gate: Gate) -> &'static str {
@@ -271,10 +282,17 @@ fn draw_header(frame: &mut Frame<'_>, area: Rect, snap: &Snapshot) {
         PadStatus::NoPad => "pad: none connected".to_string(),
         PadStatus::Unavailable(why) => format!("pad: off ({why})"),
     };
+    // The RCS loop's achieved rate (telemetry's `loop_rate_hz`; NaN: not yet known).
+    let loop_rate = snap
+        .telemetry
+        .as_ref()
+        .map(|t| t.loop_rate_hz)
+        .filter(|r| r.is_finite())
+        .map_or_else(String::new, |r| format!(" loop {r:.0} Hz"));
     let line = Line::from(vec![
         Span::styled(link_text, link_style.add_modifier(Modifier::BOLD)),
         Span::raw(format!(
-            " {} {rtt} loss {:.1}% rej {} │ ",
+            " {} {rtt} loss {:.1}% rej {}{loop_rate} │ ",
             snap.rcs_addr,
             s.loss_fraction() * 100.0,
             s.rejected
@@ -457,8 +475,9 @@ fn draw_status(frame: &mut Frame<'_>, area: Rect, snap: &Snapshot) {
         ),
         Some(t) if t.state == RcsState::Fault || t.fault != FaultReason::None => Span::styled(
             format!(
-                "Fault: {} — press re-arm (keyboard: r)",
-                fault_words(t.fault)
+                "Fault: {}{} — press re-arm (keyboard: r)",
+                fault_words(t.fault),
+                estop_action_words(t)
             ),
             Style::new().fg(Color::Red).add_modifier(Modifier::BOLD),
         ),

@@ -162,6 +162,11 @@ fn spec_8_1_stale_holds_lost_faults_late_says_so() {
     let mut s = Sim::moving(Mode::Direct);
     for _ in 0..60 {
         s.tick_with(None, true, false, false);
+        assert_ne!(
+            s.core.state(),
+            State::Holding,
+            "row 5: no Holding on the way"
+        );
     }
     assert_eq!(
         (s.core.state(), s.core.fault()),
@@ -182,6 +187,22 @@ fn spec_8_2_enable_held_from_the_first_command_does_not_move() {
     assert_eq!(s.run(20, cmd(Mode::Direct, 1.0, 0.0, false)), State::Armed);
     assert_eq!(s.run(50, cmd(Mode::Direct, 1.0, 0.0, true)), State::Moving);
     assert!(s.k(2) > k0);
+}
+
+/// §8.1 row 8: the arming command's own cleared enable counts as "seen released": the
+/// very next command with enable moves.
+#[test]
+fn spec_8_1_the_arming_commands_cleared_enable_counts_as_released() {
+    let mut s = Sim::new(EstopAction::Hold);
+    s.tick_with(
+        Some(cmd(Mode::Direct, 0.0, 0.0, false)),
+        false,
+        false,
+        false,
+    );
+    assert_eq!(s.core.state(), State::Armed);
+    s.tick_with(Some(cmd(Mode::Direct, 0.0, 0.0, true)), false, false, false);
+    assert_eq!(s.core.state(), State::Moving);
 }
 
 /// §8.2: re-arm only with enable released, and motion after it needs a new press.
@@ -246,7 +267,14 @@ fn spec_8_4_fields_beyond_the_arm_or_limits_are_clamped_as_stated() {
     assert_eq!(i.alpha, 5.0, "clamped to alpha.max");
     assert_eq!(i.speeds.curvature_rate_per_m_s, 3.0, "speed cap");
     assert_eq!(i.speeds.length_rate_m_s, 0.06, "speed cap");
-    for (sent, in_force) in [(1.3f32, 1.5), (1.2, 1.0), (-3.0, 0.0)] {
+    // Ties round up, toward max (0.75 and 1.25 are halfway on the 0.5 grid).
+    for (sent, in_force) in [
+        (1.3f32, 1.5),
+        (1.2, 1.0),
+        (-3.0, 0.0),
+        (0.75, 1.0),
+        (1.25, 1.5),
+    ] {
         s.run(10, Command { alpha: sent, ..c });
         assert_eq!(s.core.input().alpha, in_force, "alpha {sent}");
     }

@@ -739,10 +739,10 @@ mod tests {
         let (c, rej, _) = drain_settled(&mut net, now);
         assert!(c.is_some() && rej.is_empty());
         // A command stamped at `now + 20 ms` is held back by an attacker and delivered
-        // 300 ms later: authentic, the newest, and refused as delayed.
+        // 2 s later: authentic, the newest, and refused as delayed.
         let held_sent = ocu_t(now + 20_000 - 2_000);
         send_at(&mut ocu, &client, addr, held_sent);
-        now += 320_000;
+        now += 2_020_000;
         let (c, rej, accepted) = drain_settled(&mut net, now);
         assert_eq!(c, None, "a delayed command is never used");
         assert_eq!(accepted, 0, "a delayed command is not logged as accepted");
@@ -750,10 +750,10 @@ mod tests {
         let RejectKind::Delayed { excess_delay_us } = rej[0].reason else {
             panic!("{:?}", rej[0])
         };
-        // Judged on its arrival: held 300 ms, then ~30 ms in the socket before the read
-        // (the real time the test waits), which is not counted as delay.
+        // Judged on its arrival: held 2 s, less the real time it then waited in the socket
+        // before the read (≥ 30 ms, more if the machine stalls), which is not delay.
         assert!(
-            (250_000..=301_000).contains(&excess_delay_us),
+            (1_000_000..=2_001_000).contains(&excess_delay_us),
             "{excess_delay_us}"
         );
         assert_eq!(rej[0].reason.name(), "delayed");

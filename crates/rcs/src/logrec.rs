@@ -77,8 +77,11 @@ const POINTS_PER_SECTION: usize = 8;
 /// [`command_message`]) and when and from where it came.
 #[derive(Debug, Clone, Copy)]
 pub struct CommandRec {
-    /// Receive time (ns, monotonic clock of the RCS).
+    /// Receive time (ns, monotonic clock of the RCS): the wake time of the tick that read it.
     pub received_mono_ns: u64,
+    /// Arrival time (ns, same clock): the kernel's receive stamp converted, or the read
+    /// time ([`crate::arrival`]).
+    pub arrived_mono_ns: u64,
     /// Sender address.
     pub from: SocketAddr,
     /// The command as accepted.
@@ -347,6 +350,7 @@ pub fn command_message(r: &CommandRec) -> rcs::Command {
     let c = &r.command;
     rcs::Command {
         received_mono_ns: r.received_mono_ns,
+        arrived_mono_ns: r.arrived_mono_ns,
         from: if r.replayed {
             "replay".to_owned()
         } else {

@@ -180,9 +180,17 @@ pub(crate) const CH_CONTACT: usize = 8;
 pub(crate) const CHANNEL_COUNT: usize = logrec::CHANNEL_COUNT;
 
 /// The record of an accepted command (`/rcs/command`).
-pub(crate) fn command_record(c: &link::Command, from: SocketAddr, now: Timestamp) -> CommandRec {
+/// `now` is the tick's wake time, `arrived` the datagram's arrival time
+/// ([`crate::arrival`]).
+pub(crate) fn command_record(
+    c: &link::Command,
+    from: SocketAddr,
+    now: Timestamp,
+    arrived: Timestamp,
+) -> CommandRec {
     CommandRec {
         received_mono_ns: now.as_nanos(),
+        arrived_mono_ns: arrived.as_nanos(),
         from,
         command: *c,
         replayed: false,

@@ -126,7 +126,8 @@ pub fn what_if_logged(rec: &Recording, other: &RcsConfig) -> Result<WhatIfRun, W
             dt_ns: t.dt_ns,
         };
         if let Some(c) = &t.input.command {
-            let mut cmd = command_record(c, REPLAY_FROM, now);
+            // The original arrival is not in the per-tick record: the tick's time.
+            let mut cmd = command_record(c, REPLAY_FROM, now, now);
             cmd.replayed = true;
             tx.send_waiting(ids[CH_COMMAND], at(t.now_ns), LogRecord::Command(cmd));
         }

@@ -294,7 +294,9 @@ fn section_contact(arc: &PlacedArc, disc: &Disc, tolerance_m: f64) -> SectionCon
 /// The arm `shapes` (base first) against `disc`, with contact tolerance `tolerance_m`
 /// (≥ 0). Writes each section's result into `per_section` (same length as `shapes`) and
 /// returns the whole-arm summary. Fails on a malformed shape or disc, a negative or
-/// non-finite tolerance, mismatched slices, or more than [`MAX_MASK_SECTIONS`] sections.
+/// non-finite tolerance, mismatched slices, or more than [`MAX_MASK_SECTIONS`] sections,
+/// and with [`KinError::NonFinite`] when a disc so far away or so large that its distances
+/// overflow `f64` gives a non-finite clearance or wrap (a result is always finite).
 pub fn disc_contact(
     shapes: &[PlanarShape],
     disc: &Disc,
@@ -330,6 +332,12 @@ pub fn disc_contact(
         }
         out.min_clearance_m = out.min_clearance_m.min(o.clearance_m);
         out.wrap_rad += o.sweep_rad;
+    }
+    finite(out.min_clearance_m)?;
+    finite(out.wrap_rad)?;
+    for o in per_section.iter() {
+        finite(o.clearance_m)?;
+        finite(o.sweep_rad)?;
     }
     Ok(out)
 }

@@ -114,3 +114,23 @@ proptest! {
         }
     }
 }
+
+/// The proptest's shrunk counterexample (a disc whose distances overflow f64): refused as
+/// non-finite instead of an infinite clearance.
+#[test]
+fn a_disc_whose_distances_overflow_is_refused() {
+    let shapes = [PlanarShape {
+        length_m: 0.3,
+        signed_curvature_per_m: 0.0,
+    }];
+    let disc = Disc {
+        centre_x_m: -2.27e108,
+        centre_z_m: 0.0,
+        radius_m: 3.9e241,
+    };
+    let mut per = [SectionContact::default(); 1];
+    match disc_contact(&shapes, &disc, 0.0, &mut per) {
+        Ok(c) => assert!(c.min_clearance_m.is_finite() && c.wrap_rad.is_finite()),
+        Err(e) => assert_eq!(e, octarm_kin::KinError::NonFinite),
+    }
+}

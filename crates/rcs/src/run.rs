@@ -104,10 +104,18 @@ pub fn plant_from_config(cfg: &RcsConfig) -> Result<Box<dyn Plant + Send>, RunEr
                 source,
             })?;
             let mut plant = CanOpenPlant::new(bus, linux::classify, c);
+            let period_ns = cfg.loop_.period_ns();
             plant
-                .start_up(&MonotonicClock, cfg.loop_.period_ns())
+                .start_up(&MonotonicClock, period_ns)
                 .map_err(|error| RunError::CanStartup { interface, error })?;
-            Ok(Box::new(plant))
+            // From here the nodes' command timeout is armed: heartbeat and SYNC go on
+            // every period, on a keeper thread, until the loop takes over (after the
+            // key, socket, log and baseline; docs/can-protocol.md §6).
+            let kept = crate::plant::kept::Kept::start(plant, period_ns, |p, dt_s| {
+                let _ = p.keep_alive(dt_s);
+            })
+            .map_err(|(_, e)| RunError::Thread(format!("CAN keep-alive thread: {e}")))?;
+            Ok(Box::new(kept))
         }
         #[cfg(not(target_os = "linux"))]
         PlantConfig::SocketCan(_) => Err(RunError::PlantNotBuilt("socketcan")),
@@ -960,6 +968,9 @@ pub fn run_loop<P: Plant, C: Clock>(
         body.set_baseline(clock.now(), snap);
         snap
     });
+    // The plant is the loop's from here (a CAN plant's keep-alive thread stops; the
+    // first tick follows within one period).
+    body.core.plant_mut().take_over();
 
     let start = clock.now();
     let end = opts

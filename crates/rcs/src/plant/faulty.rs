@@ -137,6 +137,10 @@ impl<P: Plant> Plant for FaultyPlant<P> {
     fn node_io(&self, out: &mut [super::NodeIo; super::MAX_NODES]) -> usize {
         self.inner.node_io(out)
     }
+
+    fn take_over(&mut self) {
+        self.inner.take_over();
+    }
 }
 
 #[cfg(test)]

@@ -9,6 +9,7 @@
 pub mod can;
 pub mod emulated;
 pub mod faulty;
+pub mod kept;
 pub mod rng;
 
 use core::fmt;
@@ -192,6 +193,10 @@ pub trait Plant {
         let _ = out;
         0
     }
+    /// The loop is about to run its first tick: whatever kept the plant alive while the
+    /// RCS set up (see [`kept::Kept`]) stops, and the plant is the loop's alone. Called
+    /// once, by the loop thread, before the loop (not in a tick).
+    fn take_over(&mut self) {}
 }
 
 impl<P: Plant + ?Sized> Plant for Box<P> {
@@ -221,5 +226,8 @@ impl<P: Plant + ?Sized> Plant for Box<P> {
     }
     fn node_io(&self, out: &mut [NodeIo; MAX_NODES]) -> usize {
         (**self).node_io(out)
+    }
+    fn take_over(&mut self) {
+        (**self).take_over();
     }
 }

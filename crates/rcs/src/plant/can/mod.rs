@@ -376,8 +376,11 @@ pub struct CanOpenPlant<B: embedded_can::nb::Can> {
     script: Vec<Step>,
     slots: Vec<Slot>,
     now_us: u64,
+    /// The dt of the latest `advance` (µs): the tick length for "the tick nearest".
+    last_dt_us: u64,
     ticks: u64,
-    last_manager_heartbeat_us: Option<u64>,
+    /// When the next manager heartbeat is due (plant µs); None: at the next tick.
+    next_heartbeat_us: Option<u64>,
     bus_fault: Option<PlantFault>,
     counters: BusCounters,
     describe: String,
@@ -430,8 +433,9 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
             cfg,
             slots,
             now_us: 0,
+            last_dt_us: 0,
             ticks: 0,
-            last_manager_heartbeat_us: None,
+            next_heartbeat_us: None,
             bus_fault: None,
             counters: BusCounters::default(),
             describe,
@@ -515,8 +519,6 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
         let deadline_us = self.now_us + u64::from(self.cfg.startup_timeout_ms) * 1000;
         let mut last = clock.now();
         let mut next = last;
-        let n = self.slots.len();
-        let zeros = vec![f64::NAN; 3 * n];
         let mut last_sdo_timeout = None;
         loop {
             next = next.plus_nanos(period_ns);
@@ -563,8 +565,22 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
             }
             // SYNC (and the manager heartbeat) so that TPDOs flow once nodes start; RPDOs
             // are not sent during start-up (NaN set-points: the node keeps its outputs).
-            self.produce(&zeros, false).map_err(StartupError::Bus)?;
+            self.produce(&[], false).map_err(StartupError::Bus)?;
         }
+    }
+
+    /// One step of keeping the nodes alive between [`CanOpenPlant::start_up`] and the
+    /// loop's first tick (while the RCS sets up its key, socket, log and measures its
+    /// baseline): lets `dt_s` pass as [`Plant::advance`] does (drain, scripts, timeouts)
+    /// and sends what start-up sends every tick: the manager heartbeat when due and SYNC,
+    /// no RPDOs (the nodes keep their outputs). Run every loop period by
+    /// `rcs::plant::kept::Kept`; see `docs/can-protocol.md` §6.
+    ///
+    /// # Errors
+    /// The bus refused a frame (as [`Plant::write_valves`]).
+    pub fn keep_alive(&mut self, dt_s: f64) -> Result<(), PlantFault> {
+        self.advance(dt_s);
+        self.produce(&[], false)
     }
 
     fn send(&mut self, m: Message) -> Result<(), PlantFault> {
@@ -689,11 +705,20 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
                         s.phase = Phase::Operational { since_us: now };
                         s.tpdo_changed_us = [now; 3];
                     }
-                    Phase::Starting { .. } | Phase::Configuring { .. }
-                        if state == NmtState::BootUp =>
-                    {
-                        // Rebooted while being configured: begin again.
+                    Phase::Starting { .. } if state == NmtState::BootUp => {
+                        // Rebooted while being started: begin again.
                         s.restart_script();
+                    }
+                    Phase::Configuring { sent_us, .. } if state == NmtState::BootUp => {
+                        // Rebooted while being configured: begin again, but one SDO at a
+                        // time: a request still outstanding keeps its timeout (its answer
+                        // is taken if it is step 0's) before step 0 is sent.
+                        s.restart_script();
+                        s.phase = Phase::Configuring {
+                            step: 0,
+                            sent_us,
+                            tries: 0,
+                        };
                     }
                     _ => {}
                 }
@@ -821,12 +846,16 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
     }
 
     /// Moves every node's script on: at most one SDO request (or NMT start) per node.
+    /// Called after the drain, so an answer that arrived this tick is taken before a
+    /// retry is considered; a retry goes out only when `sdo_timeout_ms` have passed since
+    /// the try was handed to the bus (a try the bus refused is not a try: it is sent
+    /// again on the next tick).
     fn service(&mut self) {
         let now = self.now_us;
         let sdo_us = u64::from(self.cfg.sdo_timeout_ms) * 1000;
         for i in 0..self.slots.len() {
             let id = self.slots[i].id;
-            let msg = match self.slots[i].phase {
+            let (msg, on_sent) = match self.slots[i].phase {
                 Phase::Configuring {
                     step,
                     sent_us,
@@ -834,14 +863,17 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
                 } => {
                     if step >= self.script.len() {
                         self.slots[i].phase = Phase::Starting { sent_us: now };
-                        Some(Message::Nmt {
-                            command: NmtCommand::Start,
-                            node: Some(id),
-                        })
+                        (
+                            Some(Message::Nmt {
+                                command: NmtCommand::Start,
+                                node: Some(id),
+                            }),
+                            None,
+                        )
                     } else {
                         let due = sent_us.is_none_or(|t| now >= t + sdo_us);
                         if !due {
-                            None
+                            (None, None)
                         } else if tries >= SDO_TRIES {
                             let (index, sub) = self.script[step].request().address();
                             self.slots[i].phase = Phase::Failed {
@@ -852,40 +884,48 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
                                 },
                                 retry_us: now + u64::from(self.cfg.startup_timeout_ms) * 1000,
                             };
-                            None
+                            (None, None)
                         } else {
-                            if sent_us.is_some() {
-                                self.slots[i].counters.sdo_retries += 1;
-                            }
-                            self.slots[i].phase = Phase::Configuring {
-                                step,
-                                sent_us: Some(now),
-                                tries: tries + 1,
-                            };
-                            Some(Message::SdoRequest {
-                                node: id,
-                                req: self.script[step].request(),
-                            })
+                            (
+                                Some(Message::SdoRequest {
+                                    node: id,
+                                    req: self.script[step].request(),
+                                }),
+                                Some(Phase::Configuring {
+                                    step,
+                                    sent_us: Some(now),
+                                    tries: tries + 1,
+                                }),
+                            )
                         }
                     }
                 }
                 Phase::Starting { sent_us } if now >= sent_us + START_RETRY_MS * 1000 => {
                     self.slots[i].phase = Phase::Starting { sent_us: now };
-                    Some(Message::Nmt {
-                        command: NmtCommand::Start,
-                        node: Some(id),
-                    })
+                    (
+                        Some(Message::Nmt {
+                            command: NmtCommand::Start,
+                            node: Some(id),
+                        }),
+                        None,
+                    )
                 }
                 Phase::Failed { retry_us, .. } if now >= retry_us => {
                     self.slots[i].restart_script();
-                    None
+                    (None, None)
                 }
-                _ => None,
+                _ => (None, None),
             };
             if let Some(m) = msg
                 && self.send(m).is_ok()
             {
                 self.slots[i].counters.tx_frames += 1;
+                if let Some(p) = on_sent {
+                    if matches!(self.slots[i].phase, Phase::Configuring { tries: 1.., .. }) {
+                        self.slots[i].counters.sdo_retries += 1;
+                    }
+                    self.slots[i].phase = p;
+                }
             }
         }
     }
@@ -974,9 +1014,15 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
         let sync_tick = self.ticks.is_multiple_of(u64::from(self.cfg.sync_divisor));
         self.ticks += 1;
         let mut first_err = None;
+        // The heartbeat goes out on the tick nearest its due time (the first tick less
+        // than half a tick before it), and the next is due one `heartbeat_ms` after the
+        // due time, not after the tick: the intervals average `heartbeat_ms` exactly and
+        // never drift. After a gap longer than one interval it starts again from now.
+        let hb_us = u64::from(self.cfg.heartbeat_ms) * 1000;
+        let half_tick_us = self.last_dt_us / 2;
         let hb_due = self
-            .last_manager_heartbeat_us
-            .is_none_or(|t| now >= t + u64::from(self.cfg.heartbeat_ms) * 1000);
+            .next_heartbeat_us
+            .is_none_or(|due| now + half_tick_us >= due);
         if hb_due {
             let Some(me) = NodeId::new(self.cfg.manager_id) else {
                 return Err(PlantFault::BusError);
@@ -985,7 +1031,14 @@ impl<B: embedded_can::nb::Can> CanOpenPlant<B> {
                 node: me,
                 state: NmtState::Operational,
             }) {
-                Ok(()) => self.last_manager_heartbeat_us = Some(now),
+                Ok(()) => {
+                    let next = self.next_heartbeat_us.unwrap_or(now) + hb_us;
+                    self.next_heartbeat_us = Some(if now + half_tick_us >= next {
+                        now + hb_us
+                    } else {
+                        next
+                    });
+                }
                 Err(e) => first_err = first_err.or(Some(e)),
             }
         }
@@ -1047,7 +1100,9 @@ impl<B: embedded_can::nb::Can> Plant for CanOpenPlant<B> {
 
     fn advance(&mut self, dt_s: f64) {
         if dt_s.is_finite() && dt_s > 0.0 {
-            self.now_us = self.now_us.saturating_add((dt_s * 1e6).round() as u64);
+            let dt_us = (dt_s * 1e6).round() as u64;
+            self.now_us = self.now_us.saturating_add(dt_us);
+            self.last_dt_us = dt_us;
         }
         self.drain();
         self.service();

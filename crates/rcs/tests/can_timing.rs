@@ -183,8 +183,10 @@ fn assert_retries_after_timeout(net: &SimNet, timeout_us: u64) -> usize {
     let mut repeats = 0;
     for (k, &(t, n, i, s)) in reqs.iter().enumerate() {
         // The previous request to this node (one SDO at a time per node).
-        if let Some(&(tp, _, ip, sp)) = reqs[..k].iter().rev().find(|r| r.1 == n) {
-            if (ip, sp) == (i, s) {
+        if let Some(&(tp, _, ip, sp)) = reqs[..k].iter().rev().find(|r| r.1 == n)
+            && (ip, sp) == (i, s)
+        {
+            {
                 repeats += 1;
                 assert!(
                     t - tp >= timeout_us,
@@ -261,8 +263,13 @@ fn sdo_answers_later_than_the_timeout_are_retried_only_after_it() {
     );
 }
 
+/// Heartbeats of nodes not operational: (time µs, node, state).
+type Left = Vec<(u64, u8, NmtState)>;
+/// EMCY 8130h: (time µs, node).
+type Timeouts = Vec<(u64, u8)>;
+
 /// Node state changes and EMCY 8130h seen on the bus from `from_us` on.
-fn node_trouble(net: &SimNet, from_us: u64) -> (Vec<(u64, u8, NmtState)>, Vec<(u64, u8)>) {
+fn node_trouble(net: &SimNet, from_us: u64) -> (Left, Timeouts) {
     let mut left = Vec::new();
     let mut emcy = Vec::new();
     for (t, mine, f) in net.trace() {

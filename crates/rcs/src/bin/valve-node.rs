@@ -28,16 +28,15 @@ mod linux {
     use std::os::fd::AsRawFd;
     use std::path::PathBuf;
     use std::process::ExitCode;
-    use std::time::{Duration, Instant};
+    use std::time::Instant;
 
-    use canopen::{Frame, Message, NodeId};
+    use canopen::{Message, NodeId};
     use clap::Parser;
-    use embedded_can::Frame as _;
-    use embedded_can::nb::Can as _;
     use rcs::config::can::SocketCanConfig;
     use rcs::config::{DEFAULT_CONFIG_PATH, PlantConfig, RcsConfig};
     use rcs::plant::can::node::{NodeFaults, ValveNode};
-    use socketcan::{CanFrame, Socket as _};
+    use rcs::plant::can::runner::NodeRunner;
+    use socketcan::Socket as _;
 
     /// The arm's CANopen CiA 401 valve nodes, emulated on a SocketCAN interface.
     #[derive(Debug, Parser)]
@@ -67,7 +66,9 @@ mod linux {
     }
 
     /// Frames waiting for the socket beyond this are dropped (and counted).
-    const MAX_PENDING: usize = 1024;
+    const MAX_PENDING: usize = 8192;
+    /// Frames read per wake at most (the physics step runs between batches).
+    const MAX_READ_PER_WAKE: usize = 512;
 
     #[derive(Debug, Clone, Copy)]
     struct Switch {
@@ -151,7 +152,8 @@ mod linux {
         }
         let mut sock = rcs::plant::can::linux::open(&args.can)
             .map_err(|e| format!("CAN interface {}: {e}", args.can))?;
-        let mut nodes: Vec<ValveNode> = bus
+        grow_receive_buffer(&sock);
+        let nodes: Vec<ValveNode> = bus
             .node_ids()
             .iter()
             .enumerate()
@@ -169,28 +171,20 @@ mod linux {
             args.step_us
         );
         let start = Instant::now();
-        let step = Duration::from_micros(args.step_us.max(100));
-        let mut next = start + step;
-        let mut last_states: Vec<_> = nodes.iter().map(ValveNode::state).collect();
-        let mut lost_tx = 0u64;
-        let mut pending: std::collections::VecDeque<CanFrame> = std::collections::VecDeque::new();
-        let now_us = |t: Instant| t.duration_since(start).as_micros() as u64;
+        let step_us = args.step_us.max(100);
+        let mut runner = NodeRunner::new(nodes, 0, step_us, MAX_PENDING);
+        let mut last_states: Vec<_> = runner.nodes().iter().map(ValveNode::state).collect();
+        let mut clock = || start.elapsed().as_micros() as u64;
         loop {
-            let now = Instant::now();
-            if args
-                .duration
-                .is_some_and(|d| now.duration_since(start).as_secs_f64() >= d)
-            {
+            let now = clock();
+            if args.duration.is_some_and(|d| now as f64 * 1e-6 >= d) {
                 break;
             }
-            // Wait for a frame or the next physics step, whichever comes first.
-            let wait_ms = next
-                .saturating_duration_since(now)
-                .as_micros()
-                .div_ceil(1000) as i32;
+            // Wait for a frame, room to send, or the next physics step.
+            let wait_ms = runner.next_step_us().saturating_sub(now).div_ceil(1000) as i32;
             let mut pfd = libc::pollfd {
                 fd: sock.as_raw_fd(),
-                events: if pending.is_empty() {
+                events: if runner.pending() == 0 {
                     libc::POLLIN
                 } else {
                     libc::POLLIN | libc::POLLOUT
@@ -199,33 +193,21 @@ mod linux {
             };
             // SAFETY: one valid pollfd, for the duration of the call.
             let _ = unsafe { libc::poll(&mut pfd, 1, wait_ms) };
-            let t = now_us(Instant::now());
-            loop {
-                match sock.receive() {
-                    Ok(f) => {
-                        let id = match f.id() {
-                            embedded_can::Id::Standard(s) => s.as_raw(),
-                            embedded_can::Id::Extended(_) => continue,
-                        };
-                        if let Some(fr) = Frame::new(id, f.data()) {
-                            for n in &mut nodes {
-                                n.receive(t, &fr);
-                            }
-                        }
-                    }
-                    Err(nb::Error::WouldBlock) => break,
-                    Err(nb::Error::Other(_)) => {}
-                }
-            }
-            let now = Instant::now();
-            if now >= next {
-                let dt = step.as_secs_f64();
-                let elapsed = now.duration_since(start).as_secs_f64();
+            // Every frame stamped when read; bounded per wake so that the physics step
+            // still runs under a flood (the rest is read on the next wake, at once).
+            runner.receive(&mut sock, &mut clock, MAX_READ_PER_WAKE);
+            let now = clock();
+            if now >= runner.next_step_us() {
+                let elapsed = now as f64 * 1e-6;
                 switches.retain(|s| {
                     if elapsed < s.at_s {
                         return true;
                     }
-                    if let Some(n) = nodes.iter_mut().find(|n| n.id().raw() == s.node) {
+                    if let Some(n) = runner
+                        .nodes_mut()
+                        .iter_mut()
+                        .find(|n| n.id().raw() == s.node)
+                    {
                         let mut f = n.faults();
                         (s.apply)(&mut f, s.arg);
                         n.set_faults(f);
@@ -236,68 +218,77 @@ mod linux {
                     }
                     false
                 });
-                for n in &mut nodes {
-                    n.tick(now_us(now), dt);
-                }
-                next += step;
-                if next < now {
-                    next = now + step;
-                }
+                runner.step_if_due(now);
             }
-            let t_s = Instant::now().duration_since(start).as_secs_f64();
-            for (i, n) in nodes.iter_mut().enumerate() {
-                let id = n.id().raw();
-                let out: Vec<Frame> = n.drain_outbox().collect();
-                for f in out {
-                    if let Ok(Message::Emcy { emcy, .. }) = Message::parse(&f) {
-                        println!(
-                            "valve-node: t={t_s:.3} s node {id}: EMCY 0x{:04X} ({}), outputs {:?}",
-                            emcy.code,
-                            emcy.text(),
-                            n.outputs()
-                        );
-                    }
-                    if let Some(frame) = embedded_can::StandardId::new(f.id())
-                        .and_then(|sid| CanFrame::new(sid, f.data()))
-                    {
-                        pending.push_back(frame);
-                    }
+            let t_s = clock() as f64 * 1e-6;
+            let mut emcys = Vec::new();
+            runner.collect(|i, f| {
+                if let Ok(Message::Emcy { emcy, .. }) = Message::parse(f) {
+                    emcys.push((i, emcy));
                 }
-                if n.state() != last_states[i] {
+            });
+            for (i, emcy) in emcys {
+                let n = &runner.nodes()[i];
+                println!(
+                    "valve-node: t={t_s:.3} s node {}: EMCY 0x{:04X} ({}), outputs {:?}",
+                    n.id().raw(),
+                    emcy.code,
+                    emcy.text(),
+                    n.outputs()
+                );
+            }
+            for (n, last) in runner.nodes().iter().zip(last_states.iter_mut()) {
+                if n.state() != *last {
                     println!(
-                        "valve-node: t={t_s:.3} s node {id}: {} -> {}, outputs {:?}",
-                        last_states[i],
+                        "valve-node: t={t_s:.3} s node {}: {} -> {}, outputs {:?}",
+                        n.id().raw(),
+                        *last,
                         n.state(),
                         n.outputs()
                     );
-                    last_states[i] = n.state();
+                    *last = n.state();
                 }
             }
             // Send in order; what the socket cannot take now waits (like a controller's
-            // transmit queue) instead of being lost, up to a bound.
-            while let Some(f) = pending.front() {
-                match sock.transmit(f) {
-                    Ok(_) => {
-                        pending.pop_front();
-                    }
-                    Err(nb::Error::WouldBlock) => break,
-                    Err(nb::Error::Other(socketcan::Error::Io(e)))
-                        if e.raw_os_error() == Some(libc::ENOBUFS) =>
-                    {
-                        break;
-                    }
-                    Err(nb::Error::Other(_)) => {
-                        pending.pop_front();
-                        lost_tx += 1;
-                    }
-                }
-            }
-            while pending.len() > MAX_PENDING {
-                pending.pop_front();
-                lost_tx += 1;
+            // transmit queue), up to MAX_PENDING frames; beyond that dropped and counted.
+            runner.flush(&mut sock, |e| {
+                matches!(e, socketcan::Error::Io(io) if io.raw_os_error() == Some(libc::ENOBUFS))
+            });
+        }
+        let c = runner.counters();
+        println!(
+            "valve-node: done: rx {} (ignored {}, errors {}), tx {}, tx dropped (queue full) {}, tx errors {}, deepest queue {}, steps {}",
+            c.rx_frames,
+            c.rx_ignored,
+            c.rx_errors,
+            c.tx_frames,
+            c.tx_dropped,
+            c.tx_errors,
+            c.max_pending,
+            c.steps
+        );
+        Ok(())
+    }
+
+    /// A receive buffer for bursts (a flood of SDO requests while a physics step runs):
+    /// 4 MiB, forced past `rmem_max` when allowed (root / CAP_NET_ADMIN), else as large as
+    /// the kernel allows.
+    fn grow_receive_buffer(sock: &socketcan::CanSocket) {
+        let size: libc::c_int = 4 << 20;
+        for opt in [libc::SO_RCVBUFFORCE, libc::SO_RCVBUF] {
+            // SAFETY: a valid socket and a c_int option value of the right size.
+            let rc = unsafe {
+                libc::setsockopt(
+                    sock.as_raw_fd(),
+                    libc::SOL_SOCKET,
+                    opt,
+                    (&raw const size).cast(),
+                    std::mem::size_of::<libc::c_int>() as libc::socklen_t,
+                )
+            };
+            if rc == 0 {
+                return;
             }
         }
-        println!("valve-node: done, {lost_tx} frame(s) not sent");
-        Ok(())
     }
 }

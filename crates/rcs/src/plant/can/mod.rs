@@ -25,6 +25,7 @@
 //! TPDOs are fresh, the plant reports a fault, which the RCS latches.
 
 pub mod node;
+pub mod runner;
 pub mod sim;
 
 #[cfg(target_os = "linux")]

@@ -186,14 +186,12 @@ fn assert_retries_after_timeout(net: &SimNet, timeout_us: u64) -> usize {
         if let Some(&(tp, _, ip, sp)) = reqs[..k].iter().rev().find(|r| r.1 == n)
             && (ip, sp) == (i, s)
         {
-            {
-                repeats += 1;
-                assert!(
-                    t - tp >= timeout_us,
-                    "node {n}: {i:04X}h:{s} again after {} us (timeout {timeout_us} us)",
-                    t - tp
-                );
-            }
+            repeats += 1;
+            assert!(
+                t - tp >= timeout_us,
+                "node {n}: {i:04X}h:{s} again after {} us (timeout {timeout_us} us)",
+                t - tp
+            );
         }
     }
     repeats

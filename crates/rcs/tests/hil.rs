@@ -9,7 +9,10 @@
 //!   to a setpoint and holding it, with the loop's period statistics beside the same loop
 //!   on the emulated plant;
 //! - a node going silent faults the RCS within its timeout;
-//! - the `rcs` binary SIGKILLed: each node's own command timeout (1016h) vents its valves.
+//! - the `rcs` binary SIGKILLed: each node's own command timeout (1016h) vents its valves;
+//! - the `rcs` binary on the shipped configuration (500 Hz, 1 s baseline, log on), hold
+//!   and vent: no node times out or leaves operational while the RCS starts, the RCS is
+//!   idle when its loop runs, no pressure drops; the start-up bus trace is printed.
 #![cfg(target_os = "linux")]
 
 use std::io::{BufRead, BufReader};
@@ -69,15 +72,26 @@ struct Monitor {
 
 impl Monitor {
     fn start() -> Self {
+        // Only what the tests look at (heartbeats, EMCY/SYNC, TPDO1, RPDO1): the kernel
+        // filters the rest, which saves the emulated CPU thousands of reads a second.
+        Self::start_with(&[
+            (0x700, 0x780),
+            (0x080, 0x780),
+            (0x180, 0x780),
+            (0x200, 0x780),
+        ])
+    }
+    /// A monitor of the frames that pass any of `filters` (id, mask).
+    fn start_with(filters: &[(u32, u32)]) -> Self {
         let mut s = sock();
         // Blocking with a timeout: no busy loop to steal the (emulated) CPU.
         socketcan::Socket::set_nonblocking(&s, false).expect("blocking");
         socketcan::Socket::set_read_timeout(&s, Duration::from_millis(50)).expect("timeout");
-        // Only what the tests look at (heartbeats, EMCY/SYNC, TPDO1, RPDO1): the kernel
-        // filters the rest, which saves the emulated CPU thousands of reads a second.
-        let f = |id| socketcan::CanFilter::new(id, 0x780);
-        socketcan::SocketOptions::set_filters(&s, &[f(0x700), f(0x080), f(0x180), f(0x200)])
-            .expect("filters");
+        let f: Vec<_> = filters
+            .iter()
+            .map(|&(id, mask)| socketcan::CanFilter::new(id, mask))
+            .collect();
+        socketcan::SocketOptions::set_filters(&s, &f).expect("filters");
         let frames = Arc::new(Mutex::new(Vec::new()));
         let stop = Arc::new(AtomicBool::new(false));
         let (f, st) = (Arc::clone(&frames), Arc::clone(&stop));
@@ -516,4 +530,239 @@ fn killed_rcs_binary_leaves_the_nodes_to_vent_by_their_own_timeout() {
             assert_eq!(v.value_u32(), Some(0), "node {n} output {sub} vented");
         }
     }
+}
+
+/// Reads `index:sub` of node `n` over SDO on `s` (1 s timeout).
+fn sdo_read(s: &mut CanSocket, n: u8, index: u16, sub: u8) -> u32 {
+    let id = NodeId::new(n).expect("id");
+    s.transmit(&frame(Message::SdoRequest {
+        node: id,
+        req: SdoRequest::Upload { index, sub },
+    }))
+    .expect("sdo");
+    let t0 = Instant::now();
+    loop {
+        match s.receive() {
+            Ok(f) => {
+                if let Some(Message::SdoResponse { node, resp }) = parse(&f)
+                    && node == id
+                    && resp.address() == (index, sub)
+                {
+                    return resp.value_u32().expect("an upload");
+                }
+            }
+            Err(_) if t0.elapsed() < Duration::from_secs(1) => {
+                std::thread::sleep(Duration::from_micros(200));
+            }
+            Err(e) => panic!("no SDO answer from node {n} to {index:04X}h:{sub}: {e:?}"),
+        }
+    }
+}
+
+/// Every node's three pressures (6401h:1..3, kPa) over SDO.
+fn pressures_kpa(s: &mut CanSocket) -> [f64; 9] {
+    let mut p = [0.0; 9];
+    for n in 1..=3u8 {
+        for sub in 1..=3u8 {
+            let raw = sdo_read(s, n, 0x6401, sub) as u16 as i16;
+            p[usize::from(3 * (n - 1) + sub - 1)] = f64::from(raw) * 0.1;
+        }
+    }
+    p
+}
+
+/// The shipped configuration (config/rcs.toml: 500 Hz, the 1 s baseline, the run log on,
+/// every timeout as shipped) with only the plant switched to the CAN bus, the link on a
+/// free port and `on_communication_loss` as given: the real `rcs` binary against the
+/// `valve-node` binary (issue 18). During start-up, set-up and baseline no node may time
+/// out (EMCY 8130h) or leave operational, the RCS must be idle (never faulted) when its
+/// loop runs, and with `vent` the pressures must not drop. Prints the start-up trace.
+fn shipped_configuration_starts_cleanly(action: &str) {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rcs_toml = BUILTIN_RCS_TOML
+        .replace("kind = \"emulated\"", "kind = \"socketcan\"")
+        .replace(
+            "on_communication_loss = \"hold\"",
+            &format!("on_communication_loss = \"{action}\""),
+        )
+        .replace("bind = \"127.0.0.1:47800\"", "bind = \"127.0.0.1:0\"");
+    assert!(rcs_toml.contains("rate_hz = 500") && rcs_toml.contains("baseline_s = 1.0"));
+    std::fs::write(dir.path().join("rcs.toml"), rcs_toml).expect("write");
+    std::fs::write(dir.path().join("octarm-v.toml"), BUILTIN_ARM_TOML).expect("write");
+    let config = dir.path().join("rcs.toml");
+    let log_dir = dir.path().join("logs");
+    // NMT, SYNC/EMCY and heartbeats only (the PDOs at 500 Hz would load the VM's CPU).
+    let mon = Monitor::start_with(&[(0x000, 0x7FF), (0x080, 0x780), (0x700, 0x780)]);
+    let _nodes = valve_node(Some(&config), &[]);
+    mon.wait_for("boot-up of nodes 1..3", Duration::from_secs(10), |f| {
+        (1..=3u8).all(|n| {
+            f.iter().any(|(_, m)| {
+                matches!(m, Message::Heartbeat { node, state: canopen::NmtState::BootUp } if node.raw() == n)
+            })
+        })
+    });
+    let mut s = sock();
+    let before = pressures_kpa(&mut s);
+    println!("[{action}] pressures before the RCS (kPa): {before:.1?}");
+    let spawned = Instant::now();
+    let mut rcs = Command::new(env!("CARGO_BIN_EXE_rcs"))
+        .arg("--config")
+        .arg(&config)
+        .arg("--key-file")
+        .arg(dir.path().join("link.key"))
+        .arg("--log-dir")
+        .arg(&log_dir)
+        .args(["--duration-s", "4"])
+        .env("RUST_LOG", "info")
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("spawn rcs");
+    let lines = Arc::new(Mutex::new(Vec::<String>::new()));
+    let out = rcs.stdout.take().expect("stdout");
+    let l2 = Arc::clone(&lines);
+    let reader = std::thread::spawn(move || {
+        for l in BufReader::new(out).lines().map_while(Result::ok) {
+            println!("  rcs| {l}");
+            l2.lock().expect("lock").push(l);
+        }
+    });
+    // Poll the pressures until the RCS's first status line (2 s into its loop).
+    let mut lowest = before;
+    let t0 = Instant::now();
+    while !lines
+        .lock()
+        .expect("lock")
+        .iter()
+        .any(|l| l.contains("status: "))
+    {
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "no status line from rcs"
+        );
+        let p = pressures_kpa(&mut s);
+        for (lo, v) in lowest.iter_mut().zip(p) {
+            *lo = lo.min(v);
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let status = rcs.wait().expect("rcs exits after its duration");
+    let _ = reader.join();
+    let lines = lines.lock().expect("lock").clone();
+    let frames = mon.snapshot();
+    drop(mon);
+    // The start-up bus trace, relative to the rcs process's spawn.
+    let ms = |t: Instant| t.saturating_duration_since(spawned).as_secs_f64() * 1e3;
+    let first = |f: &dyn Fn(&Message) -> bool| frames.iter().find(|(t, m)| *t >= spawned && f(m));
+    let mut trace = Vec::new();
+    if let Some((t, _)) =
+        first(&|m| matches!(m, Message::Heartbeat { node, .. } if node.raw() == 127))
+    {
+        trace.push(format!("first manager heartbeat {:.1} ms", ms(*t)));
+    }
+    for n in 1..=3u8 {
+        if let Some((t, _)) = first(
+            &|m| matches!(m, Message::Nmt { command: canopen::NmtCommand::Start, node: Some(id) } if id.raw() == n),
+        ) {
+            trace.push(format!("NMT start node {n} {:.1} ms", ms(*t)));
+        }
+        if let Some((t, _)) = first(
+            &|m| matches!(m, Message::Heartbeat { node, state: canopen::NmtState::Operational } if node.raw() == n),
+        ) {
+            trace.push(format!("node {n} operational {:.1} ms", ms(*t)));
+        }
+    }
+    if let Some((t, _)) = first(&|m| matches!(m, Message::Sync { .. })) {
+        trace.push(format!("first SYNC {:.1} ms", ms(*t)));
+    }
+    let hb: Vec<Instant> = frames
+        .iter()
+        .filter(|(t, m)| {
+            *t >= spawned && matches!(m, Message::Heartbeat { node, .. } if node.raw() == 127)
+        })
+        .map(|(t, _)| *t)
+        .collect();
+    let longest_gap_ms = hb
+        .windows(2)
+        .map(|w| w[1].duration_since(w[0]).as_secs_f64() * 1e3)
+        .fold(0.0, f64::max);
+    let mean_ms = if hb.len() > 1 {
+        hb[hb.len() - 1].duration_since(hb[0]).as_secs_f64() * 1e3 / (hb.len() - 1) as f64
+    } else {
+        f64::NAN
+    };
+    println!(
+        "[{action}] START-UP TRACE: {}; manager heartbeats {} over the run, mean interval {mean_ms:.2} ms, longest gap {longest_gap_ms:.1} ms",
+        trace.join(", "),
+        hb.len()
+    );
+    println!("[{action}] lowest pressures while starting (kPa): {lowest:.1?}");
+    assert!(status.success(), "rcs: {status}");
+    // No node timed out, none left operational once operational.
+    let timeouts: Vec<_> = frames
+        .iter()
+        .filter(|(t, m)| {
+            *t >= spawned && matches!(m, Message::Emcy { emcy, .. } if emcy.code == 0x8130)
+        })
+        .map(|(t, m)| format!("{:.1} ms {m:?}", ms(*t)))
+        .collect();
+    assert!(
+        timeouts.is_empty(),
+        "[{action}] EMCY 8130h during start-up: {timeouts:?}"
+    );
+    for n in 1..=3u8 {
+        let states: Vec<(Instant, canopen::NmtState)> = frames
+            .iter()
+            .filter_map(|(t, m)| match m {
+                Message::Heartbeat { node, state } if node.raw() == n && *t >= spawned => {
+                    Some((*t, *state))
+                }
+                _ => None,
+            })
+            .collect();
+        let op = states
+            .iter()
+            .position(|(_, s)| *s == canopen::NmtState::Operational)
+            .unwrap_or_else(|| panic!("[{action}] node {n} never operational"));
+        // Up to the RCS's own shutdown (it vents and stops sending: the nodes then time
+        // out, as designed); the loop ran 4 s, so look at the first 3 s after operational.
+        let until = states[op].0 + Duration::from_secs(3);
+        let left: Vec<_> = states[op..]
+            .iter()
+            .filter(|(t, s)| *t < until && *s != canopen::NmtState::Operational)
+            .map(|(t, s)| format!("{:.1} ms {s:?}", ms(*t)))
+            .collect();
+        assert!(
+            left.is_empty(),
+            "[{action}] node {n} left operational: {left:?}"
+        );
+    }
+    // The RCS idle when its loop runs, never faulted.
+    assert!(
+        lines.iter().any(|l| l.contains("status: idle")),
+        "[{action}] no idle status line"
+    );
+    let faults: Vec<_> = lines.iter().filter(|l| l.contains("-> fault")).collect();
+    assert!(faults.is_empty(), "[{action}] RCS faulted: {faults:?}");
+    let logs = std::fs::read_dir(&log_dir).map_or(0, Iterator::count);
+    assert!(logs > 0, "[{action}] the run log was written");
+    // No pressure drop at start (vent would drop them to 0 on a node timeout).
+    for (k, (lo, b)) in lowest.iter().zip(before).enumerate() {
+        assert!(
+            *lo >= 0.9 * b - 2.0,
+            "[{action}] actuator {k}: pressure fell from {b:.1} to {lo:.1} kPa"
+        );
+    }
+}
+
+#[test]
+#[ignore = "needs a kernel with vcan: run by scripts/hil"]
+fn shipped_configuration_starts_without_a_node_timeout_hold() {
+    shipped_configuration_starts_cleanly("hold");
+}
+
+#[test]
+#[ignore = "needs a kernel with vcan: run by scripts/hil"]
+fn shipped_configuration_starts_without_a_node_timeout_vent() {
+    shipped_configuration_starts_cleanly("vent");
 }

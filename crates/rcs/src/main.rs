@@ -82,6 +82,63 @@ enum Cmd {
         #[arg(long, conflicts_with_all = ["config", "arm"])]
         from_sensors: bool,
     },
+    /// Write the valve bus's DBC file (docs/can-protocol.md) for the configured node ids,
+    /// manager id, PDO mappings and scaling of [plant.socketcan] (the shipped
+    /// config/octarm-valves.dbc is the one for the default configuration).
+    Dbc {
+        /// RCS configuration (default: config/rcs.toml if present, else the built-in one).
+        #[arg(short, long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Where to write it (default: standard output).
+        #[arg(short, long, value_name = "FILE")]
+        out: Option<PathBuf>,
+    },
+}
+
+/// `rcs dbc`: the DBC of the configured bus, to `out` or standard output.
+fn write_dbc(config: Option<&std::path::Path>, out: Option<&std::path::Path>) -> ExitCode {
+    let cfg = match config {
+        Some(p) => RcsConfig::load(p),
+        None if std::path::Path::new(DEFAULT_CONFIG_PATH).exists() => {
+            RcsConfig::load(DEFAULT_CONFIG_PATH.as_ref())
+        }
+        None => RcsConfig::builtin(),
+    };
+    let cfg = match cfg {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("rcs dbc: error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let bus = match cfg.plant {
+        rcs::config::PlantConfig::SocketCan(c) => c,
+        rcs::config::PlantConfig::Emulated(e) => {
+            rcs::config::can::SocketCanConfig::default_for(cfg.arm.section_count(), e)
+        }
+    };
+    let text = rcs::plant::can::dbc::dbc(&bus);
+    match out {
+        Some(p) => match std::fs::write(p, text) {
+            Ok(()) => {
+                println!(
+                    "wrote {} (nodes {:?}, manager {})",
+                    p.display(),
+                    bus.node_ids(),
+                    bus.manager_id
+                );
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("rcs dbc: error: writing {}: {e}", p.display());
+                ExitCode::from(1)
+            }
+        },
+        None => {
+            print!("{text}");
+            ExitCode::SUCCESS
+        }
+    }
 }
 
 const MAX_DURATION_S: f64 = 1e9;
@@ -309,6 +366,9 @@ fn main() -> ExitCode {
         .with_target(false)
         .init();
     let args = Args::parse();
+    if let Some(Cmd::Dbc { config, out }) = &args.command {
+        return write_dbc(config.as_deref(), out.as_deref());
+    }
     if let Some(Cmd::Replay {
         log,
         config,

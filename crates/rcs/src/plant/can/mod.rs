@@ -24,6 +24,7 @@
 //! (the same SDO script as at start-up) and started; until it is operational and its
 //! TPDOs are fresh, the plant reports a fault, which the RCS latches.
 
+pub mod dbc;
 pub mod node;
 pub mod runner;
 pub mod sim;

@@ -32,6 +32,12 @@
 pub mod app;
 pub mod config;
 pub mod display;
+// The gamepad source needs gilrs and so the system's libudev; without the `gamepad`
+// feature the OCU builds anywhere (keyboard and script input) and says why no pad works.
+#[cfg(feature = "gamepad")]
+pub mod gamepad;
+#[cfg(not(feature = "gamepad"))]
+#[path = "gamepad_disabled.rs"]
 pub mod gamepad;
 pub mod input;
 pub mod keyboard;
@@ -39,6 +45,7 @@ pub mod latency;
 pub mod link_client;
 pub mod log;
 pub mod mapping;
+pub mod modes;
 pub mod operator;
 pub mod pacer;
 pub mod rcs_log;

@@ -647,6 +647,9 @@ fn shipped_configuration_starts_cleanly(action: &str) {
         std::thread::sleep(Duration::from_millis(100));
     }
     let status = rcs.wait().expect("rcs exits after its duration");
+    // After its run the RCS vents and stops sending: the nodes then time out 150 ms later,
+    // as designed; everything below looks at the frames before it exited.
+    let exited = Instant::now();
     let _ = reader.join();
     let lines = lines.lock().expect("lock").clone();
     let frames = mon.snapshot();
@@ -702,7 +705,9 @@ fn shipped_configuration_starts_cleanly(action: &str) {
     let timeouts: Vec<_> = frames
         .iter()
         .filter(|(t, m)| {
-            *t >= spawned && matches!(m, Message::Emcy { emcy, .. } if emcy.code == 0x8130)
+            *t >= spawned
+                && *t < exited
+                && matches!(m, Message::Emcy { emcy, .. } if emcy.code == 0x8130)
         })
         .map(|(t, m)| format!("{:.1} ms {m:?}", ms(*t)))
         .collect();
@@ -714,7 +719,9 @@ fn shipped_configuration_starts_cleanly(action: &str) {
         let states: Vec<(Instant, canopen::NmtState)> = frames
             .iter()
             .filter_map(|(t, m)| match m {
-                Message::Heartbeat { node, state } if node.raw() == n && *t >= spawned => {
+                Message::Heartbeat { node, state }
+                    if node.raw() == n && *t >= spawned && *t < exited =>
+                {
                     Some((*t, *state))
                 }
                 _ => None,
@@ -724,12 +731,9 @@ fn shipped_configuration_starts_cleanly(action: &str) {
             .iter()
             .position(|(_, s)| *s == canopen::NmtState::Operational)
             .unwrap_or_else(|| panic!("[{action}] node {n} never operational"));
-        // Up to the RCS's own shutdown (it vents and stops sending: the nodes then time
-        // out, as designed); the loop ran 4 s, so look at the first 3 s after operational.
-        let until = states[op].0 + Duration::from_secs(3);
         let left: Vec<_> = states[op..]
             .iter()
-            .filter(|(t, s)| *t < until && *s != canopen::NmtState::Operational)
+            .filter(|(_, s)| *s != canopen::NmtState::Operational)
             .map(|(t, s)| format!("{:.1} ms {s:?}", ms(*t)))
             .collect();
         assert!(

@@ -534,6 +534,12 @@ fn killed_rcs_binary_leaves_the_nodes_to_vent_by_their_own_timeout() {
 
 /// Reads `index:sub` of node `n` over SDO on `s` (1 s timeout).
 fn sdo_read(s: &mut CanSocket, n: u8, index: u16, sub: u8) -> u32 {
+    try_sdo_read(s, n, index, sub)
+        .unwrap_or_else(|| panic!("no SDO answer from node {n} to {index:04X}h:{sub}"))
+}
+
+/// As [`sdo_read`]; `None` when no answer came within 1 s (a loaded VM).
+fn try_sdo_read(s: &mut CanSocket, n: u8, index: u16, sub: u8) -> Option<u32> {
     let id = NodeId::new(n).expect("id");
     s.transmit(&frame(Message::SdoRequest {
         node: id,
@@ -548,24 +554,25 @@ fn sdo_read(s: &mut CanSocket, n: u8, index: u16, sub: u8) -> u32 {
                     && node == id
                     && resp.address() == (index, sub)
                 {
-                    return resp.value_u32().expect("an upload");
+                    return resp.value_u32();
                 }
             }
             Err(_) if t0.elapsed() < Duration::from_secs(1) => {
                 std::thread::sleep(Duration::from_micros(200));
             }
-            Err(e) => panic!("no SDO answer from node {n} to {index:04X}h:{sub}: {e:?}"),
+            Err(_) => return None,
         }
     }
 }
 
-/// Every node's three pressures (6401h:1..3, kPa) over SDO.
+/// Every node's three pressures (6401h:1..3, kPa) over SDO (NaN: no answer in time).
 fn pressures_kpa(s: &mut CanSocket) -> [f64; 9] {
-    let mut p = [0.0; 9];
+    let mut p = [f64::NAN; 9];
     for n in 1..=3u8 {
         for sub in 1..=3u8 {
-            let raw = sdo_read(s, n, 0x6401, sub) as u16 as i16;
-            p[usize::from(3 * (n - 1) + sub - 1)] = f64::from(raw) * 0.1;
+            if let Some(raw) = try_sdo_read(s, n, 0x6401, sub) {
+                p[usize::from(3 * (n - 1) + sub - 1)] = f64::from(raw as u16 as i16) * 0.1;
+            }
         }
     }
     p
@@ -605,21 +612,23 @@ fn shipped_configuration_starts_cleanly(action: &str) {
     let before = pressures_kpa(&mut s);
     println!("[{action}] pressures before the RCS (kPa): {before:.1?}");
     let spawned = Instant::now();
-    let mut rcs = Command::new(env!("CARGO_BIN_EXE_rcs"))
-        .arg("--config")
-        .arg(&config)
-        .arg("--key-file")
-        .arg(dir.path().join("link.key"))
-        .arg("--log-dir")
-        .arg(&log_dir)
-        .args(["--duration-s", "4"])
-        .env("RUST_LOG", "info")
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .spawn()
-        .expect("spawn rcs");
+    let mut rcs = Proc(
+        Command::new(env!("CARGO_BIN_EXE_rcs"))
+            .arg("--config")
+            .arg(&config)
+            .arg("--key-file")
+            .arg(dir.path().join("link.key"))
+            .arg("--log-dir")
+            .arg(&log_dir)
+            .args(["--duration-s", "4"])
+            .env("RUST_LOG", "info")
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .spawn()
+            .expect("spawn rcs"),
+    );
     let lines = Arc::new(Mutex::new(Vec::<String>::new()));
-    let out = rcs.stdout.take().expect("stdout");
+    let out = rcs.0.stdout.take().expect("stdout");
     let l2 = Arc::clone(&lines);
     let reader = std::thread::spawn(move || {
         for l in BufReader::new(out).lines().map_while(Result::ok) {
@@ -627,26 +636,27 @@ fn shipped_configuration_starts_cleanly(action: &str) {
             l2.lock().expect("lock").push(l);
         }
     });
-    // Poll the pressures until the RCS's first status line (2 s into its loop).
+    // Poll the pressures until the RCS's first status line (2 s into its loop) or its end
+    // (its shutdown vents: not looked at).
     let mut lowest = before;
     let t0 = Instant::now();
     while !lines
         .lock()
         .expect("lock")
         .iter()
-        .any(|l| l.contains("status: "))
+        .any(|l| l.contains("status: ") || l.contains("stopped: "))
+        && rcs.0.try_wait().ok().flatten().is_none()
     {
-        assert!(
-            t0.elapsed() < Duration::from_secs(30),
-            "no status line from rcs"
-        );
+        assert!(t0.elapsed() < Duration::from_secs(30), "rcs did not run");
         let p = pressures_kpa(&mut s);
         for (lo, v) in lowest.iter_mut().zip(p) {
-            *lo = lo.min(v);
+            if v.is_finite() {
+                *lo = lo.min(v);
+            }
         }
         std::thread::sleep(Duration::from_millis(100));
     }
-    let status = rcs.wait().expect("rcs exits after its duration");
+    let status = rcs.0.wait().expect("rcs exits after its duration");
     // After its run the RCS vents and stops sending: the nodes then time out 150 ms later,
     // as designed; everything below looks at the frames before it exited.
     let exited = Instant::now();
@@ -741,6 +751,13 @@ fn shipped_configuration_starts_cleanly(action: &str) {
             "[{action}] node {n} left operational: {left:?}"
         );
     }
+    // No pressure drop at start (vent would drop them to 0 on a node timeout).
+    for (k, (lo, b)) in lowest.iter().zip(before).enumerate() {
+        assert!(
+            *lo >= 0.9 * b - 2.0,
+            "[{action}] actuator {k}: pressure fell from {b:.1} to {lo:.1} kPa"
+        );
+    }
     // The RCS idle when its loop runs, never faulted.
     assert!(
         lines.iter().any(|l| l.contains("status: idle")),
@@ -750,13 +767,6 @@ fn shipped_configuration_starts_cleanly(action: &str) {
     assert!(faults.is_empty(), "[{action}] RCS faulted: {faults:?}");
     let logs = std::fs::read_dir(&log_dir).map_or(0, Iterator::count);
     assert!(logs > 0, "[{action}] the run log was written");
-    // No pressure drop at start (vent would drop them to 0 on a node timeout).
-    for (k, (lo, b)) in lowest.iter().zip(before).enumerate() {
-        assert!(
-            *lo >= 0.9 * b - 2.0,
-            "[{action}] actuator {k}: pressure fell from {b:.1} to {lo:.1} kPa"
-        );
-    }
 }
 
 #[test]

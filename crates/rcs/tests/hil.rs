@@ -532,13 +532,8 @@ fn killed_rcs_binary_leaves_the_nodes_to_vent_by_their_own_timeout() {
     }
 }
 
-/// Reads `index:sub` of node `n` over SDO on `s` (1 s timeout).
-fn sdo_read(s: &mut CanSocket, n: u8, index: u16, sub: u8) -> u32 {
-    try_sdo_read(s, n, index, sub)
-        .unwrap_or_else(|| panic!("no SDO answer from node {n} to {index:04X}h:{sub}"))
-}
-
-/// As [`sdo_read`]; `None` when no answer came within 1 s (a loaded VM).
+/// Reads `index:sub` of node `n` over SDO on `s`; `None` when no answer came within 1 s
+/// (a loaded VM).
 fn try_sdo_read(s: &mut CanSocket, n: u8, index: u16, sub: u8) -> Option<u32> {
     let id = NodeId::new(n).expect("id");
     s.transmit(&frame(Message::SdoRequest {

@@ -116,6 +116,9 @@ fn write_dbc(config: Option<&std::path::Path>, out: Option<&std::path::Path>) ->
         rcs::config::PlantConfig::Emulated(e) => {
             rcs::config::can::SocketCanConfig::default_for(cfg.arm.section_count(), e)
         }
+        rcs::config::PlantConfig::Rod(r) => {
+            rcs::config::can::SocketCanConfig::default_for(cfg.arm.section_count(), r.emulated)
+        }
     };
     let text = rcs::plant::can::dbc::dbc(&bus);
     match out {
@@ -243,6 +246,7 @@ fn replay(
                 None => {
                     let on = match v.plant {
                         ReplayPlant::Emulated => "a fresh emulated plant",
+                        ReplayPlant::Rod => "a fresh Cosserat-rod plant",
                         ReplayPlant::RecordedSensors => "the logged sensor readings",
                     };
                     println!(
@@ -323,7 +327,9 @@ fn run(args: &Args) -> Result<(), RunError> {
         // Only a plant without hardware is built for the check: opening the CAN bus
         // would start the valve nodes.
         let plant = match cfg.plant {
-            rcs::config::PlantConfig::Emulated(_) => Some(plant_from_config(&cfg)?),
+            rcs::config::PlantConfig::Emulated(_) | rcs::config::PlantConfig::Rod(_) => {
+                Some(plant_from_config(&cfg)?)
+            }
             _ => None,
         };
         println!("{}", rcs::run::check(&cfg, plant)?);

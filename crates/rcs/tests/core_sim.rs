@@ -222,7 +222,9 @@ fn pre_pressurised_arm_is_held_where_it_is_until_the_operator_moves_it() {
 fn curling_reach_from_start_curls_the_tip_left_first() {
     let cfg = config();
     let mut sim = Sim::new(&cfg, emulated(&cfg));
-    sim.run(10, Some(cmd(Mode::CurlingReach, 0.0, 0.0, false)), 10);
+    // Past the estimator's settling (estimator.settle_ms), when the setpoint stops
+    // following the estimate.
+    sim.run(300, Some(cmd(Mode::CurlingReach, 0.0, 0.0, false)), 10);
     assert_eq!(sim.core.state(), State::Armed);
     let start = sim.core.setpoint().to_vec();
     let g = sim.core.geometry().to_vec();
@@ -275,7 +277,7 @@ fn curling_reach_from_start_curls_the_tip_left_first() {
 fn enable_released_holds_the_shape() {
     let cfg = config();
     let mut sim = Sim::new(&cfg, emulated(&cfg));
-    sim.run(10, Some(cmd(Mode::CurlingReach, 0.0, 0.0, false)), 10);
+    sim.run(300, Some(cmd(Mode::CurlingReach, 0.0, 0.0, false)), 10);
     sim.run(100, Some(cmd(Mode::CurlingReach, -1.0, 0.0, false)), 10);
     assert_eq!(sim.core.state(), State::Armed);
     let held = sim.core.setpoint().to_vec();
@@ -394,7 +396,14 @@ fn sensor_dropout_becomes_a_plant_fault() {
     assert_eq!(sim.core.state(), State::Armed);
     sim.run(60, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
     assert_eq!(sim.core.state(), State::Fault);
-    assert!(matches!(sim.core.fault(), Fault::Plant(_)));
+    // Every reading is missing: the first actuator is named, with the reason.
+    assert_eq!(
+        sim.core.fault(),
+        Fault::Sensor {
+            actuator: 0,
+            reason: rcs::sensors::SensorReason::Missing
+        }
+    );
     assert!(sim.core.valves().iter().all(|u| u.is_finite()));
 }
 
@@ -570,7 +579,14 @@ fn a_plant_that_refuses_valve_writes_faults_the_rcs() {
     sim.run(1000, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
     assert_eq!(sim.core.plant_counters().write_failures_in_a_row, 0);
     sim.run(5, Some(rearm), 5);
-    assert_eq!(sim.core.state(), State::Armed);
+    // "Plant healthy" for re-arm includes the window: with most of the last
+    // `failure_window_ticks` writes refused, a re-arm is still refused ...
+    assert!(sim.core.plant_counters().write_failures_in_window > 100);
+    assert_eq!(sim.core.state(), State::Fault);
+    // ... and accepted once the window has drained.
+    sim.run(250, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
+    sim.run(5, Some(rearm), 5);
+    assert_eq!(sim.core.state(), State::Armed, "{}", sim.core.fault());
 }
 
 /// Occasional refused writes (never `valve_write_failure_ticks` in a row) are counted but
@@ -636,8 +652,11 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
 
     /// Long random sequences of authentic commands (fresh and late, any flags), gaps
-    /// that trip the watchdog, refused writes and sensor dropouts, with either e-stop
-    /// action. For every tick:
+    /// that trip the watchdog, refused writes, sensor dropouts and an implausible sensor
+    /// (full scale, zero, negative, a jump, an impossible pressure, stuck) on a random
+    /// actuator from a random time on, with either e-stop action. For every tick:
+    /// - an invalid reading is never handed to the controller, and a sensor fault names
+    ///   an actuator whose readings were invalid;
     /// - no motion unless the newest fresh command holds enable without e-stop;
     /// - e-stop, fresh or late, is honoured in every state (state, fault and action);
     /// - no exit from e-stop without a fresh re-arm with enable released;
@@ -650,6 +669,7 @@ proptest! {
         vent in any::<bool>(),
         faults in (0.0..0.05f64, 0.0..0.02f64, 0.0..2.0f64, 0.0..0.3f64),
         steps in proptest::collection::vec((any_arrival(), 1u64..40), 1..60),
+        sensor in proptest::option::of((0usize..9, 0.0..3.0f64, 0usize..6)),
     ) {
         let mut cfg = config();
         cfg.safety.estop_action = if vent {
@@ -661,6 +681,18 @@ proptest! {
             refuse_write_probability: faults.0,
             dropout_probability: faults.1,
             refuse_writes_window_s: Some((faults.2, faults.2 + faults.3)),
+            sensor: sensor.map(|(actuator, from_s, kind)| {
+                use rcs::plant::faulty::SensorMisbehaviour as M;
+                let kind = [
+                    M::Length(6.5535),
+                    M::Length(0.0),
+                    M::Length(-0.05),
+                    M::Length(0.336),
+                    M::Pressure(900.0),
+                    M::StuckLength,
+                ][kind];
+                rcs::plant::faulty::SensorInjection { actuator, from_s, kind }
+            }),
             ..FaultPlan::default()
         };
         let mut core = Core::new(&cfg, FaultyPlant::new(emulated(&cfg), plan, 5)).expect("core");
@@ -700,6 +732,15 @@ proptest! {
 
                 if std::env::var_os("SAFETY_COVERAGE").is_some() {
                     eprintln!("COV {:?} {:?} {}", d.state, d.fault, before_fault == Fault::EStop && d.fault != Fault::EStop);
+                }
+                let sn = core.sensors();
+                for i in 0..9 {
+                    if !sn.is_valid(i) {
+                        prop_assert!(sn.control_readings()[i].length_m.is_nan(), "invalid reading of {} used", i);
+                    }
+                }
+                if d.fault_changed && let Fault::Sensor { actuator, .. } = d.fault {
+                    prop_assert!(sn.invalid_total(usize::from(actuator)) > 0);
                 }
                 if d.motion == Motion::Move {
                     let c = newest.expect("moving needs a command");

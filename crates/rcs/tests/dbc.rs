@@ -16,6 +16,9 @@ fn bus(src: &str) -> rcs::config::can::SocketCanConfig {
         PlantConfig::Emulated(e) => {
             rcs::config::can::SocketCanConfig::default_for(cfg.arm.section_count(), e)
         }
+        PlantConfig::Rod(r) => {
+            rcs::config::can::SocketCanConfig::default_for(cfg.arm.section_count(), r.emulated)
+        }
     }
 }
 

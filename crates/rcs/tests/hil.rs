@@ -596,7 +596,10 @@ fn shipped_configuration_starts_cleanly(action: &str) {
         // as shipped: that is what this test is about.
         .replace("tpdo_timeout_ms = 20", "tpdo_timeout_ms = 100");
     assert!(rcs_toml.contains("rate_hz = 500") && rcs_toml.contains("baseline_s = 1.0"));
-    assert!(rcs_toml.contains("tpdo_timeout_ms = 100"), "the PDO timeout key moved");
+    assert!(
+        rcs_toml.contains("tpdo_timeout_ms = 100"),
+        "the PDO timeout key moved"
+    );
     std::fs::write(dir.path().join("rcs.toml"), rcs_toml).expect("write");
     std::fs::write(dir.path().join("octarm-v.toml"), BUILTIN_ARM_TOML).expect("write");
     let config = dir.path().join("rcs.toml");
@@ -623,7 +626,9 @@ fn shipped_configuration_starts_cleanly(action: &str) {
             .arg(dir.path().join("link.key"))
             .arg("--log-dir")
             .arg(&log_dir)
-            .args(["--duration-s", "4"])
+            // 8 s: at the VM's 230–370 Hz the loop still reaches its first status line
+            // (printed every 1000 ticks), which says what state the RCS is in.
+            .args(["--duration-s", "8"])
             .env("RUST_LOG", "info")
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
@@ -631,11 +636,18 @@ fn shipped_configuration_starts_cleanly(action: &str) {
             .expect("spawn rcs"),
     );
     let lines = Arc::new(Mutex::new(Vec::<String>::new()));
+    // When the RCS said its loop stopped: from then on it sends no heartbeat by design
+    // (its shutdown, log and threads may take a while longer in the VM before it exits).
+    let stopped_at = Arc::new(Mutex::new(None::<Instant>));
     let out = rcs.0.stdout.take().expect("stdout");
     let l2 = Arc::clone(&lines);
+    let s2 = Arc::clone(&stopped_at);
     let reader = std::thread::spawn(move || {
         for l in BufReader::new(out).lines().map_while(Result::ok) {
             println!("  rcs| {l}");
+            if l.contains("stopped: ") {
+                s2.lock().expect("lock").get_or_insert_with(Instant::now);
+            }
             l2.lock().expect("lock").push(l);
         }
     });
@@ -660,10 +672,14 @@ fn shipped_configuration_starts_cleanly(action: &str) {
         std::thread::sleep(Duration::from_millis(100));
     }
     let status = rcs.0.wait().expect("rcs exits after its duration");
-    // After its run the RCS vents and stops sending: the nodes then time out 150 ms later,
-    // as designed; everything below looks at the frames before it exited.
-    let exited = Instant::now();
+    // After its run the RCS stops sending: the nodes then time out 150 ms later, as
+    // designed; everything below looks at the frames before its loop said it stopped (or
+    // before it exited, whichever came first).
     let _ = reader.join();
+    let exited = stopped_at
+        .lock()
+        .expect("lock")
+        .unwrap_or_else(Instant::now);
     let lines = lines.lock().expect("lock").clone();
     let frames = mon.snapshot();
     drop(mon);

@@ -150,7 +150,7 @@ pub(super) fn validate(
             "rod" => PlantConfig::Rod(super::rod::validate(
                 ctx,
                 &p.rod,
-                &arm,
+                arm,
                 1.0 / rate_hz,
                 kind.span(),
                 emulated,

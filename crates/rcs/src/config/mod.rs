@@ -17,7 +17,7 @@
 //!
 //! This file holds [`RcsConfig`], its loading and the order in which the tables are
 //! validated; each table's typed settings and checks live in a file of their own:
-//! [`arm`] (the arm file), [`loop_thread`] (`[loop]`, `[realtime]`), [`link`](self::link)
+//! [`arm`] (the arm file), [`loop_thread`] (`[loop]`, `[realtime]`), [`link`]
 //! (`[link]`, `[watchdog]`), [`safety`] and [`sensing`] (`[safety]`, `[estimator]`),
 //! [`plant`] with [`rod`] and [`can`] (`[plant]`), [`control`] (`[controller]`,
 //! `[synergy]`) and [`log`] (`[log]`). Their types are re-exported here.

@@ -37,7 +37,7 @@ impl fmt::Display for TimeFault {
     }
 }
 
-/// Why the RCS is in [`State::Fault`].
+/// Why the RCS is in [`State::Fault`](super::State::Fault).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Fault {
     /// No fault.

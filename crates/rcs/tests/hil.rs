@@ -596,7 +596,10 @@ fn shipped_configuration_starts_cleanly(action: &str) {
         // as shipped: that is what this test is about.
         .replace("tpdo_timeout_ms = 20", "tpdo_timeout_ms = 100");
     assert!(rcs_toml.contains("rate_hz = 500") && rcs_toml.contains("baseline_s = 1.0"));
-    assert!(rcs_toml.contains("tpdo_timeout_ms = 100"), "the PDO timeout key moved");
+    assert!(
+        rcs_toml.contains("tpdo_timeout_ms = 100"),
+        "the PDO timeout key moved"
+    );
     std::fs::write(dir.path().join("rcs.toml"), rcs_toml).expect("write");
     std::fs::write(dir.path().join("octarm-v.toml"), BUILTIN_ARM_TOML).expect("write");
     let config = dir.path().join("rcs.toml");

@@ -28,7 +28,7 @@ pub struct SafetyConfig {
     pub sensing: SensingSafety,
 }
 
-/// `[safety]` at the loop rate `rate_hz` (the sensing bounds are given per period).
+/// `[safety]` at the loop rate `rate_hz` (the tick-gap bound must span two loop periods).
 pub(super) fn validate(
     ctx: Ctx<'_>,
     s: &RawSafety,

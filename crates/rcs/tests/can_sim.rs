@@ -6,7 +6,7 @@
 use canopen::{Message, NmtCommand, NmtState};
 use link::{Command, CommandFlags, Mode};
 use octarm_kin::PlanarShape;
-use rcs::config::{BUILTIN_ARM_TOML, PlantConfig, RcsConfig};
+use rcs::config::{PlantConfig, RcsConfig};
 use rcs::core::Core;
 use rcs::plant::can::node::NodeFaults;
 use rcs::plant::can::sim::{self, SimCan, SimError, SimFaults, SimNet};
@@ -18,37 +18,9 @@ use rcs::timing::{Clock, MockClock, Timestamp};
 const DT_NS: u64 = 2_000_000;
 const DT_S: f64 = 0.002;
 
-fn config(extra: &str) -> RcsConfig {
-    let src = format!(
-        "arm = \"octarm-v.toml\"\n[plant]\nkind = \"socketcan\"\n[plant.socketcan]\n{extra}"
-    );
-    RcsConfig::from_strs(&src, BUILTIN_ARM_TOML).expect("valid config")
-}
-
-fn emulated_params() -> rcs::config::EmulatedConfig {
-    let PlantConfig::Emulated(e) = RcsConfig::builtin().expect("valid").plant else {
-        panic!("emulated")
-    };
-    e
-}
-
-/// A mock clock whose sleeps let the bus's time pass too (for the blocking start-up).
-struct BusClock<'a> {
-    clock: MockClock,
-    net: &'a SimNet,
-}
-
-impl Clock for BusClock<'_> {
-    fn now(&self) -> Timestamp {
-        self.clock.now()
-    }
-    fn sleep_until(&self, t: Timestamp) {
-        let before = self.clock.now();
-        self.clock.sleep_until(t);
-        let dt = self.clock.now().saturating_since(before).as_secs_f64();
-        self.net.step(dt);
-    }
-}
+#[path = "tools/can_rig.rs"]
+mod can_rig;
+use can_rig::{BusClock, config, emulated_params};
 
 fn plant_on(cfg: &RcsConfig, seed: u64) -> (SimNet, CanOpenPlant<SimCan>) {
     let PlantConfig::SocketCan(c) = cfg.plant else {

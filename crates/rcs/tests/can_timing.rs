@@ -5,45 +5,17 @@
 //! RCS's set-up takes.
 
 use canopen::{Message, NmtState};
-use rcs::config::{BUILTIN_ARM_TOML, PlantConfig, RcsConfig};
+use rcs::config::{PlantConfig, RcsConfig};
 use rcs::core::Core;
 use rcs::plant::Plant;
 use rcs::plant::can::CanOpenPlant;
 use rcs::plant::can::sim::{self, SimCan, SimFaults, SimNet};
 use rcs::state::State;
-use rcs::timing::{Clock, MockClock, Timestamp};
+use rcs::timing::{MockClock, Timestamp};
 
-fn config(extra: &str) -> RcsConfig {
-    let src = format!(
-        "arm = \"octarm-v.toml\"\n[plant]\nkind = \"socketcan\"\n[plant.socketcan]\n{extra}"
-    );
-    RcsConfig::from_strs(&src, BUILTIN_ARM_TOML).expect("valid config")
-}
-
-fn emulated_params() -> rcs::config::EmulatedConfig {
-    let PlantConfig::Emulated(e) = RcsConfig::builtin().expect("valid").plant else {
-        panic!("emulated")
-    };
-    e
-}
-
-/// A mock clock whose sleeps let the bus's time pass too (for the blocking start-up).
-struct BusClock<'a> {
-    clock: MockClock,
-    net: &'a SimNet,
-}
-
-impl Clock for BusClock<'_> {
-    fn now(&self) -> Timestamp {
-        self.clock.now()
-    }
-    fn sleep_until(&self, t: Timestamp) {
-        let before = self.clock.now();
-        self.clock.sleep_until(t);
-        let dt = self.clock.now().saturating_since(before).as_secs_f64();
-        self.net.step(dt);
-    }
-}
+#[path = "tools/can_rig.rs"]
+mod can_rig;
+use can_rig::{BusClock, config, emulated_params};
 
 fn plant_on(cfg: &RcsConfig, faults: SimFaults) -> (SimNet, CanOpenPlant<SimCan>) {
     let PlantConfig::SocketCan(c) = cfg.plant else {

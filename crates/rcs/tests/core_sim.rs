@@ -4,7 +4,7 @@
 use link::{Command, CommandFlags, Mode};
 use octarm_kin::{PlanarShape, Side};
 use proptest::prelude::*;
-use rcs::config::{PlantConfig, RcsConfig};
+use rcs::config::RcsConfig;
 use rcs::core::{Arrivals, Core};
 use rcs::plant::Plant;
 use rcs::plant::emulated::EmulatedPlant;
@@ -12,47 +12,11 @@ use rcs::plant::faulty::{FaultPlan, FaultyPlant};
 use rcs::state::{Fault, Motion, State};
 use rcs::timing::Timestamp;
 
-const DT_NS: u64 = 2_000_000;
-const DT_S: f64 = 0.002;
-
-fn config() -> RcsConfig {
-    RcsConfig::builtin().expect("shipped config is valid")
-}
-
-fn emulated(cfg: &RcsConfig) -> EmulatedPlant {
-    let PlantConfig::Emulated(e) = cfg.plant else {
-        panic!("default plant is emulated")
-    };
-    EmulatedPlant::new(&cfg.arm, e)
-}
-
-/// A simulated loop: tick k happens at k * 2 ms.
-struct Sim<P> {
-    core: Core<P>,
-    k: u64,
-    seq: u64,
-}
+#[path = "tools/core_rig.rs"]
+mod core_rig;
+use core_rig::{DT_NS, DT_S, Sim, config, emulated};
 
 impl<P: Plant> Sim<P> {
-    fn new(cfg: &RcsConfig, plant: P) -> Self {
-        Self {
-            core: Core::new(cfg, plant).expect("core"),
-            k: 0,
-            seq: 0,
-        }
-    }
-    fn now(&self) -> Timestamp {
-        Timestamp::from_nanos(self.k * DT_NS)
-    }
-    fn tick(&mut self, cmd: Option<Command>) -> rcs::core::TickOutcome {
-        self.k += 1;
-        let cmd = cmd.map(|mut c| {
-            self.seq += 1;
-            c.sequence = self.seq;
-            c
-        });
-        self.core.tick(self.now(), DT_S, DT_S, cmd.as_ref())
-    }
     fn run(&mut self, ticks: u64, cmd: Option<Command>, every: u64) {
         for i in 0..ticks {
             let c = if i % every == 0 { cmd } else { None };

@@ -3,8 +3,7 @@
 //! a stuck or drifting sensor, a missing first reading, failure rates, the time contract.
 
 use link::{Command, CommandFlags, Mode};
-use rcs::config::{PlantConfig, RcsConfig};
-use rcs::core::Core;
+use rcs::config::RcsConfig;
 use rcs::plant::emulated::EmulatedPlant;
 use rcs::plant::faulty::{FaultPlan, FaultyPlant, SensorInjection, SensorMisbehaviour};
 use rcs::plant::{Plant, PlantFault};
@@ -12,46 +11,11 @@ use rcs::sensors::SensorReason;
 use rcs::state::{Fault, State, TimeFault};
 use rcs::timing::Timestamp;
 
-const DT_NS: u64 = 2_000_000;
-const DT_S: f64 = 0.002;
-
-fn config() -> RcsConfig {
-    RcsConfig::builtin().expect("shipped config is valid")
-}
-
-fn emulated(cfg: &RcsConfig) -> EmulatedPlant {
-    let PlantConfig::Emulated(e) = cfg.plant else {
-        panic!("default plant is emulated")
-    };
-    EmulatedPlant::new(&cfg.arm, e)
-}
-
-struct Sim<P> {
-    core: Core<P>,
-    k: u64,
-    seq: u64,
-}
+#[path = "tools/core_rig.rs"]
+mod core_rig;
+use core_rig::{DT_NS, DT_S, Sim, config, emulated};
 
 impl<P: Plant> Sim<P> {
-    fn new(cfg: &RcsConfig, plant: P) -> Self {
-        Self {
-            core: Core::new(cfg, plant).expect("core"),
-            k: 0,
-            seq: 0,
-        }
-    }
-    fn now(&self) -> Timestamp {
-        Timestamp::from_nanos(self.k * DT_NS)
-    }
-    fn tick(&mut self, cmd: Option<Command>) -> rcs::core::TickOutcome {
-        self.k += 1;
-        let cmd = cmd.map(|mut c| {
-            self.seq += 1;
-            c.sequence = self.seq;
-            c
-        });
-        self.core.tick(self.now(), DT_S, DT_S, cmd.as_ref())
-    }
     /// `ticks` ticks with `c` every 10th (50 Hz commands).
     fn run(&mut self, ticks: u64, c: Command) {
         for i in 0..ticks {

@@ -6,15 +6,13 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::atomic::AtomicBool;
-use std::sync::{Arc, OnceLock};
-use std::time::Duration;
+use std::sync::OnceLock;
 
 use proptest::prelude::*;
-use rcs::config::RcsConfig;
 use rcs::replay::{ReadError, Recording};
-use rcs::run::{RunOptions, plant_from_config, prepare};
 
+#[path = "tools/idle_run.rs"]
+mod idle_run;
 #[path = "tools/pyvenv.rs"]
 mod pyvenv;
 
@@ -23,23 +21,7 @@ fn recorded() -> &'static (tempfile::TempDir, PathBuf) {
     static LOG: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
     LOG.get_or_init(|| {
         let dir = tempfile::tempdir().expect("tempdir");
-        let mut cfg = RcsConfig::builtin().expect("valid");
-        cfg.link.bind = "127.0.0.1:0".parse().expect("addr");
-        cfg.link.key_file = Some(dir.path().join("link.key"));
-        cfg.log.dir = dir.path().join("logs");
-        cfg.loop_.baseline_s = 0.0;
-        let plant = plant_from_config(&cfg).expect("plant");
-        let handle = prepare(cfg, plant)
-            .expect("prepare")
-            .spawn(
-                Arc::new(AtomicBool::new(false)),
-                RunOptions {
-                    duration: Some(Duration::from_millis(1500)),
-                },
-            )
-            .expect("spawn");
-        let log = handle.log_path.clone().expect("logging");
-        handle.join().expect("run");
+        let log = idle_run::record_idle_run(dir.path());
         (dir, log)
     })
 }

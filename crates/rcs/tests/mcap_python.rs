@@ -5,13 +5,9 @@
 
 use std::path::Path;
 use std::process::Command;
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
-use std::time::Duration;
 
-use rcs::config::RcsConfig;
-use rcs::run::{RunOptions, plant_from_config, prepare};
-
+#[path = "tools/idle_run.rs"]
+mod idle_run;
 #[path = "tools/pyvenv.rs"]
 mod pyvenv;
 
@@ -26,23 +22,7 @@ fn python_mcap_decodes_the_log_from_its_own_schemas() {
         return;
     };
     let dir = tempfile::tempdir().expect("tempdir");
-    let mut cfg = RcsConfig::builtin().expect("valid");
-    cfg.link.bind = "127.0.0.1:0".parse().expect("addr");
-    cfg.link.key_file = Some(dir.path().join("link.key"));
-    cfg.log.dir = dir.path().join("logs");
-    cfg.loop_.baseline_s = 0.0;
-    let plant = plant_from_config(&cfg).expect("plant");
-    let prepared = prepare(cfg, plant).expect("prepare");
-    let handle = prepared
-        .spawn(
-            Arc::new(AtomicBool::new(false)),
-            RunOptions {
-                duration: Some(Duration::from_millis(1500)),
-            },
-        )
-        .expect("spawn");
-    let log = handle.log_path.clone().expect("logging");
-    handle.join().expect("run");
+    let log = idle_run::record_idle_run(dir.path());
 
     let back = runlog::read_back(&log).expect("readable");
     let counts: serde_json::Map<String, serde_json::Value> = rcs::logrec::channels()

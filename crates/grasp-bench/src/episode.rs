@@ -153,6 +153,16 @@ impl Sim {
     }
 }
 
+/// The RCS configuration the benchmark runs on: the shipped `config/rcs.toml`, or the
+/// file named by the environment variable `GRASP_RCS_TOML` (to try other settings, e.g.
+/// of `[estimator]`, without rebuilding).
+#[must_use]
+pub fn rcs_toml() -> String {
+    std::env::var_os("GRASP_RCS_TOML")
+        .and_then(|p| std::fs::read_to_string(p).ok())
+        .unwrap_or_else(|| BUILTIN_RCS_TOML.to_owned())
+}
+
 /// Runs `policy` on `task` for at most `limit_s` simulated seconds, on the shipped RCS
 /// configuration's emulated plant (with its sensor noise, or none if `sensor_noise` is
 /// false).
@@ -162,8 +172,8 @@ pub fn run(
     limit_s: f64,
     sensor_noise: bool,
 ) -> Result<Metrics, EpisodeError> {
-    let cfg =
-        RcsConfig::from_strs(BUILTIN_RCS_TOML, &task.arm_toml).map_err(EpisodeError::Config)?;
+    let rcs_toml = rcs_toml();
+    let cfg = RcsConfig::from_strs(&rcs_toml, &task.arm_toml).map_err(EpisodeError::Config)?;
     let PlantConfig::Emulated(mut params) = cfg.plant else {
         return Err(EpisodeError::NotEmulated);
     };
@@ -206,7 +216,38 @@ pub fn run(
             target_wrap_rad: task.target_wrap_rad,
         };
         let act = policy.act(&obs);
-        if trace && ((t_s * 50.0).round() as u64).is_multiple_of(10) {
+        if trace && ((t_s * 50.0).round() as u64).is_multiple_of(2) {
+            // Estimate against truth: the largest actuator length error, and the
+            // believed minus the true bend of each section (mrad).
+            let est_err_mm = sim
+                .core
+                .estimates()
+                .iter()
+                .zip(sim.core.plant().true_lengths_m())
+                .map(|(e, t)| (e.length_m - t).abs() * 1e3)
+                .fold(0.0, f64::max);
+            let bend_err: Vec<i64> = sim
+                .core
+                .measured()
+                .iter()
+                .zip(&shapes)
+                .map(|(m, t)| {
+                    ((m.signed_curvature_per_m * m.length_m - t.signed_curvature_per_m * t.length_m)
+                        * 1e3)
+                        .round() as i64
+                })
+                .collect();
+            let base_x = |sh: &[PlanarShape]| {
+                let arc: f64 = sh[..n - 1].iter().map(|s| s.length_m).sum();
+                octarm_kin::contact::planar_point(sh, arc).map_or(f64::NAN, |p| p.0)
+            };
+            eprintln!(
+                "  est err {est_err_mm:.3} mm, bend err (mrad) {bend_err:?}; tipbase x: setpoint {:.4} believed {:.4} true {:.4} state {:?}",
+                base_x(sim.core.setpoint()),
+                base_x(sim.core.measured()),
+                base_x(&shapes),
+                sim.core.state()
+            );
             let tip = obs.section_base(n);
             let tb = obs.section_base(n - 1);
             eprintln!(

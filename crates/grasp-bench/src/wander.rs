@@ -14,12 +14,12 @@
 use link::{Command, CommandFlags, Mode};
 use octarm_kin::PlanarShape;
 use octarm_kin::forward::tip_pose;
-use rcs::config::{BUILTIN_RCS_TOML, PlantConfig, RcsConfig};
+use rcs::config::{PlantConfig, RcsConfig};
 use rcs::core::Core;
 use rcs::plant::emulated::EmulatedPlant;
 use rcs::timing::Timestamp;
 
-use crate::episode::{EpisodeError, TICK_S, TICKS_PER_COMMAND};
+use crate::episode::{EpisodeError, TICK_S, TICKS_PER_COMMAND, rcs_toml};
 
 /// One row of the wander table.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,7 +71,8 @@ pub fn run(
     estimated: bool,
     hold_s: f64,
 ) -> Result<Wander, EpisodeError> {
-    let mut cfg = RcsConfig::from_strs(BUILTIN_RCS_TOML, arm_toml).map_err(EpisodeError::Config)?;
+    let mut cfg =
+        RcsConfig::from_strs(&rcs_toml(), arm_toml).map_err(EpisodeError::Config)?;
     let PlantConfig::Emulated(mut params) = cfg.plant else {
         return Err(EpisodeError::NotEmulated);
     };

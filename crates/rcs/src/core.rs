@@ -456,9 +456,14 @@ impl<P: Plant> Core<P> {
             ready,
         };
         let mut decision = self.safety.step_health(now, heard, health);
-        let settling = ready && !settled && decision.state == State::Armed;
+        // An operator who enables before the estimate has settled waits too: motion
+        // from one noisy snapshot of the estimate would move the arm by that snapshot's
+        // error (centimetres at the tip of a 16-section arm).
+        let settling =
+            ready && !settled && matches!(decision.state, State::Armed | State::Moving);
         if settling {
             decision.resync = true;
+            decision.motion = Motion::Hold;
         }
         if decision.resync && ready {
             self.setpoint.copy_from_slice(&self.measured);

@@ -159,12 +159,21 @@ impl Estimator {
             [ka * m.stroke_m_per_kpa * dpdp, 1.0 - ka, ka],
             [0.0, 0.0, 1.0],
         ];
-        f.x = [p1, l1, f.x[2]];
+        // Process noise: a floor (the random walks of `*_process_noise_*`) plus what the
+        // model gets wrong in proportion to the step it predicts: the valve and actuator
+        // transients (`transient_uncertainty`) and the static map's stroke gain
+        // (`stroke_gain_uncertainty` of the length the pressure change should move). An
+        // arm whose valves hold still is then averaged over a long window; one that moves
+        // is followed closely.
+        let dp = (p1 - f.x[0]).abs();
+        let dl = (l1 - f.x[1]).abs();
         let mut p = mul(&mul(&fm, &f.p), &transpose(&fm));
-        p[0][0] += c.pressure_process_noise_kpa.powi(2) * dt_s;
-        p[1][1] += c.length_process_noise_m.powi(2) * dt_s;
-        p[2][2] += c.offset_process_noise_m.powi(2) * dt_s;
+        p[0][0] += c.pressure_process_noise_kpa.powi(2) * dt_s + (c.transient_uncertainty * dp).powi(2);
+        p[1][1] += c.length_process_noise_m.powi(2) * dt_s + (c.transient_uncertainty * dl).powi(2);
+        p[2][2] += c.offset_process_noise_m.powi(2) * dt_s
+            + (c.stroke_gain_uncertainty * m.stroke_m_per_kpa * dp).powi(2);
         f.p = p;
+        f.x = [p1, l1, f.x[2]];
         // The open-loop model: pressure from the valve command, length from the
         // estimated pressure (no offset).
         f.model_pressure_kpa = valve(f.model_pressure_kpa).0;

@@ -661,7 +661,10 @@ mod tests {
     use crate::config::{BUILTIN_ARM_TOML, PlantConfig, RcsConfig};
 
     fn load(extra: &str) -> Result<RcsConfig, ConfigError> {
-        let src = format!("arm = \"x.toml\"\n[plant]\nkind = \"socketcan\"\n{extra}");
+        let src = format!(
+            "arm = \"x.toml\"\n{}[plant]\nkind = \"socketcan\"\n{extra}",
+            crate::config::sensing::tests::CAN_ESTIMATOR
+        );
         RcsConfig::from_strs(&src, BUILTIN_ARM_TOML)
     }
 

@@ -176,8 +176,8 @@ fn validate(
     let watchdog = self::link::validate_watchdog(ctx, &raw.watchdog)?;
     let safety = safety::validate(ctx, &raw.safety, rate_hz)?;
     let emulated = plant::validate_emulated(ctx, &raw.plant.emulated)?;
-    let estimator = sensing::estimator(ctx, &raw.estimator, &emulated)?;
     let plant = plant::validate(ctx, &raw.plant, &arm, rate_hz, emulated)?;
+    let estimator = sensing::estimator(ctx, &raw.estimator, &emulated, &plant, &raw.plant)?;
     let controller = control::validate_controller(ctx, &raw.controller)?;
     let synergy = control::validate_synergy(ctx, &raw.synergy)?;
     let log = log::validate(ctx, &raw.log, rate_hz)?;

@@ -91,6 +91,8 @@ pub struct RawEstimator {
     pub pressure_process_noise_kpa: Option<Spanned<f64>>,
     pub length_process_noise_m: Option<Spanned<f64>>,
     pub offset_process_noise_m: Option<Spanned<f64>>,
+    pub transient_uncertainty: Option<Spanned<f64>>,
+    pub stroke_gain_uncertainty: Option<Spanned<f64>>,
     pub offset_limit_m: Option<Spanned<f64>>,
     pub gate_length_m: Option<Spanned<f64>>,
     pub gate_pressure_kpa: Option<Spanned<f64>>,

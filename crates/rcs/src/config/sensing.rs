@@ -6,8 +6,8 @@
 
 use config_error::{ConfigError, Ctx, opt_in, opt_int};
 
-use super::EmulatedConfig;
-use super::raw::{RawEstimator, RawSafety};
+use super::raw::{RawEstimator, RawPlant, RawSafety};
+use super::{EmulatedConfig, PlantConfig};
 
 /// The `[safety]` settings of the sensing rules (issue 19).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,6 +76,12 @@ pub struct EstimatorConfig {
     pub length_process_noise_m: f64,
     /// Process noise of the model's length offset (m per √s).
     pub offset_process_noise_m: f64,
+    /// Process noise in proportion to the predicted step: the standard deviation of a
+    /// step's pressure and length change that the model may get wrong (fraction).
+    pub transient_uncertainty: f64,
+    /// Process noise of the offset in proportion to the pressure change: the static
+    /// map's stroke-gain error the filter allows for (fraction).
+    pub stroke_gain_uncertainty: f64,
     /// Largest |length offset| the filter may attribute to model error (m).
     pub offset_limit_m: f64,
     /// Gate: a sensed length this far from the model's open-loop prediction (m) ...
@@ -168,16 +174,95 @@ pub(super) fn safety(
     Ok(out)
 }
 
-/// Validates `[estimator]`; the process model defaults to the emulator's (`e`, the
-/// validated `[plant.emulated]`), so an emulated run's filter matches its plant.
+/// The process-model keys a SocketCAN configuration must set: the real valves' and
+/// actuators' model has no default (the emulator's would be a guess about the real arm).
+pub const CAN_REQUIRED_KEYS: [&str; 3] = [
+    "estimator.valve_time_constant_s",
+    "estimator.valve_flow_limit_kpa_per_s",
+    "estimator.actuator_time_constant_s",
+];
+
+/// The standard deviation of rounding to a count of `step` (uniform error): the least
+/// noise a sensor read through such counts can have.
+#[must_use]
+pub fn quantisation_sigma(step: f64) -> f64 {
+    step / 12f64.sqrt()
+}
+
+/// Validates `[estimator]`. On the emulated (and rod) plant the process model defaults to
+/// the emulator's (`e`, the validated `[plant.emulated]`), so the filter matches its plant.
+/// On SocketCAN (`plant`) the process model must be given ([`CAN_REQUIRED_KEYS`], error
+/// at `plant.kind`), and the sensor noise settings may not be below the quantisation of
+/// the nodes' counts (`pressure_kpa_per_count`, `length_m_per_count`).
 pub(super) fn estimator(
     ctx: Ctx<'_>,
     r: &RawEstimator,
     e: &EmulatedConfig,
+    plant: &PlantConfig,
+    raw_plant: &RawPlant,
 ) -> Result<EstimatorConfig, ConfigError> {
     let f = |key: &str, v: &Option<toml::Spanned<f64>>, default: f64, lo: f64, hi: f64| {
         opt_in(ctx, key, v.as_ref(), default, lo, hi)
     };
+    let out = estimator_values(ctx, r, e, &f)?;
+    if let PlantConfig::SocketCan(can) = plant {
+        let span = raw_plant.kind.as_ref().map_or(0..0, toml::Spanned::span);
+        let given = [
+            &r.valve_time_constant_s,
+            &r.valve_flow_limit_kpa_per_s,
+            &r.actuator_time_constant_s,
+        ];
+        for (key, v) in CAN_REQUIRED_KEYS.iter().zip(given) {
+            if v.is_none() {
+                return Err(ctx.at(
+                    key,
+                    span.clone(),
+                    "required with plant.kind = \"socketcan\": the real valves' and actuators' \
+                     model (measure it; the emulator's is no default for a real arm, \
+                     docs/sensing.md section 3)",
+                ));
+            }
+        }
+        for (key, v, sigma, step) in [
+            (
+                "estimator.pressure_noise_kpa",
+                &r.pressure_noise_kpa,
+                out.pressure_noise_kpa,
+                can.pressure_kpa_per_count,
+            ),
+            (
+                "estimator.length_noise_m",
+                &r.length_noise_m,
+                out.length_noise_m,
+                can.length_m_per_count,
+            ),
+        ] {
+            let least = quantisation_sigma(step);
+            if sigma < least {
+                let span = v.as_ref().map_or(span.clone(), toml::Spanned::span);
+                return Err(ctx.at(
+                    key,
+                    span,
+                    format!(
+                        "{sigma} is below the quantisation noise of the CAN counts ({least:.3e}, \
+                         one count / sqrt 12)"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(out)
+}
+
+type Field<'a> =
+    dyn Fn(&str, &Option<toml::Spanned<f64>>, f64, f64, f64) -> Result<f64, ConfigError> + 'a;
+
+fn estimator_values(
+    ctx: Ctx<'_>,
+    r: &RawEstimator,
+    e: &EmulatedConfig,
+    f: &Field<'_>,
+) -> Result<EstimatorConfig, ConfigError> {
     Ok(EstimatorConfig {
         enabled: r.enabled.unwrap_or(true),
         valve_time_constant_s: f(
@@ -236,6 +321,20 @@ pub(super) fn estimator(
             0.0,
             1.0,
         )?,
+        transient_uncertainty: f(
+            "estimator.transient_uncertainty",
+            &r.transient_uncertainty,
+            0.0,
+            0.0,
+            1.0,
+        )?,
+        stroke_gain_uncertainty: f(
+            "estimator.stroke_gain_uncertainty",
+            &r.stroke_gain_uncertainty,
+            0.0,
+            0.0,
+            1.0,
+        )?,
         offset_limit_m: f(
             "estimator.offset_limit_m",
             &r.offset_limit_m,
@@ -270,9 +369,56 @@ pub(super) fn estimator(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::config::{BUILTIN_ARM_TOML, PlantConfig, RcsConfig};
+
+    /// The process model a SocketCAN configuration must give (the emulator's values).
+    pub(crate) const CAN_ESTIMATOR: &str = "[estimator]\nvalve_time_constant_s = 0.05\nvalve_flow_limit_kpa_per_s = 2000.0\nactuator_time_constant_s = 0.15\n";
+
+    #[test]
+    fn socketcan_needs_its_own_process_model_and_noise_above_the_counts() {
+        let can = "[plant]\nkind = \"socketcan\"\n";
+        // No [estimator] process model: refused at plant.kind (line 3), naming the key.
+        let src = format!("arm = \"a.toml\"\n[plant]\nkind = \"socketcan\"\n");
+        let e = RcsConfig::from_strs(&src, BUILTIN_ARM_TOML).expect_err("no model");
+        assert_eq!(
+            (e.key(), e.line()),
+            (Some(CAN_REQUIRED_KEYS[0]), Some(3)),
+            "{e}"
+        );
+        assert!(e.to_string().contains("required"), "{e}");
+        // Two of the three given: the third is named.
+        let src = format!(
+            "arm = \"a.toml\"\n[estimator]\nvalve_time_constant_s = 0.05\nactuator_time_constant_s = 0.2\n{can}"
+        );
+        let e = RcsConfig::from_strs(&src, BUILTIN_ARM_TOML).expect_err("one missing");
+        assert_eq!(e.key(), Some(CAN_REQUIRED_KEYS[1]), "{e}");
+        // The model given: accepted, with the given values (not the emulator's).
+        let src = format!(
+            "arm = \"a.toml\"\n[estimator]\nvalve_time_constant_s = 0.08\nvalve_flow_limit_kpa_per_s = 900.0\nactuator_time_constant_s = 0.3\n{can}"
+        );
+        let c = RcsConfig::from_strs(&src, BUILTIN_ARM_TOML).expect("valid");
+        assert_eq!(c.estimator.valve_time_constant_s, 0.08);
+        assert_eq!(c.estimator.valve_flow_limit_kpa_per_s, 900.0);
+        assert_eq!(c.estimator.actuator_time_constant_s, 0.3);
+        // Noise below one count / sqrt 12 of the CAN scaling (0.1 mm: 2.9e-5 m): refused
+        // at the key's line.
+        let src = format!("arm = \"a.toml\"\n{CAN_ESTIMATOR}length_noise_m = 0.00001\n{can}");
+        let e = RcsConfig::from_strs(&src, BUILTIN_ARM_TOML).expect_err("below counts");
+        assert_eq!(
+            (e.key(), e.line()),
+            (Some("estimator.length_noise_m"), Some(6)),
+            "{e}"
+        );
+        // The same noise on the emulated plant is accepted (no counts there to check).
+        let src = format!("arm = \"a.toml\"\n[estimator]\nlength_noise_m = 0.00001\n");
+        RcsConfig::from_strs(&src, BUILTIN_ARM_TOML).expect("emulated");
+        // The shipped config/rcs.toml switched to socketcan carries the model: valid.
+        let shipped = crate::config::BUILTIN_RCS_TOML
+            .replace("kind = \"emulated\"", "kind = \"socketcan\"");
+        RcsConfig::from_strs(&shipped, BUILTIN_ARM_TOML).expect("shipped on CAN");
+    }
 
     #[test]
     fn shipped_values_are_the_defaults_and_the_model_follows_the_emulator() {

@@ -7,10 +7,14 @@ use rcs::config::{BUILTIN_ARM_TOML, PlantConfig, RcsConfig};
 use rcs::plant::can::sim::SimNet;
 use rcs::timing::{Clock, MockClock, Timestamp};
 
+/// The `[estimator]` process model a SocketCAN configuration must give (here the
+/// emulator's: the simulated nodes run the emulator's valves).
+pub const CAN_ESTIMATOR: &str = "[estimator]\nvalve_time_constant_s = 0.05\nvalve_flow_limit_kpa_per_s = 2000.0\nactuator_time_constant_s = 0.15\n";
+
 /// The shipped arm on the CAN plant, with `extra` lines in `[plant.socketcan]`.
 pub fn config(extra: &str) -> RcsConfig {
     let src = format!(
-        "arm = \"octarm-v.toml\"\n[plant]\nkind = \"socketcan\"\n[plant.socketcan]\n{extra}"
+        "arm = \"octarm-v.toml\"\n{CAN_ESTIMATOR}[plant]\nkind = \"socketcan\"\n[plant.socketcan]\n{extra}"
     );
     RcsConfig::from_strs(&src, BUILTIN_ARM_TOML).expect("valid config")
 }

@@ -489,37 +489,56 @@ fn a_command_held_back_and_released_late_is_not_applied() {
     assert!(late_us > 250_000, "late by {late_us} us");
 }
 
-/// Through the real loop (issue 19): a length sensor reading CAN full scale on actuator 4
-/// of a holding arm faults the RCS naming the actuator and the reason; telemetry says
-/// Fault, and the status/log name it (the final fault of the run).
+/// Through the real loop (issue 19): each kind of implausible length reading on actuator 4
+/// of a holding arm — CAN full scale, zero, negative, out of range, too fast (in range but
+/// a jump no actuator makes in a tick) — faults the RCS naming the actuator and the
+/// reason; telemetry says Fault and flags actuator 4, and the run's final fault names it.
 #[test]
 fn an_implausible_sensor_faults_the_real_loop_naming_the_actuator() {
     use rcs::plant::faulty::{FaultPlan, SensorInjection, SensorMisbehaviour};
-    let rcs = start_faulty(FaultPlan {
-        sensor: Some(SensorInjection {
+    use rcs::sensors::SensorReason;
+    for (name, length_m, reason) in [
+        ("CAN full scale", 6.5535, SensorReason::LengthOutOfRange),
+        ("zero", 0.0, SensorReason::LengthOutOfRange),
+        ("negative", -0.05, SensorReason::LengthOutOfRange),
+        ("out of range", 0.68, SensorReason::LengthOutOfRange),
+        ("too fast", 0.336, SensorReason::LengthTooFast),
+    ] {
+        let rcs = start_faulty(FaultPlan {
+            sensor: Some(SensorInjection {
+                actuator: 4,
+                from_s: 1.0,
+                kind: SensorMisbehaviour::Length(length_m),
+            }),
+            ..FaultPlan::default()
+        });
+        let mut ocu = Ocu::connect(rcs.handle.local_addr, &rcs.key);
+        ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
+            t.state == RcsState::Armed
+        });
+        let t = ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
+            t.state == RcsState::Fault
+        });
+        assert_eq!(t.fault, FaultReason::SensorFault, "{name}");
+        assert_ne!(t.sensor_invalid & 1 << 4, 0, "{name}: actuator 4 flagged invalid");
+        let s = rcs.handle.stop_and_join().expect("stop");
+        // A scheduling stall of tens of ms on the jump's tick widens the rate bound (it
+        // grows with the time since the last valid reading) so far that the jump passes
+        // it; the model gate then catches the reading instead. Either names actuator 4.
+        let gate = rcs::state::Fault::Sensor {
             actuator: 4,
-            from_s: 1.0,
-            kind: SensorMisbehaviour::Length(6.5535),
-        }),
-        ..FaultPlan::default()
-    });
-    let mut ocu = Ocu::connect(rcs.handle.local_addr, &rcs.key);
-    ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
-        t.state == RcsState::Armed
-    });
-    let t = ocu.drive_until(Some(cmd(0.0, 0.0, false)), WAIT, |t| {
-        t.state == RcsState::Fault
-    });
-    assert_eq!(t.fault, FaultReason::SensorFault);
-    assert_ne!(t.sensor_invalid & 1 << 4, 0, "actuator 4 flagged invalid");
-    let s = rcs.handle.stop_and_join().expect("stop");
-    assert_eq!(
-        s.final_fault,
-        rcs::state::Fault::Sensor {
+            reason: SensorReason::LengthDisagreesWithModel,
+        };
+        let want = rcs::state::Fault::Sensor {
             actuator: 4,
-            reason: rcs::sensors::SensorReason::LengthOutOfRange
-        }
-    );
+            reason,
+        };
+        assert!(
+            s.final_fault == want || (reason == SensorReason::LengthTooFast && s.final_fault == gate),
+            "{name}: {}",
+            s.final_fault
+        );
+    }
 }
 
 /// Through the real loop: with no valid reading at all, commands do not arm the RCS (it

@@ -232,7 +232,8 @@ pub fn run(
                 .iter()
                 .zip(&shapes)
                 .map(|(m, t)| {
-                    ((m.signed_curvature_per_m * m.length_m - t.signed_curvature_per_m * t.length_m)
+                    ((m.signed_curvature_per_m * m.length_m
+                        - t.signed_curvature_per_m * t.length_m)
                         * 1e3)
                         .round() as i64
                 })

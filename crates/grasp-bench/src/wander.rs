@@ -71,8 +71,7 @@ pub fn run(
     estimated: bool,
     hold_s: f64,
 ) -> Result<Wander, EpisodeError> {
-    let mut cfg =
-        RcsConfig::from_strs(&rcs_toml(), arm_toml).map_err(EpisodeError::Config)?;
+    let mut cfg = RcsConfig::from_strs(&rcs_toml(), arm_toml).map_err(EpisodeError::Config)?;
     let PlantConfig::Emulated(mut params) = cfg.plant else {
         return Err(EpisodeError::NotEmulated);
     };

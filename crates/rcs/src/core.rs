@@ -459,8 +459,7 @@ impl<P: Plant> Core<P> {
         // An operator who enables before the estimate has settled waits too: motion
         // from one noisy snapshot of the estimate would move the arm by that snapshot's
         // error (centimetres at the tip of a 16-section arm).
-        let settling =
-            ready && !settled && matches!(decision.state, State::Armed | State::Moving);
+        let settling = ready && !settled && matches!(decision.state, State::Armed | State::Moving);
         if settling {
             decision.resync = true;
             decision.motion = Motion::Hold;

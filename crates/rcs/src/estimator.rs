@@ -11,8 +11,13 @@
 //! p⁻ = max(0, p + clamp((u·supply − p)·kv, ±flow·dt))
 //! l⁻ = clamp(l + (l_min + k·p⁻ + b − l)·ka, l_min, l_max)      k = stroke / full_stroke_pressure
 //! b⁻ = b
-//! P⁻ = F P Fᵀ + diag(qp², ql², qb²)·dt
+//! P⁻ = F P Fᵀ + diag(qp²·dt + (t·Δp)², ql²·dt + (t·Δl)², qb²·dt + (g·k·Δp)²)
 //! ```
+//!
+//! with `Δp = |p⁻ − p|`, `Δl = |l⁻ − l|` the step the model predicts, `t` =
+//! `transient_uncertainty` and `g` = `stroke_gain_uncertainty`: a floor of random walks
+//! plus process noise in proportion to the motion, so a still arm is averaged long and a
+//! moving one followed closely.
 //!
 //! `F` is the Jacobian of the step (∂p⁻/∂p = 1 while the flow limit binds). The
 //! measurement is `z = [p, l]` with `R = diag(σp², σl²)`; the update is the textbook
@@ -168,7 +173,8 @@ impl Estimator {
         let dp = (p1 - f.x[0]).abs();
         let dl = (l1 - f.x[1]).abs();
         let mut p = mul(&mul(&fm, &f.p), &transpose(&fm));
-        p[0][0] += c.pressure_process_noise_kpa.powi(2) * dt_s + (c.transient_uncertainty * dp).powi(2);
+        p[0][0] +=
+            c.pressure_process_noise_kpa.powi(2) * dt_s + (c.transient_uncertainty * dp).powi(2);
         p[1][1] += c.length_process_noise_m.powi(2) * dt_s + (c.transient_uncertainty * dl).powi(2);
         p[2][2] += c.offset_process_noise_m.powi(2) * dt_s
             + (c.stroke_gain_uncertainty * m.stroke_m_per_kpa * dp).powi(2);

@@ -520,7 +520,11 @@ fn an_implausible_sensor_faults_the_real_loop_naming_the_actuator() {
             t.state == RcsState::Fault
         });
         assert_eq!(t.fault, FaultReason::SensorFault, "{name}");
-        assert_ne!(t.sensor_invalid & 1 << 4, 0, "{name}: actuator 4 flagged invalid");
+        assert_ne!(
+            t.sensor_invalid & 1 << 4,
+            0,
+            "{name}: actuator 4 flagged invalid"
+        );
         let s = rcs.handle.stop_and_join().expect("stop");
         // A scheduling stall of tens of ms on the jump's tick widens the rate bound (it
         // grows with the time since the last valid reading) so far that the jump passes
@@ -534,7 +538,8 @@ fn an_implausible_sensor_faults_the_real_loop_naming_the_actuator() {
             reason,
         };
         assert!(
-            s.final_fault == want || (reason == SensorReason::LengthTooFast && s.final_fault == gate),
+            s.final_fault == want
+                || (reason == SensorReason::LengthTooFast && s.final_fault == gate),
             "{name}: {}",
             s.final_fault
         );

@@ -380,7 +380,7 @@ pub(crate) mod tests {
     fn socketcan_needs_its_own_process_model_and_noise_above_the_counts() {
         let can = "[plant]\nkind = \"socketcan\"\n";
         // No [estimator] process model: refused at plant.kind (line 3), naming the key.
-        let src = format!("arm = \"a.toml\"\n[plant]\nkind = \"socketcan\"\n");
+        let src = format!("arm = \"a.toml\"\n{can}");
         let e = RcsConfig::from_strs(&src, BUILTIN_ARM_TOML).expect_err("no model");
         assert_eq!(
             (e.key(), e.line()),
@@ -412,11 +412,11 @@ pub(crate) mod tests {
             "{e}"
         );
         // The same noise on the emulated plant is accepted (no counts there to check).
-        let src = format!("arm = \"a.toml\"\n[estimator]\nlength_noise_m = 0.00001\n");
-        RcsConfig::from_strs(&src, BUILTIN_ARM_TOML).expect("emulated");
+        let src = "arm = \"a.toml\"\n[estimator]\nlength_noise_m = 0.00001\n";
+        RcsConfig::from_strs(src, BUILTIN_ARM_TOML).expect("emulated");
         // The shipped config/rcs.toml switched to socketcan carries the model: valid.
-        let shipped = crate::config::BUILTIN_RCS_TOML
-            .replace("kind = \"emulated\"", "kind = \"socketcan\"");
+        let shipped =
+            crate::config::BUILTIN_RCS_TOML.replace("kind = \"emulated\"", "kind = \"socketcan\"");
         RcsConfig::from_strs(&shipped, BUILTIN_ARM_TOML).expect("shipped on CAN");
     }
 

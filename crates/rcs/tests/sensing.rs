@@ -414,3 +414,40 @@ fn backward_or_over_long_time_steps_fault_and_never_panic() {
         sim.core.tick(Timestamp::from_nanos(t), d, d, None);
     }
 }
+
+/// Settling holds an operator who enables early (`docs/sensing.md` §6a): armed, then
+/// enable held with the stick deflected from the first command, the valves keep what they
+/// had and the setpoint follows the estimate until `estimator.settle_ms` after the first
+/// reading; then the arm moves, from the settled estimate.
+#[test]
+fn an_operator_who_enables_before_the_estimate_settled_waits_for_it() {
+    let cfg = config();
+    let settle_ticks = (cfg.estimator.settle_ms * 1e6 / DT_NS as f64).round() as u64;
+    let mut sim = Sim::new(&cfg, emulated(&cfg));
+    let held: Vec<f64> = sim.core.plant().commands().collect();
+    sim.run(10, cmd(0.0, false));
+    assert_eq!(sim.core.state(), State::Armed);
+    let l0 = sim.core.setpoint()[1].length_m;
+    let mut k = 10;
+    while k + 1 < settle_ticks {
+        k += 1;
+        let out = sim.tick((k % 10 == 0).then_some(cmd(1.0, true)));
+        assert!(out.decision.resync, "tick {k}: settling resyncs");
+        let now: Vec<f64> = sim.core.plant().commands().collect();
+        assert_eq!(now, held, "tick {k}: a valve moved while settling");
+        for (s, m) in sim.core.setpoint().iter().zip(sim.core.measured()) {
+            assert!(
+                (s.length_m - m.length_m).abs() < 1e-9
+                    && (s.signed_curvature_per_m - m.signed_curvature_per_m).abs() < 1e-9,
+                "tick {k}: setpoint {s:?} is not the estimate {m:?}"
+            );
+        }
+    }
+    assert_eq!(sim.core.state(), State::Moving, "enable held: Moving, but waiting");
+    // Settled: the held stick lengthens section 1 within a few commands.
+    sim.run(100, cmd(1.0, true));
+    let l1 = sim.core.setpoint()[1].length_m;
+    assert!(l1 > l0 + 0.005, "section 1 setpoint {l0} -> {l1} m");
+    let now: Vec<f64> = sim.core.plant().commands().collect();
+    assert_ne!(now, held, "control took over after settling");
+}

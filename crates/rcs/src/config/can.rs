@@ -661,8 +661,10 @@ mod tests {
     use crate::config::{BUILTIN_ARM_TOML, PlantConfig, RcsConfig};
 
     fn load(extra: &str) -> Result<RcsConfig, ConfigError> {
+        // The [estimator] process model a SocketCAN config must give, last (so the
+        // line numbers of `extra` stay as they are).
         let src = format!(
-            "arm = \"x.toml\"\n{}[plant]\nkind = \"socketcan\"\n{extra}",
+            "arm = \"x.toml\"\n[plant]\nkind = \"socketcan\"\n{extra}{}",
             crate::config::sensing::tests::CAN_ESTIMATOR
         );
         RcsConfig::from_strs(&src, BUILTIN_ARM_TOML)

@@ -14,7 +14,7 @@ pub const CAN_ESTIMATOR: &str = "[estimator]\nvalve_time_constant_s = 0.05\nvalv
 /// The shipped arm on the CAN plant, with `extra` lines in `[plant.socketcan]`.
 pub fn config(extra: &str) -> RcsConfig {
     let src = format!(
-        "arm = \"octarm-v.toml\"\n{CAN_ESTIMATOR}[plant]\nkind = \"socketcan\"\n[plant.socketcan]\n{extra}"
+        "arm = \"octarm-v.toml\"\n[plant]\nkind = \"socketcan\"\n[plant.socketcan]\n{extra}\n{CAN_ESTIMATOR}"
     );
     RcsConfig::from_strs(&src, BUILTIN_ARM_TOML).expect("valid config")
 }

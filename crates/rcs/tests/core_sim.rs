@@ -96,9 +96,10 @@ fn controller_reaches_shape_setpoint_within_tolerance_and_time() {
 fn direct_mode_stick_right_curves_the_tip_right() {
     let cfg = config();
     let mut sim = Sim::new(&cfg, emulated(&cfg));
-    // Arm, release, then move with the stick right for 1 s (commands at 50 Hz). The
-    // emulated arm starts straight at mid-stroke, so it can bend at once.
-    sim.run(10, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 10);
+    // Arm, release, wait for the estimate to settle (motion waits for it,
+    // docs/sensing.md §6a), then move with the stick right for 1 s (commands at 50 Hz).
+    // The emulated arm starts straight at mid-stroke, so it can bend at once.
+    sim.run(settle_ticks(&cfg), Some(cmd(Mode::Direct, 0.0, 0.0, false)), 10);
     assert_eq!(sim.core.state(), State::Armed);
     let before = sim.core.setpoint().to_vec();
     sim.run(500, Some(cmd(Mode::Direct, 1.0, 0.0, true)), 10);
@@ -473,7 +474,7 @@ proptest! {
 fn own_stall_with_fresh_command_waiting_does_not_trip_the_watchdog() {
     let cfg = config();
     let mut sim = Sim::new(&cfg, emulated(&cfg));
-    sim.run(10, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
+    sim.run(settle_ticks(&cfg), Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
     sim.run(10, Some(cmd(Mode::Direct, 0.0, 1.0, true)), 5);
     assert_eq!(sim.core.state(), State::Moving);
     let before = sim.core.setpoint()[2].length_m;
@@ -500,15 +501,17 @@ fn a_plant_that_refuses_valve_writes_faults_the_rcs() {
     let cfg = config();
     let limit = u64::from(cfg.safety.valve_write_failure_ticks);
     let plan = FaultPlan {
-        refuse_writes_window_s: Some((0.301, 4.301)),
+        refuse_writes_window_s: Some((0.801, 4.801)),
         ..FaultPlan::default()
     };
     let mut sim = Sim::new(&cfg, FaultyPlant::new(emulated(&cfg), plan, 3));
-    sim.run(10, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
-    sim.run(140, Some(cmd(Mode::Direct, 0.0, 1.0, true)), 5);
+    // Past the estimate's settling (no valve write before it), then moving.
+    assert!(settle_ticks(&cfg) < 300);
+    sim.run(300, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
+    sim.run(100, Some(cmd(Mode::Direct, 0.0, 1.0, true)), 5);
     assert_eq!(sim.core.state(), State::Moving);
     assert_eq!(sim.core.plant_counters().write_failures, 0);
-    // 0.3 s: writes start failing. Up to the limit the RCS carries on (a refused write or
+    // 0.8 s: writes start failing. Up to the limit the RCS carries on (a refused write or
     // two is counted, not fatal) ...
     for _ in 0..limit {
         let out = sim.tick(Some(cmd(Mode::Direct, 0.0, 1.0, true)));
@@ -539,7 +542,7 @@ fn a_plant_that_refuses_valve_writes_faults_the_rcs() {
     assert_eq!(sim.core.state(), State::Fault);
     let c = sim.core.plant_counters();
     assert!(c.write_failures >= 1000, "{c:?}");
-    // 4.3 s: the writes succeed again.
+    // 4.8 s: the writes succeed again.
     sim.run(1000, Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
     assert_eq!(sim.core.plant_counters().write_failures_in_a_row, 0);
     sim.run(5, Some(rearm), 5);
@@ -741,4 +744,10 @@ proptest! {
             }
         }
     }
+}
+
+/// Ticks from the start until the estimate has settled (`estimator.settle_ms`) and
+/// motion may start, plus a few.
+fn settle_ticks(cfg: &rcs::config::RcsConfig) -> u64 {
+    (cfg.estimator.settle_ms * 1e6) as u64 / core_rig::DT_NS + 5
 }

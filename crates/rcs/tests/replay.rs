@@ -154,11 +154,18 @@ fn a_recorded_run_replays_bit_for_bit_and_a_changed_value_is_found() {
     assert_eq!(d.tick, changed.ticks[k].tick, "{d}");
     assert_eq!(d.index, 2, "{d}");
 
-    // A different operator input while moving changes the setpoint from that tick on.
+    // A different operator input while moving changes the setpoint from that tick on
+    // (past the estimate's settling: motion waits for it, docs/sensing.md §6a).
+    let settle_ns = (RcsConfig::builtin().expect("valid").estimator.settle_ms * 1e6) as u64;
+    let settled_ns = rec.ticks[0].now_ns + settle_ns + 20_000_000;
     let j = rec
         .ticks
         .iter()
-        .position(|t| t.state == "moving" && t.input.command.is_some_and(|c| c.flags.enable))
+        .position(|t| {
+            t.state == "moving"
+                && t.now_ns > settled_ns
+                && t.input.command.is_some_and(|c| c.flags.enable)
+        })
         .expect("a moving command");
     let mut changed = rec.clone();
     if let Some(c) = &mut changed.ticks[j].input.command {

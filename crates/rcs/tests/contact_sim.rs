@@ -56,7 +56,8 @@ fn contact_follows_the_measured_shape_every_tick() {
     let mut buf = [0u8; MAX_DATAGRAM_LEN];
     let mut max_wrap: f64 = 0.0;
     let mut first_touch = None;
-    for k in 1..=3000u64 {
+    // 6 s of motion after the estimate's 0.5 s of settling (motion waits for it).
+    for k in 1..=3250u64 {
         let c = (k % 10 == 1).then(|| cmd(if k < 20 { 0.0 } else { 1.0 }, k >= 20));
         core.tick(
             Timestamp::from_nanos(k * 2_000_000),

@@ -99,7 +99,11 @@ fn direct_mode_stick_right_curves_the_tip_right() {
     // Arm, release, wait for the estimate to settle (motion waits for it,
     // docs/sensing.md §6a), then move with the stick right for 1 s (commands at 50 Hz).
     // The emulated arm starts straight at mid-stroke, so it can bend at once.
-    sim.run(settle_ticks(&cfg), Some(cmd(Mode::Direct, 0.0, 0.0, false)), 10);
+    sim.run(
+        settle_ticks(&cfg),
+        Some(cmd(Mode::Direct, 0.0, 0.0, false)),
+        10,
+    );
     assert_eq!(sim.core.state(), State::Armed);
     let before = sim.core.setpoint().to_vec();
     sim.run(500, Some(cmd(Mode::Direct, 1.0, 0.0, true)), 10);
@@ -474,7 +478,11 @@ proptest! {
 fn own_stall_with_fresh_command_waiting_does_not_trip_the_watchdog() {
     let cfg = config();
     let mut sim = Sim::new(&cfg, emulated(&cfg));
-    sim.run(settle_ticks(&cfg), Some(cmd(Mode::Direct, 0.0, 0.0, false)), 5);
+    sim.run(
+        settle_ticks(&cfg),
+        Some(cmd(Mode::Direct, 0.0, 0.0, false)),
+        5,
+    );
     sim.run(10, Some(cmd(Mode::Direct, 0.0, 1.0, true)), 5);
     assert_eq!(sim.core.state(), State::Moving);
     let before = sim.core.setpoint()[2].length_m;

@@ -443,7 +443,11 @@ fn an_operator_who_enables_before_the_estimate_settled_waits_for_it() {
             );
         }
     }
-    assert_eq!(sim.core.state(), State::Moving, "enable held: Moving, but waiting");
+    assert_eq!(
+        sim.core.state(),
+        State::Moving,
+        "enable held: Moving, but waiting"
+    );
     // Settled: the held stick lengthens section 1 within a few commands.
     sim.run(100, cmd(1.0, true));
     let l1 = sim.core.setpoint()[1].length_m;

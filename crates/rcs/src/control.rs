@@ -55,6 +55,10 @@ pub struct Controller {
     gains: ControllerGains,
     models: Vec<ActuatorModel>,
     integral: Vec<f64>,
+    last_ref_m: Vec<f64>,
+    steady_s: Vec<f64>,
+    held: Vec<Option<f64>>,
+    mean_u: Vec<f64>,
 }
 
 impl Controller {
@@ -77,6 +81,10 @@ impl Controller {
             gains,
             models,
             integral: vec![0.0; n],
+            last_ref_m: vec![f64::NAN; n],
+            steady_s: vec![0.0; n],
+            held: vec![None; n],
+            mean_u: vec![f64::NAN; n],
         }
     }
 
@@ -89,6 +97,14 @@ impl Controller {
     /// Clears the integrators (after venting, so the next hold starts clean).
     pub fn reset(&mut self) {
         self.integral.fill(0.0);
+        self.release_holds();
+    }
+
+    /// Ends every hold and restarts every setpoint's steady time.
+    fn release_holds(&mut self) {
+        self.held.fill(None);
+        self.steady_s.fill(0.0);
+        self.last_ref_m.fill(f64::NAN);
     }
 
     /// Bumpless start: sets each integrator so that the output for `setpoints_m` equals
@@ -111,6 +127,7 @@ impl Controller {
                 0.0
             };
         }
+        self.release_holds();
     }
 
     /// One control step: setpoints (m) and readings in, valve commands out (all slices
@@ -138,8 +155,24 @@ impl Controller {
             let ff = m.feedforward(l_ref);
             let u_max = m.max_command();
             let integ = &mut self.integral[i];
+            let steady = &mut self.steady_s[i];
+            let held = &mut self.held[i];
+            if (l_ref - self.last_ref_m[i]).abs() <= SETPOINT_STILL_M {
+                *steady += dt;
+            } else {
+                *steady = 0.0;
+                *held = None;
+            }
+            self.last_ref_m[i] = l_ref;
+            let e = l_ref - r.length_m;
+            if let Some(u_h) = *held {
+                if e.abs() <= g.hold_release_m || !e.is_finite() {
+                    *out = u_h;
+                    continue;
+                }
+                *held = None;
+            }
             let u = if r.length_m.is_finite() {
-                let e = l_ref - r.length_m;
                 let raw = ff + g.kp_per_m * e + *integ;
                 let winding_up = (raw >= u_max && e > 0.0) || (raw <= 0.0 && e < 0.0);
                 if !winding_up {
@@ -155,9 +188,23 @@ impl Controller {
             } else {
                 0.0
             };
+            let avg = &mut self.mean_u[i];
+            if *steady == 0.0 || !avg.is_finite() {
+                *avg = *out;
+            } else {
+                *avg += (*out - *avg) * (3.0 * dt / g.hold_after_s).min(1.0);
+            }
+            if g.hold_engage_m > 0.0 && *steady >= g.hold_after_s && e.abs() <= g.hold_engage_m
+            {
+                *out = self.mean_u[i];
+                *held = Some(*out);
+            }
         }
     }
 }
+
+/// A length setpoint that moved less than this since the last tick counts as unchanged.
+const SETPOINT_STILL_M: f64 = 1e-12;
 
 /// Clamps each shape into its section's feasible set (in place) and writes the actuator
 /// length setpoints (3 per section) into `lengths_m`. Never fails: an infeasible or
@@ -227,6 +274,73 @@ mod tests {
         let nan = vec![Reading::MISSING; 9];
         ctl.update(&[0.3; 9], &nan, 0.002, &mut u);
         assert!(u.iter().all(|x| x.is_finite() && *x >= 0.0));
+    }
+
+    /// Readings at `set` plus `offset_m`.
+    fn reading(set: &[f64], offset_m: f64) -> Vec<Reading> {
+        set.iter()
+            .map(|l| Reading {
+                pressure_kpa: 0.0,
+                length_m: l + offset_m,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_still_setpoint_holds_the_valves_until_it_moves_or_the_error_grows() {
+        let c = RcsConfig::builtin().expect("valid");
+        let g = c.controller;
+        assert!(g.hold_engage_m > 0.0 && g.hold_release_m > g.hold_engage_m);
+        let mut ctl = Controller::new(&c.arm, g);
+        let set: Vec<f64> = c
+            .arm
+            .sections
+            .iter()
+            .flat_map(|s| {
+                let r = s.geometry.length_limits();
+                [0.5 * (r.min_m + r.max_m); 3]
+            })
+            .collect();
+        let moved: Vec<f64> = set.iter().map(|l| l + 1e-3).collect();
+        let mut u = vec![0.0; 9];
+        let dt = 0.002;
+        // Before hold_after_s the PI follows a slowly drifting estimate.
+        let steps = (g.hold_after_s / dt).ceil() as usize + 5;
+        for k in 0..steps {
+            let drift = g.hold_engage_m * 0.5 * (k as f64 / steps as f64);
+            ctl.update(&set, &reading(&set, drift), dt, &mut u);
+        }
+        let held = u.clone();
+        // Held: a drift inside hold_release_m no longer moves the valves.
+        for k in 0..1000 {
+            let drift = g.hold_release_m * 0.9 * (k as f64 / 1000.0);
+            ctl.update(&set, &reading(&set, -drift), dt, &mut u);
+            assert_eq!(u, held);
+        }
+        // A missing reading keeps the hold.
+        ctl.update(&set, &vec![Reading::MISSING; 9], dt, &mut u);
+        assert_eq!(u, held);
+        // An error beyond hold_release_m hands the actuator back to the PI.
+        ctl.update(&set, &reading(&set, -2.0 * g.hold_release_m), dt, &mut u);
+        assert!(u.iter().zip(&held).all(|(a, b)| a > b));
+        // A new setpoint ends a hold at once.
+        let mut ctl = Controller::new(&c.arm, g);
+        for _ in 0..steps {
+            ctl.update(&set, &reading(&set, 0.0), dt, &mut u);
+        }
+        let held = u.clone();
+        ctl.update(&moved, &reading(&set, 0.0), dt, &mut u);
+        assert!(u.iter().zip(&held).all(|(a, b)| a > b));
+        // hold_engage_m = 0: never held.
+        let mut off = g;
+        off.hold_engage_m = 0.0;
+        let mut ctl = Controller::new(&c.arm, off);
+        for _ in 0..steps {
+            ctl.update(&set, &reading(&set, 0.0), dt, &mut u);
+        }
+        let before = u.clone();
+        ctl.update(&set, &reading(&set, -0.5 * g.hold_release_m), dt, &mut u);
+        assert!(u.iter().zip(&before).all(|(a, b)| a > b));
     }
 
     #[test]

@@ -16,6 +16,14 @@ pub struct ControllerGains {
     pub ki_per_m_s: f64,
     /// Largest magnitude of the integral term (valve command units, 0..1).
     pub integral_limit: f64,
+    /// Hold: once an actuator's length setpoint has not changed for this long (s) and
+    /// its length error is within `hold_engage_m`, its valve command is held at the
+    /// average of its recent commands (`crate::control`).
+    pub hold_after_s: f64,
+    /// Largest length error (m) at which a hold starts; 0 turns the hold off.
+    pub hold_engage_m: f64,
+    /// A held actuator whose length error exceeds this (m) is controlled again.
+    pub hold_release_m: f64,
 }
 
 /// Speed cap of one synergy mode.
@@ -79,6 +87,30 @@ pub(super) fn validate_controller(
             0.3,
             0.0,
             1.0,
+        )?,
+        hold_after_s: opt_in(
+            ctx,
+            "controller.hold_after_s",
+            c.hold_after_s.as_ref(),
+            3.5,
+            0.0,
+            3600.0,
+        )?,
+        hold_engage_m: opt_in(
+            ctx,
+            "controller.hold_engage_m",
+            c.hold_engage_m.as_ref(),
+            5e-5,
+            0.0,
+            0.1,
+        )?,
+        hold_release_m: opt_in(
+            ctx,
+            "controller.hold_release_m",
+            c.hold_release_m.as_ref(),
+            5e-4,
+            0.0,
+            0.1,
         )?,
     })
 }

@@ -133,6 +133,9 @@ pub struct RawController {
     pub kp_per_m: Option<Spanned<f64>>,
     pub ki_per_m_s: Option<Spanned<f64>>,
     pub integral_limit: Option<Spanned<f64>>,
+    pub hold_after_s: Option<Spanned<f64>>,
+    pub hold_engage_m: Option<Spanned<f64>>,
+    pub hold_release_m: Option<Spanned<f64>>,
 }
 
 #[derive(Debug, Default, Deserialize)]

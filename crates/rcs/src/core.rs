@@ -250,7 +250,14 @@ impl<P: Plant> Core<P> {
         let mut length_setpoints_m = vec![0.0; 3 * n];
         shapes_to_setpoints(&geometry, &mut setpoint, &mut length_setpoints_m);
         // Hold the arm where it is (a pre-pressurised arm is not vented nor moved).
-        let mut controller = Controller::new(arm, config.controller);
+        // The hold keeps a PI on the estimate from following its slow error; on raw
+        // readings (`estimator.enabled = false`) the error is the readings' noise, which
+        // the hold's band does not separate from a real error, so it is off.
+        let mut gains = config.controller;
+        if !config.estimator.enabled {
+            gains.hold_engage_m = 0.0;
+        }
+        let mut controller = Controller::new(arm, gains);
         controller.start_bumpless(&length_setpoints_m, &estimates);
         let supply = arm.supply_pressure_kpa;
         let applied_valves = estimates.iter().map(|r| r.pressure_kpa / supply).collect();

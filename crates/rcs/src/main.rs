@@ -120,7 +120,8 @@ fn write_dbc(config: Option<&std::path::Path>, out: Option<&std::path::Path>) ->
             rcs::config::can::SocketCanConfig::default_for(cfg.arm.section_count(), r.emulated)
         }
     };
-    let text = rcs::plant::can::dbc::dbc(&bus);
+    let bus = bus.bus;
+    let text = valvebus::dbc::dbc(&bus);
     match out {
         Some(p) => match std::fs::write(p, text) {
             Ok(()) => {

@@ -77,7 +77,7 @@ pub enum RunError {
         /// The interface.
         interface: String,
         /// What failed, in words.
-        error: crate::plant::can::StartupError,
+        error: valvebus::StartupError,
     },
     /// Link set-up failed.
     #[error(transparent)]
@@ -105,13 +105,14 @@ pub fn plant_from_config(cfg: &RcsConfig) -> Result<Box<dyn Plant + Send>, RunEr
         )),
         #[cfg(target_os = "linux")]
         PlantConfig::SocketCan(c) => {
-            use crate::plant::can::{CanOpenPlant, linux};
-            let interface = c.interface.to_string();
+            use crate::plant::can::CanOpenPlant;
+            use valvebus::socket as linux;
+            let interface = c.bus.interface.to_string();
             let bus = linux::open(&interface).map_err(|source| RunError::CanOpen {
                 interface: interface.clone(),
                 source,
             })?;
-            let mut plant = CanOpenPlant::new(bus, linux::classify, c);
+            let mut plant = CanOpenPlant::new(bus, linux::classify, c.bus);
             let period_ns = cfg.loop_.period_ns();
             plant
                 .start_up(&MonotonicClock, period_ns)
@@ -165,7 +166,7 @@ pub fn check<P: Plant>(cfg: &RcsConfig, plant: Option<P>) -> Result<String, RunE
         None => match &cfg.plant {
             PlantConfig::SocketCan(c) => format!(
                 "SocketCAN on {} (not opened by --check: the bus and its valve nodes are left alone)",
-                c.interface
+                c.bus.interface
             ),
             PlantConfig::Emulated(_) => "emulated (not built)".to_string(),
             PlantConfig::Rod(_) => "Cosserat rod (not built)".to_string(),

@@ -19,6 +19,7 @@ use canopen::NodeId;
 use valve_node::{AnalogIo, INPUTS, NodeConfig, OUTPUTS, ValveNode};
 
 /// The bxCAN peripheral CAN1 of an STM32F4 (the HAL normally provides this).
+#[derive(Debug)]
 pub struct Can1;
 
 // SAFETY: CAN1's register block is at 0x4000_6400 on the STM32F4 family (RM0090 §2.3),

@@ -1,7 +1,9 @@
 //! `valve-node`: the arm's CANopen CiA 401 valve nodes on a SocketCAN interface, one per
-//! section, built on the emulated plant's valve/actuator model
-//! (`rcs::plant::can::node`). With the RCS on the same interface (`plant.kind =
-//! "socketcan"`) this is the whole loop with real frames.
+//! section: the `valve-node` crate's node logic over the emulated plant's valve/actuator
+//! model (`rcs::plant::can::emulated_node`), run by `valvebus::runner::NodeRunner`. With
+//! the RCS on the same interface (`plant.kind = "socketcan"`) this is the whole loop with
+//! real frames. It lives in the `rcs` package because the valve model is the RCS's
+//! emulated plant; the node and bus code it runs is not.
 //!
 //! ```text
 //! cargo run -p rcs --bin valve-node -- --can vcan0 [--config config/rcs.toml]
@@ -30,13 +32,15 @@ mod linux {
     use std::process::ExitCode;
     use std::time::Instant;
 
-    use canopen::{Message, NodeId};
+    use canopen::Message;
     use clap::Parser;
     use rcs::config::can::SocketCanConfig;
     use rcs::config::{DEFAULT_CONFIG_PATH, PlantConfig, RcsConfig};
-    use rcs::plant::can::node::{NodeFaults, ValveNode};
-    use rcs::plant::can::runner::NodeRunner;
+    use rcs::plant::can::emulated_node::emulated_nodes;
     use socketcan::Socket as _;
+    use valve_node::NodeFaults;
+    use valvebus::HostedNode;
+    use valvebus::runner::NodeRunner;
 
     /// The arm's CANopen CiA 401 valve nodes, emulated on a SocketCAN interface.
     #[derive(Debug, Parser)]
@@ -153,21 +157,14 @@ mod linux {
             i.bring_up()
                 .map_err(|e| format!("bringing up {}: {e}", args.can))?;
         }
-        let mut sock = rcs::plant::can::linux::open(&args.can)
+        let mut sock = valvebus::socket::open(&args.can)
             .map_err(|e| format!("CAN interface {}: {e}", args.can))?;
         grow_receive_buffer(&sock);
-        let nodes: Vec<ValveNode> = bus
-            .node_ids()
-            .iter()
-            .enumerate()
-            .filter_map(|(i, &id)| {
-                NodeId::new(id).map(|n| ValveNode::new(n, &cfg.arm, i, bus.node_model, bus))
-            })
-            .collect();
+        let nodes = emulated_nodes(&cfg.arm, bus.node_model, &bus.bus);
         println!(
             "valve-node: {} node(s) {:?} on {} (arm {}, {} sections), step {} us",
             nodes.len(),
-            bus.node_ids(),
+            bus.bus.node_ids(),
             args.can,
             cfg.arm.name,
             cfg.arm.section_count(),
@@ -176,7 +173,7 @@ mod linux {
         let start = Instant::now();
         let step_us = args.step_us.max(100);
         let mut runner = NodeRunner::new(nodes, 0, step_us, MAX_PENDING);
-        let mut last_states: Vec<_> = runner.nodes().iter().map(ValveNode::state).collect();
+        let mut last_states: Vec<_> = runner.nodes().iter().map(HostedNode::state).collect();
         let mut clock = || start.elapsed().as_micros() as u64;
         loop {
             let now = clock();

@@ -8,242 +8,38 @@
 //! `max_bus_load` of the bit rate; a configuration over the limit is refused with the
 //! figures and what would fit.
 
-use canopen::busload::BusBudget;
 use canopen::od;
-use canopen::pdo::{self, MapEntry};
+use canopen::pdo::MapEntry;
 use toml::Spanned;
 
 use super::raw::RawSocketCan;
 use super::{ConfigError, EmulatedConfig, MAX_SECTIONS};
 use config_error::{Ctx, int};
 
-/// A network interface name (Linux: at most 15 bytes), stored inline so that the plant
-/// configuration stays `Copy`.
-#[derive(Clone, Copy, PartialEq, Eq, Hash)]
-pub struct InterfaceName {
-    bytes: [u8; 15],
-    len: u8,
-}
+pub use valvebus::config::{
+    BusConfig, CommunicationLossAction, DEFAULT_RPDO1, DEFAULT_TPDO1, DEFAULT_TPDO2,
+    InterfaceName, PdoMap,
+};
 
-impl InterfaceName {
-    /// A name of 1..=15 bytes without `/`, whitespace or NUL; `None` otherwise.
-    #[must_use]
-    pub fn new(s: &str) -> Option<Self> {
-        let b = s.as_bytes();
-        if b.is_empty()
-            || b.len() > 15
-            || b.iter()
-                .any(|&c| c == b'/' || c == 0 || c.is_ascii_whitespace())
-        {
-            return None;
-        }
-        let mut bytes = [0u8; 15];
-        bytes[..b.len()].copy_from_slice(b);
-        Some(Self {
-            bytes,
-            len: b.len() as u8,
-        })
-    }
-
-    /// The name.
-    #[must_use]
-    pub fn as_str(&self) -> &str {
-        // Built from a &str, cut at a char boundary by construction.
-        core::str::from_utf8(&self.bytes[..self.len as usize]).unwrap_or("")
-    }
-}
-
-impl core::fmt::Debug for InterfaceName {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        write!(f, "{:?}", self.as_str())
-    }
-}
-
-impl core::fmt::Display for InterfaceName {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-/// A PDO mapping of up to 8 entries, inline (`len == 0`: the PDO is not used).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct PdoMap {
-    entries: [MapEntry; 8],
-    len: u8,
-}
-
-impl PdoMap {
-    /// The unused PDO.
-    pub const EMPTY: Self = Self {
-        entries: [MapEntry::new(0, 0, 0); 8],
-        len: 0,
-    };
-
-    /// A mapping of `entries` (at most 8; more are cut off).
-    #[must_use]
-    pub fn new(entries: &[MapEntry]) -> Self {
-        let mut m = Self::EMPTY;
-        for (d, s) in m.entries.iter_mut().zip(entries) {
-            *d = *s;
-        }
-        m.len = entries.len().min(8) as u8;
-        m
-    }
-
-    /// The entries.
-    #[must_use]
-    pub fn entries(&self) -> &[MapEntry] {
-        &self.entries[..self.len as usize]
-    }
-
-    /// Data bytes of the PDO (0 = unused).
-    #[must_use]
-    pub fn byte_len(&self) -> u8 {
-        pdo::mapped_len(self.entries()).unwrap_or(0) as u8
-    }
-}
-
-/// What a node does with its valve outputs when it loses the manager (its heartbeat
-/// consumer 1016h times out): 6443h error mode and 6444h error value.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum CommunicationLossAction {
-    /// 6443h = 0: keep the last set-point (the arm holds its shape while there is supply).
-    Hold,
-    /// 6443h = 1, 6444h = 0: vent every valve (the arm relaxes to its rest shape).
-    Vent,
-}
-
-/// The validated `[plant.socketcan]`.
+/// The validated `[plant.socketcan]`: the bus ([`BusConfig`], the valve bus's own type)
+/// and the valve model of the emulated nodes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SocketCanConfig {
-    /// CAN interface (`can0`, `vcan0`).
-    pub interface: InterfaceName,
-    /// Bit rate of the bus (bit/s), for the bus-load check (the interface itself is set
-    /// up with `ip link set can0 type can bitrate ...`).
-    pub bitrate: u32,
-    node_ids: [u8; MAX_SECTIONS],
-    node_count: u8,
-    /// Node id of the manager (the RCS) in its heartbeat and in the nodes' 1016h.
-    pub manager_id: u8,
-    /// SYNC (and the RPDOs) on every n-th loop tick.
-    pub sync_divisor: u32,
-    /// Producer heartbeat time (ms) of the nodes (written to their 1017h) and of the
-    /// manager.
-    pub heartbeat_ms: u16,
-    /// A node without heartbeat for this long is lost (plant fault).
-    pub heartbeat_timeout_ms: u32,
-    /// A node without a TPDO for this long: its sensors are lost (plant fault).
-    pub tpdo_timeout_ms: u32,
-    /// A node whose TPDO bytes do not change for this long: frozen sensors (plant fault);
-    /// 0 = not checked.
-    pub frozen_tpdo_ms: u32,
-    /// The nodes' own command timeout: their heartbeat consumer time for the manager
-    /// (1016h), after which they apply `on_communication_loss`.
-    pub node_command_timeout_ms: u16,
-    /// The nodes' action on losing the manager (6443h / 6444h).
-    pub on_communication_loss: CommunicationLossAction,
-    /// Largest worst-case bus load accepted at start-up (fraction).
-    pub max_bus_load: f64,
-    /// Start-up (identity check, configuration, start) must finish within this (ms).
-    pub startup_timeout_ms: u32,
-    /// One SDO request is answered within this (ms), else retried (3 tries).
-    pub sdo_timeout_ms: u32,
-    /// Expected 1018h sub 1 (vendor id); `None` = any.
-    pub vendor_id: Option<u32>,
-    /// Expected 1018h sub 2 (product code); `None` = any.
-    pub product_code: Option<u32>,
-    /// 6411h counts of valve command 1.0 (0.0 = 0 counts).
-    pub valve_full_scale: i16,
-    /// kPa per count of the pressure inputs.
-    pub pressure_kpa_per_count: f64,
-    /// Metres per count of the length inputs.
-    pub length_m_per_count: f64,
-    /// RPDO1..2 mappings (manager → node).
-    pub rpdo: [PdoMap; 2],
-    /// TPDO1..3 mappings (node → manager).
-    pub tpdo: [PdoMap; 3],
+    /// The bus: interface, node ids, timeouts, mappings, scaling.
+    pub bus: BusConfig,
     /// The valve/actuator model of the emulated valve nodes (`valve-node`): the
     /// `[plant.emulated]` parameters of the same file.
     pub node_model: EmulatedConfig,
 }
 
-/// The default mappings: RPDO1 = 6411h sub 1..3, TPDO1 = 6401h sub 1..3 (pressures),
-/// TPDO2 = 6401h sub 4..6 (lengths), all 16-bit.
-pub const DEFAULT_RPDO1: [u32; 3] = [0x6411_0110, 0x6411_0210, 0x6411_0310];
-/// Default TPDO1 mapping (pressures of actuators 1..3).
-pub const DEFAULT_TPDO1: [u32; 3] = [0x6401_0110, 0x6401_0210, 0x6401_0310];
-/// Default TPDO2 mapping (lengths of actuators 1..3).
-pub const DEFAULT_TPDO2: [u32; 3] = [0x6401_0410, 0x6401_0510, 0x6401_0610];
-
 impl SocketCanConfig {
-    /// Node ids, one per section, base first.
-    #[must_use]
-    pub fn node_ids(&self) -> &[u8] {
-        &self.node_ids[..self.node_count as usize]
-    }
-
     /// The defaults for `sections` sections (nodes 1..=sections on `vcan0`, 1 Mbit/s),
     /// with `node_model` for emulated nodes.
     #[must_use]
     pub fn default_for(sections: usize, node_model: EmulatedConfig) -> Self {
-        let mut node_ids = [0u8; MAX_SECTIONS];
-        let n = sections.min(MAX_SECTIONS);
-        for (i, id) in node_ids.iter_mut().enumerate().take(n) {
-            *id = i as u8 + 1;
-        }
-        let m =
-            |v: &[u32]| PdoMap::new(&v.iter().map(|&x| MapEntry::from_u32(x)).collect::<Vec<_>>());
         Self {
-            interface: InterfaceName::new("vcan0").unwrap_or(InterfaceName {
-                bytes: [0; 15],
-                len: 0,
-            }),
-            bitrate: 1_000_000,
-            node_ids,
-            node_count: n as u8,
-            manager_id: 127,
-            sync_divisor: 1,
-            heartbeat_ms: 50,
-            heartbeat_timeout_ms: 150,
-            tpdo_timeout_ms: 20,
-            frozen_tpdo_ms: 500,
-            node_command_timeout_ms: 150,
-            on_communication_loss: CommunicationLossAction::Hold,
-            max_bus_load: 0.7,
-            startup_timeout_ms: 2000,
-            sdo_timeout_ms: 50,
-            vendor_id: None,
-            product_code: None,
-            valve_full_scale: 32767,
-            pressure_kpa_per_count: 0.1,
-            length_m_per_count: 0.0001,
-            rpdo: [m(&DEFAULT_RPDO1), PdoMap::EMPTY],
-            tpdo: [m(&DEFAULT_TPDO1), m(&DEFAULT_TPDO2), PdoMap::EMPTY],
+            bus: BusConfig::default_for(sections.min(MAX_SECTIONS)),
             node_model,
-        }
-    }
-
-    /// The worst-case budget of this bus at a loop rate of `loop_hz`.
-    #[must_use]
-    pub fn budget(&self, loop_hz: f64) -> BusBudget {
-        let hb_hz = if self.heartbeat_ms == 0 {
-            0.0
-        } else {
-            1000.0 / f64::from(self.heartbeat_ms)
-        };
-        BusBudget {
-            nodes: u32::from(self.node_count),
-            sync_hz: loop_hz / f64::from(self.sync_divisor),
-            sync_bytes: 0,
-            rpdo_bytes: [self.rpdo[0].byte_len(), self.rpdo[1].byte_len(), 0, 0],
-            tpdo_bytes: [
-                self.tpdo[0].byte_len(),
-                self.tpdo[1].byte_len(),
-                self.tpdo[2].byte_len(),
-                0,
-            ],
-            node_heartbeat_hz: hb_hz,
-            manager_heartbeat_hz: hb_hz,
         }
     }
 }
@@ -260,7 +56,7 @@ pub(crate) fn validate(
     node_model: EmulatedConfig,
 ) -> Result<SocketCanConfig, ConfigError> {
     let k = |f: &str| format!("plant.socketcan.{f}");
-    let mut c = SocketCanConfig::default_for(sections, node_model);
+    let mut c = BusConfig::default_for(sections.min(MAX_SECTIONS));
     if let Some(i) = &r.interface {
         c.interface = InterfaceName::new(i.get_ref()).ok_or_else(|| {
             ctx.at(
@@ -309,7 +105,7 @@ pub(crate) fn validate(
                     format!("node id {id} (entry {i}) is outside 1..=127"),
                 ));
             }
-            c.node_ids[i] = id as u8;
+            c.set_node_id(i, id as u8);
         }
     }
     let ids = c.node_ids();
@@ -525,7 +321,7 @@ pub(crate) fn validate(
                 100.0 * load,
                 100.0 * c.max_bus_load,
                 c.bitrate,
-                c.node_count,
+                c.node_ids().len(),
                 budget.sync_hz,
                 c.sync_divisor,
                 budget.bits_per_cycle(),
@@ -533,12 +329,12 @@ pub(crate) fn validate(
             ),
         ));
     }
-    Ok(c)
+    Ok(SocketCanConfig { bus: c, node_model })
 }
 
 /// The PDO mappings: every 6411h sub 1..3 in an RPDO and every 6401h sub 1..6 in a
 /// TPDO, exactly once, 16 bits each, nothing else.
-fn mappings(ctx: Ctx<'_>, r: &RawSocketCan, c: &mut SocketCanConfig) -> Result<(), ConfigError> {
+fn mappings(ctx: Ctx<'_>, r: &RawSocketCan, c: &mut BusConfig) -> Result<(), ConfigError> {
     let rp = [("rpdo1", &r.rpdo1), ("rpdo2", &r.rpdo2)];
     let tp = [
         ("tpdo1", &r.tpdo1),
@@ -678,11 +474,11 @@ mod tests {
             panic!("emulated")
         };
         assert_eq!(c, SocketCanConfig::default_for(3, e));
-        assert_eq!(c.node_ids(), &[1, 2, 3]);
-        assert_eq!(c.interface.as_str(), "vcan0");
-        assert_eq!(c.rpdo[0].byte_len(), 6);
+        assert_eq!(c.bus.node_ids(), &[1, 2, 3]);
+        assert_eq!(c.bus.interface.as_str(), "vcan0");
+        assert_eq!(c.bus.rpdo[0].byte_len(), 6);
         // 3 nodes at the default 500 Hz on 1 Mbit/s: 55 % worst case.
-        let l = c.budget(500.0).load(c.bitrate);
+        let l = c.bus.budget(500.0).load(c.bus.bitrate);
         assert!((l - 0.55).abs() < 0.005, "{l}");
     }
 
@@ -748,8 +544,8 @@ mod tests {
         else {
             panic!("socketcan")
         };
-        assert_eq!(c.tpdo[0].byte_len(), 8);
-        assert_eq!(c.tpdo[1].byte_len(), 4);
-        assert!(c.tpdo[2].entries().is_empty());
+        assert_eq!(c.bus.tpdo[0].byte_len(), 8);
+        assert_eq!(c.bus.tpdo[1].byte_len(), 4);
+        assert!(c.bus.tpdo[2].entries().is_empty());
     }
 }

@@ -8,9 +8,10 @@ use link::{Command, CommandFlags, Mode};
 use octarm_kin::PlanarShape;
 use rcs::config::{PlantConfig, RcsConfig};
 use rcs::core::Core;
-use rcs::plant::can::node::NodeFaults;
-use rcs::plant::can::sim::{self, SimCan, SimError, SimFaults, SimNet};
-use rcs::plant::can::{CanOpenPlant, StartupError};
+use rcs::plant::can::{CanOpenPlant, SimCan, SimNet, emulated_net};
+use valve_node::NodeFaults;
+use valvebus::StartupError;
+use valvebus::sim::{self, SimError, SimFaults};
 use rcs::plant::{Plant, PlantFault};
 use rcs::state::{Fault, State};
 use rcs::timing::{Clock, MockClock, Timestamp};
@@ -26,8 +27,8 @@ fn plant_on(cfg: &RcsConfig, seed: u64) -> (SimNet, CanOpenPlant<SimCan>) {
     let PlantConfig::SocketCan(c) = cfg.plant else {
         panic!("socketcan plant")
     };
-    let net = SimNet::new(&cfg.arm, emulated_params(), c, seed);
-    let plant = CanOpenPlant::new(net.manager(), sim::classify, c);
+    let net = emulated_net(&cfg.arm, emulated_params(), &c.bus, seed);
+    let plant = CanOpenPlant::new(net.manager(), sim::classify, c.bus);
     (net, plant)
 }
 
@@ -253,7 +254,7 @@ fn loop_over_the_bus_reaches_and_holds_the_setpoint() {
         for id in 1..=3u8 {
             let l: Vec<f64> = sim
                 .net
-                .with_node(id, |n| n.plant().true_lengths_m().collect())
+                .with_node(id, |n| n.io().plant().true_lengths_m().collect())
                 .expect("node");
             for (j, x) in l.iter().enumerate() {
                 e = e.max((x - sp[3 * usize::from(id - 1) + j]).abs());

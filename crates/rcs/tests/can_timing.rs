@@ -8,8 +8,8 @@ use canopen::{Message, NmtState};
 use rcs::config::{PlantConfig, RcsConfig};
 use rcs::core::Core;
 use rcs::plant::Plant;
-use rcs::plant::can::CanOpenPlant;
-use rcs::plant::can::sim::{self, SimCan, SimFaults, SimNet};
+use rcs::plant::can::{CanOpenPlant, SimCan, SimNet, emulated_net};
+use valvebus::sim::{self, SimFaults};
 use rcs::state::State;
 use rcs::timing::{MockClock, Timestamp};
 
@@ -21,10 +21,10 @@ fn plant_on(cfg: &RcsConfig, faults: SimFaults) -> (SimNet, CanOpenPlant<SimCan>
     let PlantConfig::SocketCan(c) = cfg.plant else {
         panic!("socketcan plant")
     };
-    let net = SimNet::new(&cfg.arm, emulated_params(), c, 7);
+    let net = emulated_net(&cfg.arm, emulated_params(), &c.bus, 7);
     net.set_faults(faults);
     net.keep_trace();
-    let plant = CanOpenPlant::new(net.manager(), sim::classify, c);
+    let plant = CanOpenPlant::new(net.manager(), sim::classify, c.bus);
     (net, plant)
 }
 

@@ -1,4 +1,4 @@
-//! The DBC written from the configuration (`rcs dbc`, `rcs::plant::can::dbc`): the shipped
+//! The DBC written from the configuration (`rcs dbc`, `valvebus::dbc`): the shipped
 //! `config/octarm-valves.dbc` is exactly the one for the default configuration, and for
 //! other node and manager ids every message id is the one the manager and the nodes put on
 //! the bus. (`tests/eds_dbc.rs` decodes frames with the shipped file through cantools.)
@@ -7,17 +7,14 @@ use std::path::Path;
 
 use canopen::{Message, NmtState, NodeId};
 use rcs::config::{BUILTIN_ARM_TOML, BUILTIN_RCS_TOML, PlantConfig, RcsConfig};
-use rcs::plant::can::dbc::dbc;
+use valvebus::dbc::dbc;
 
-fn bus(src: &str) -> rcs::config::can::SocketCanConfig {
+fn bus(src: &str) -> valvebus::BusConfig {
     let cfg = RcsConfig::from_strs(src, BUILTIN_ARM_TOML).expect("valid");
     match cfg.plant {
-        PlantConfig::SocketCan(c) => c,
-        PlantConfig::Emulated(e) => {
-            rcs::config::can::SocketCanConfig::default_for(cfg.arm.section_count(), e)
-        }
-        PlantConfig::Rod(r) => {
-            rcs::config::can::SocketCanConfig::default_for(cfg.arm.section_count(), r.emulated)
+        PlantConfig::SocketCan(c) => c.bus,
+        PlantConfig::Emulated(_) | PlantConfig::Rod(_) => {
+            valvebus::BusConfig::default_for(cfg.arm.section_count())
         }
     }
 }

@@ -11,9 +11,9 @@ use canopen::{Message, NodeId, SdoResponse};
 use rcs::config::can::SocketCanConfig;
 use rcs::config::{PlantConfig, RcsConfig};
 use rcs::plant::Plant;
-use rcs::plant::can::CanOpenPlant;
-use rcs::plant::can::node::ValveNode;
-use rcs::plant::can::sim::{self, SimNet};
+use rcs::plant::can::{CanOpenPlant, emulated_net, emulated_node};
+use valvebus::HostedNode;
+use valvebus::sim;
 use rcs::timing::{Clock, MockClock, Timestamp};
 
 fn repo() -> PathBuf {
@@ -33,7 +33,7 @@ fn bus_config() -> (RcsConfig, SocketCanConfig) {
 fn od_dump() -> Vec<serde_json::Value> {
     let (cfg, bus) = bus_config();
     let id = NodeId::new(1).expect("id");
-    let mut node = ValveNode::new(id, &cfg.arm, 0, bus.node_model, bus);
+    let mut node = emulated_node(id, &cfg.arm, 0, bus.node_model, &bus.bus);
     node.tick(0, 0.001); // boot-up → pre-operational (SDO served)
     node.drain_outbox().for_each(drop);
     let mut ask = |req: SdoRequest| -> SdoResponse {
@@ -97,8 +97,8 @@ impl Clock for BusClock<'_> {
 /// RPDOs and TPDOs of a short run, with what they mean according to the code.
 fn frames() -> Vec<serde_json::Value> {
     let (cfg, bus) = bus_config();
-    let net = SimNet::new(&cfg.arm, bus.node_model, bus, 1);
-    let mut plant = CanOpenPlant::new(net.manager(), sim::classify, bus);
+    let net = emulated_net(&cfg.arm, bus.node_model, &bus.bus, 1);
+    let mut plant = CanOpenPlant::new(net.manager(), sim::classify, bus.bus);
     let clock = BusClock {
         clock: MockClock::new(0),
         net: &net,
@@ -122,7 +122,7 @@ fn frames() -> Vec<serde_json::Value> {
                     "expect": {"Valve1": commands[3 * i], "Valve2": commands[3 * i + 1], "Valve3": commands[3 * i + 2]}}));
             }
             (0x180 | 0x280, false) => {
-                let inp = net.with_node(node, ValveNode::inputs).expect("node");
+                let inp = net.with_node(node, HostedNode::inputs).expect("node");
                 let now: Vec<u8> = if f.id() & 0x780 == 0x180 {
                     inp[..3].iter().flat_map(|v| v.to_le_bytes()).collect()
                 } else {
@@ -134,11 +134,11 @@ fn frames() -> Vec<serde_json::Value> {
                 let (names, scale, base) = if f.id() & 0x780 == 0x180 {
                     (
                         ["Pressure1", "Pressure2", "Pressure3"],
-                        bus.pressure_kpa_per_count,
+                        bus.bus.pressure_kpa_per_count,
                         0,
                     )
                 } else {
-                    (["Length1", "Length2", "Length3"], bus.length_m_per_count, 3)
+                    (["Length1", "Length2", "Length3"], bus.bus.length_m_per_count, 3)
                 };
                 let mut e = serde_json::Map::new();
                 for (j, n) in names.iter().enumerate() {

@@ -32,7 +32,9 @@ use rcs::config::{BUILTIN_ARM_TOML, BUILTIN_RCS_TOML, PlantConfig, RcsConfig};
 use rcs::core::Core;
 use rcs::plant::Plant;
 use rcs::plant::PlantFault;
-use rcs::plant::can::{CanOpenPlant, StartupError, linux};
+use rcs::plant::can::CanOpenPlant;
+use valvebus::StartupError;
+use valvebus::socket as linux;
 use rcs::plant::emulated::EmulatedPlant;
 use rcs::timing::{Clock, MonotonicClock, Timestamp};
 use socketcan::{CanFrame, CanSocket};
@@ -237,7 +239,7 @@ fn vcan_frames_out_and_in() {
 #[ignore = "needs a kernel with vcan: run by scripts/hil"]
 fn driver_startup_times_out_without_nodes_and_names_the_node() {
     let (cfg, c) = default_bus();
-    let mut plant = CanOpenPlant::new(sock(), linux::classify, c);
+    let mut plant = CanOpenPlant::new(sock(), linux::classify, c.bus);
     let t0 = Instant::now();
     let e = plant
         .start_up(&MonotonicClock, cfg.loop_.period_ns())
@@ -326,7 +328,7 @@ fn run_real<P: Plant>(
 fn loop_on_vcan_with_the_valve_node_reaches_and_holds_a_setpoint() {
     let (cfg, c) = default_bus();
     let (_nodes, mon) = booted_nodes(None, &[]);
-    let mut plant = CanOpenPlant::new(sock(), linux::classify, c);
+    let mut plant = CanOpenPlant::new(sock(), linux::classify, c.bus);
     let t0 = Instant::now();
     start(&mut plant, &cfg, &mon);
     println!(
@@ -395,7 +397,7 @@ fn loop_on_vcan_with_the_valve_node_reaches_and_holds_a_setpoint() {
 fn silent_node_faults_the_rcs_within_its_timeout() {
     let (cfg, c) = default_bus();
     let (_nodes, mon) = booted_nodes(None, &["silent:2@2.5"]);
-    let mut plant = CanOpenPlant::new(sock(), linux::classify, c);
+    let mut plant = CanOpenPlant::new(sock(), linux::classify, c.bus);
     start(&mut plant, &cfg, &mon);
     let mut core = Core::new(&cfg, plant).expect("core");
     let mut fault = None;
@@ -415,10 +417,10 @@ fn silent_node_faults_the_rcs_within_its_timeout() {
     let ms = at.duration_since(last).as_secs_f64() * 1e3;
     println!(
         "node 2 silent: RCS plant fault \"{f}\" {ms:.1} ms after its last TPDO (timeout {} ms)",
-        c.tpdo_timeout_ms
+        c.bus.tpdo_timeout_ms
     );
     assert!(
-        ms > f64::from(c.tpdo_timeout_ms) - 1.0 && ms < f64::from(c.tpdo_timeout_ms) + 60.0,
+        ms > f64::from(c.bus.tpdo_timeout_ms) - 1.0 && ms < f64::from(c.bus.tpdo_timeout_ms) + 60.0,
         "{ms}"
     );
     // The RCS's state machine latches it.

@@ -11,9 +11,10 @@ use canopen::sdo::SdoRequest;
 use canopen::{Frame, Message, NmtState, NodeId, SdoResponse};
 use rcs::config::can::SocketCanConfig;
 use rcs::config::{PlantConfig, RcsConfig};
-use rcs::plant::can::node::ValveNode;
-use rcs::plant::can::runner::NodeRunner;
-use rcs::plant::can::sim::{SimError, SimFrame};
+use rcs::plant::can::{EmulatedValves, emulated_node};
+use valvebus::HostedNode;
+use valvebus::runner::NodeRunner;
+use valvebus::sim::{SimError, SimFrame};
 
 /// A bus whose receive side is a queue the test fills and whose transmit side takes
 /// `room` frames before it says `WouldBlock`.
@@ -43,18 +44,18 @@ impl embedded_can::nb::Can for FakeBus {
     }
 }
 
-fn node(id: u8) -> ValveNode {
+fn node(id: u8) -> HostedNode<EmulatedValves> {
     let cfg = RcsConfig::builtin().expect("valid");
     let PlantConfig::Emulated(e) = cfg.plant else {
         panic!("emulated")
     };
     let bus = SocketCanConfig::default_for(cfg.arm.section_count(), e);
-    ValveNode::new(
+    emulated_node(
         NodeId::new(id).expect("id"),
         &cfg.arm,
         0,
         bus.node_model,
-        bus,
+        &bus.bus,
     )
 }
 
@@ -133,7 +134,7 @@ fn flood(
     n: usize,
     room: usize,
     max_pending: usize,
-) -> (usize, rcs::plant::can::runner::RunnerCounters) {
+) -> (usize, valvebus::runner::RunnerCounters) {
     let mut r = NodeRunner::new(vec![node(1), node(2), node(3)], 0, 1000, max_pending);
     let mut bus = FakeBus::default();
     let t = Cell::new(0u64);

@@ -4,7 +4,7 @@
 #![allow(dead_code)]
 
 use rcs::config::{BUILTIN_ARM_TOML, PlantConfig, RcsConfig};
-use rcs::plant::can::sim::SimNet;
+use rcs::plant::can::SimNet;
 use rcs::timing::{Clock, MockClock, Timestamp};
 
 /// The shipped arm on the CAN plant, with `extra` lines in `[plant.socketcan]`.

@@ -34,9 +34,11 @@ const LAYERS: &[(&str, Layer)] = &[
     ("link", Layer::Core),
     ("canopen", Layer::Core),
     ("rod", Layer::Core),
+    ("valve-node", Layer::Core),
     ("config-error", Layer::Support),
     ("runlog", Layer::Support),
     ("logschema", Layer::Support),
+    ("valvebus", Layer::Support),
     ("rcs", Layer::Program),
     ("ocu", Layer::Program),
     ("figures", Layer::Tool),
@@ -44,9 +46,9 @@ const LAYERS: &[(&str, Layer)] = &[
     ("octarm", Layer::Tool),
 ];
 
-/// Crates other work is adding: the CAN move's no_std node logic and its std
-/// bus manager. Their rules apply as soon as they are members.
-const PLANNED: &[(&str, Layer)] = &[("valve-node", Layer::Core), ("valvebus", Layer::Support)];
+/// Crates other work is adding (none at present). Their rules apply as soon as they are
+/// members.
+const PLANNED: &[(&str, Layer)] = &[];
 
 /// Same-floor dependencies that are allowed (anything else on one floor is refused, so the
 /// floors stay meaningful).
@@ -210,6 +212,68 @@ fn dependencies_point_down() {
         wrong.is_empty(),
         "dependencies that do not point down (see ARCHITECTURE.md, 'Who may use whom'):\n{}",
         wrong.join("\n")
+    );
+}
+
+/// The valve bus's layering (ARCHITECTURE.md): the node logic is firmware-ready (no
+/// allocation, no `unsafe`, only `canopen`, `embedded-can` and `nb` as dependencies); the
+/// manager sits on it; the RCS holds neither (it talks to the bus only through
+/// `valvebus`, whose manager it wraps as a `Plant`).
+#[test]
+fn the_valve_bus_layers_hold() {
+    let (deps, ws) = packages(metadata());
+    let normal = |n: &str| -> BTreeSet<String> {
+        deps[n]
+            .iter()
+            .filter(|d| d.kind.is_none())
+            .map(|d| d.name.clone())
+            .collect()
+    };
+    let node = normal("valve-node");
+    let allowed: BTreeSet<String> = ["canopen", "embedded-can", "nb"]
+        .map(str::to_string)
+        .into();
+    assert!(
+        node.is_subset(&allowed),
+        "valve-node depends on {:?}; allowed: {allowed:?}",
+        node
+    );
+    let bus = normal("valvebus");
+    assert!(bus.contains("valve-node") && bus.contains("canopen"), "{bus:?}");
+    assert!(normal("rcs").contains("valvebus"), "rcs uses the bus through valvebus");
+    let src = ws["valve-node"].join("src");
+    for e in std::fs::read_dir(&src).expect("valve-node/src").flatten() {
+        let text = code(&std::fs::read_to_string(e.path()).expect("read"));
+        for banned in ["alloc::", "extern crate", "std::", "Vec<", "Box<", "String"] {
+            assert!(
+                !text.contains(banned),
+                "{}: `{banned}` in the allocation-free node logic",
+                e.path().display()
+            );
+        }
+    }
+    let lib = std::fs::read_to_string(src.join("lib.rs")).expect("lib.rs");
+    assert!(lib.contains("#![forbid(unsafe_code)]"), "valve-node forbids unsafe");
+    // No CANopen state machine in the RCS: it parses no SDO, PDO or NMT traffic itself.
+    let mut found = Vec::new();
+    for (m, file) in modules(&ws["rcs"].join("src")) {
+        let text = code(&std::fs::read_to_string(&file).expect("read"));
+        for pat in [
+            "Message::SdoRequest",
+            "Message::SdoResponse",
+            "Message::Tpdo",
+            "Message::Rpdo",
+            "Message::Nmt",
+            "Message::Sync",
+        ] {
+            if text.contains(pat) {
+                found.push(format!("rcs::{m}: {pat}"));
+            }
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "CANopen protocol code in rcs (belongs in valvebus or valve-node): {found:?}"
     );
 }
 

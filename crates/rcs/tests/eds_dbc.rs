@@ -11,7 +11,7 @@ use canopen::{Message, NodeId, SdoResponse};
 use rcs::config::can::SocketCanConfig;
 use rcs::config::{PlantConfig, RcsConfig};
 use rcs::plant::Plant;
-use rcs::plant::can::{CanOpenPlant, emulated_net, emulated_node};
+use rcs::plant::can::{CanOpenPlant, SimNet, emulated_net, emulated_node};
 use valvebus::HostedNode;
 use valvebus::sim;
 use rcs::timing::{Clock, MockClock, Timestamp};

@@ -230,17 +230,21 @@ fn the_valve_bus_layers_hold() {
             .collect()
     };
     let node = normal("valve-node");
-    let allowed: BTreeSet<String> = ["canopen", "embedded-can", "nb"]
-        .map(str::to_string)
-        .into();
+    let allowed: BTreeSet<String> = ["canopen", "embedded-can", "nb"].map(str::to_string).into();
     assert!(
         node.is_subset(&allowed),
         "valve-node depends on {:?}; allowed: {allowed:?}",
         node
     );
     let bus = normal("valvebus");
-    assert!(bus.contains("valve-node") && bus.contains("canopen"), "{bus:?}");
-    assert!(normal("rcs").contains("valvebus"), "rcs uses the bus through valvebus");
+    assert!(
+        bus.contains("valve-node") && bus.contains("canopen"),
+        "{bus:?}"
+    );
+    assert!(
+        normal("rcs").contains("valvebus"),
+        "rcs uses the bus through valvebus"
+    );
     let src = ws["valve-node"].join("src");
     for e in std::fs::read_dir(&src).expect("valve-node/src").flatten() {
         let text = code(&std::fs::read_to_string(e.path()).expect("read"));
@@ -253,7 +257,10 @@ fn the_valve_bus_layers_hold() {
         }
     }
     let lib = std::fs::read_to_string(src.join("lib.rs")).expect("lib.rs");
-    assert!(lib.contains("#![forbid(unsafe_code)]"), "valve-node forbids unsafe");
+    assert!(
+        lib.contains("#![forbid(unsafe_code)]"),
+        "valve-node forbids unsafe"
+    );
     // No CANopen state machine in the RCS: it parses no SDO, PDO or NMT traffic itself.
     let mut found = Vec::new();
     for (m, file) in modules(&ws["rcs"].join("src")) {

@@ -9,12 +9,12 @@ use octarm_kin::PlanarShape;
 use rcs::config::{PlantConfig, RcsConfig};
 use rcs::core::Core;
 use rcs::plant::can::{CanOpenPlant, SimCan, SimNet, emulated_net};
-use valve_node::NodeFaults;
-use valvebus::StartupError;
-use valvebus::sim::{self, SimError, SimFaults};
 use rcs::plant::{Plant, PlantFault};
 use rcs::state::{Fault, State};
 use rcs::timing::{Clock, MockClock, Timestamp};
+use valve_node::NodeFaults;
+use valvebus::StartupError;
+use valvebus::sim::{self, SimError, SimFaults};
 
 const DT_NS: u64 = 2_000_000;
 const DT_S: f64 = 0.002;

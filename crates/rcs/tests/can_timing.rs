@@ -9,9 +9,9 @@ use rcs::config::{PlantConfig, RcsConfig};
 use rcs::core::Core;
 use rcs::plant::Plant;
 use rcs::plant::can::{CanOpenPlant, SimCan, SimNet, emulated_net};
-use valvebus::sim::{self, SimFaults};
 use rcs::state::State;
 use rcs::timing::{MockClock, Timestamp};
+use valvebus::sim::{self, SimFaults};
 
 #[path = "tools/can_rig.rs"]
 mod can_rig;

@@ -12,9 +12,9 @@ use rcs::config::can::SocketCanConfig;
 use rcs::config::{PlantConfig, RcsConfig};
 use rcs::plant::Plant;
 use rcs::plant::can::{CanOpenPlant, SimNet, emulated_net, emulated_node};
+use rcs::timing::{Clock, MockClock, Timestamp};
 use valvebus::HostedNode;
 use valvebus::sim;
-use rcs::timing::{Clock, MockClock, Timestamp};
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -138,7 +138,11 @@ fn frames() -> Vec<serde_json::Value> {
                         0,
                     )
                 } else {
-                    (["Length1", "Length2", "Length3"], bus.bus.length_m_per_count, 3)
+                    (
+                        ["Length1", "Length2", "Length3"],
+                        bus.bus.length_m_per_count,
+                        3,
+                    )
                 };
                 let mut e = serde_json::Map::new();
                 for (j, n) in names.iter().enumerate() {

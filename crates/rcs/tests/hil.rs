@@ -33,11 +33,11 @@ use rcs::core::Core;
 use rcs::plant::Plant;
 use rcs::plant::PlantFault;
 use rcs::plant::can::CanOpenPlant;
-use valvebus::StartupError;
-use valvebus::socket as linux;
 use rcs::plant::emulated::EmulatedPlant;
 use rcs::timing::{Clock, MonotonicClock, Timestamp};
 use socketcan::{CanFrame, CanSocket};
+use valvebus::StartupError;
+use valvebus::socket as linux;
 
 const IFACE: &str = "vcan0";
 

@@ -130,11 +130,7 @@ fn frames_are_stamped_when_read_so_the_command_timeout_runs_from_the_heartbeat()
 
 /// Floods node 1 with `n` SDO uploads of 6401h:1 at once; runs the loop (1 ms per wake,
 /// `room` frames of transmit room per wake) until everything is read and sent.
-fn flood(
-    n: usize,
-    room: usize,
-    max_pending: usize,
-) -> (usize, valvebus::runner::RunnerCounters) {
+fn flood(n: usize, room: usize, max_pending: usize) -> (usize, valvebus::runner::RunnerCounters) {
     let mut r = NodeRunner::new(vec![node(1), node(2), node(3)], 0, 1000, max_pending);
     let mut bus = FakeBus::default();
     let t = Cell::new(0u64);

@@ -74,12 +74,7 @@ pub fn bring_up() -> Can<Can1> {
 
 /// The firmware's main loop: node `id` on `can`, time from `now_us` (a free-running
 /// hardware timer). Never returns.
-pub fn run(
-    can: &mut Can<Can1>,
-    id: NodeId,
-    io: BoardIo,
-    mut now_us: impl FnMut() -> u64,
-) -> ! {
+pub fn run(can: &mut Can<Can1>, id: NodeId, io: BoardIo, mut now_us: impl FnMut() -> u64) -> ! {
     let mut node = ValveNode::new(id, NodeConfig::default(), io, [0; OUTPUTS]);
     loop {
         // Every waiting frame is handled, then the heartbeat and timeouts; answers go

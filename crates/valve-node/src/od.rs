@@ -92,9 +92,7 @@ impl<IO: AnalogIo> ValveNode<IO> {
             0x1A01 => map_obj(&self.cfg.tpdo[1]),
             0x1A02 => map_obj(&self.cfg.tpdo[2]),
             od::ANALOG_INPUT_16 => array(INPUTS as u8, &|i| (self.inputs[i] as u16 as u32, 2)),
-            od::ANALOG_OUTPUT_16 => {
-                array(OUTPUTS as u8, &|i| (self.outputs[i] as u16 as u32, 2))
-            }
+            od::ANALOG_OUTPUT_16 => array(OUTPUTS as u8, &|i| (self.outputs[i] as u16 as u32, 2)),
             od::ANALOG_OUTPUT_ERROR_MODE => {
                 array(OUTPUTS as u8, &|i| (u32::from(self.error_mode[i]), 1))
             }

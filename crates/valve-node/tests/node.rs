@@ -33,20 +33,29 @@ fn id(n: u8) -> NodeId {
 }
 
 fn node() -> ValveNode<MockIo> {
-    ValveNode::new(id(ME), NodeConfig::default(), MockIo::default(), [100, 200, 300])
+    ValveNode::new(
+        id(ME),
+        NodeConfig::default(),
+        MockIo::default(),
+        [100, 200, 300],
+    )
 }
 
 /// Sends `m` to the node at `now_us`; what it answered.
 fn send(n: &mut ValveNode<MockIo>, now_us: u64, m: Message) -> Vec<Message> {
     let mut out = Vec::new();
     n.receive(now_us, &m.emit(), &mut |f: Frame| out.push(f));
-    out.iter().map(|f| Message::parse(f).expect("parses")).collect()
+    out.iter()
+        .map(|f| Message::parse(f).expect("parses"))
+        .collect()
 }
 
 fn tick(n: &mut ValveNode<MockIo>, now_us: u64) -> Vec<Message> {
     let mut out = Vec::new();
     n.tick(now_us, &mut |f: Frame| out.push(f));
-    out.iter().map(|f| Message::parse(f).expect("parses")).collect()
+    out.iter()
+        .map(|f| Message::parse(f).expect("parses"))
+        .collect()
 }
 
 fn sdo(n: &mut ValveNode<MockIo>, req: SdoRequest) -> SdoResponse {
@@ -159,7 +168,10 @@ fn losing_the_manager_applies_the_error_values_and_leaves_operational() {
         state: NmtState::Operational,
     };
     send(&mut n, 1_000_000, hb);
-    assert!(tick(&mut n, 1_100_000).is_empty(), "exactly the timeout: not yet");
+    assert!(
+        tick(&mut n, 1_100_000).is_empty(),
+        "exactly the timeout: not yet"
+    );
     let out = tick(&mut n, 1_100_001);
     assert!(
         matches!(out.as_slice(), [Message::Emcy { emcy, .. }] if emcy.code == 0x8130),
@@ -224,7 +236,17 @@ fn sdo_server_rules() {
             node: Some(id(ME)),
         },
     );
-    assert!(send(&mut n, 0, Message::SdoRequest { node: id(ME), req: up(od::DEVICE_TYPE, 0) }).is_empty());
+    assert!(
+        send(
+            &mut n,
+            0,
+            Message::SdoRequest {
+                node: id(ME),
+                req: up(od::DEVICE_TYPE, 0)
+            }
+        )
+        .is_empty()
+    );
 }
 
 #[test]
@@ -235,8 +257,12 @@ fn a_stuck_valve_keeps_its_output_and_reports_it() {
         stuck_valve: Some(1),
         ..NodeFaults::default()
     };
-    n.set_faults(stuck, &mut |f| out.push(Message::parse(&f).expect("parses")));
-    assert!(matches!(out.as_slice(), [Message::Emcy { emcy, .. }] if emcy.code == 0x2300 && emcy.vendor[0] == 2));
+    n.set_faults(stuck, &mut |f| {
+        out.push(Message::parse(&f).expect("parses"))
+    });
+    assert!(
+        matches!(out.as_slice(), [Message::Emcy { emcy, .. }] if emcy.code == 0x2300 && emcy.vendor[0] == 2)
+    );
     n.io_mut().written = [None; OUTPUTS];
     send(&mut n, 0, Message::rpdo(1, id(ME), &[1, 0, 2, 0, 3, 0]));
     send(&mut n, 0, Message::Sync { counter: None });
@@ -271,9 +297,7 @@ impl embedded_can::Frame for Bits {
         false
     }
     fn id(&self) -> embedded_can::Id {
-        embedded_can::Id::Standard(
-            embedded_can::StandardId::new(self.0.id()).expect("11-bit"),
-        )
+        embedded_can::Id::Standard(embedded_can::StandardId::new(self.0.id()).expect("11-bit"))
     }
     fn dlc(&self) -> usize {
         self.0.len()

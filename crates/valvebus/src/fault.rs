@@ -67,8 +67,7 @@ impl fmt::Display for BusFault {
             Self::NodeSensorFrozen { node } => {
                 write!(f, "CAN node {node}: sensor PDOs frozen (unchanged)")
             }
-            Self::NodeNotOperational { node, state } => match canopen::NmtState::from_code(state)
-            {
+            Self::NodeNotOperational { node, state } => match canopen::NmtState::from_code(state) {
                 Some(s) => write!(f, "CAN node {node}: not operational (heartbeat says {s})"),
                 None => write!(f, "CAN node {node}: not operational (no heartbeat yet)"),
             },

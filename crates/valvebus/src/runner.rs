@@ -54,7 +54,12 @@ impl<IO: ModelIo> NodeRunner<IO> {
     /// `nodes` stepped every `step_us` from `start_us`; at most `max_pending` frames wait
     /// for the bus.
     #[must_use]
-    pub fn new(nodes: Vec<HostedNode<IO>>, start_us: u64, step_us: u64, max_pending: usize) -> Self {
+    pub fn new(
+        nodes: Vec<HostedNode<IO>>,
+        start_us: u64,
+        step_us: u64,
+        max_pending: usize,
+    ) -> Self {
         let step_us = step_us.max(1);
         Self {
             nodes,

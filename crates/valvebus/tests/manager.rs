@@ -34,7 +34,12 @@ fn bus() -> (BusConfig, SimNet<Mirror>, Manager<sim::SimCan<Mirror>>) {
         .iter()
         .map(|&n| {
             let id = NodeId::new(n).expect("id");
-            HostedNode::new(ValveNode::new(id, cfg.node_config(), Mirror::default(), [0; 3]))
+            HostedNode::new(ValveNode::new(
+                id,
+                cfg.node_config(),
+                Mirror::default(),
+                [0; 3],
+            ))
         })
         .collect();
     let net = SimNet::new(nodes, 1);
@@ -83,8 +88,10 @@ fn set_points_go_out_and_readings_come_back() {
 #[test]
 fn a_silent_node_is_reported_and_a_rebooted_one_comes_back() {
     let (net, mut m) = started();
-    let mut silent = NodeFaults::default();
-    silent.silent = true;
+    let silent = NodeFaults {
+        silent: true,
+        ..NodeFaults::default()
+    };
     net.set_node_faults(2, silent);
     let mut seen = None;
     for _ in 0..200 {
@@ -106,6 +113,10 @@ fn a_silent_node_is_reported_and_a_rebooted_one_comes_back() {
             break;
         }
     }
-    assert!(back, "node 2 configured and started again: {}", m.counters_line());
+    assert!(
+        back,
+        "node 2 configured and started again: {}",
+        m.counters_line()
+    );
     assert!(m.node_counters().any(|(id, c)| id == 2 && c.restarts >= 1));
 }

@@ -17,8 +17,8 @@ use super::{ConfigError, EmulatedConfig, MAX_SECTIONS};
 use config_error::{Ctx, int};
 
 pub use valvebus::config::{
-    BusConfig, CommunicationLossAction, DEFAULT_RPDO1, DEFAULT_TPDO1, DEFAULT_TPDO2,
-    InterfaceName, PdoMap,
+    BusConfig, CommunicationLossAction, DEFAULT_RPDO1, DEFAULT_TPDO1, DEFAULT_TPDO2, InterfaceName,
+    PdoMap,
 };
 
 /// The validated `[plant.socketcan]`: the bus ([`BusConfig`], the valve bus's own type)

@@ -50,8 +50,8 @@ use std::io;
 use std::net::{SocketAddr, UdpSocket};
 
 use link::{
-    Command, CommandAcceptor, Inbound, Key, MAX_DATAGRAM_LEN, RejectCounters,
-    RejectReason, SessionId, Telemetry,
+    Command, CommandAcceptor, Inbound, Key, MAX_DATAGRAM_LEN, RejectCounters, RejectReason,
+    SessionId, Telemetry,
 };
 
 use crate::arrival::{self, ArrivalStamps};

@@ -124,11 +124,6 @@ pub fn emulated_nodes(
 
 /// The in-memory bus with [`emulated_nodes`] on it; `seed` drives its fault injection.
 #[must_use]
-pub fn emulated_net(
-    arm: &ArmConfig,
-    params: EmulatedConfig,
-    bus: &BusConfig,
-    seed: u64,
-) -> SimNet {
+pub fn emulated_net(arm: &ArmConfig, params: EmulatedConfig, bus: &BusConfig, seed: u64) -> SimNet {
     SimNet::new(emulated_nodes(arm, params, bus), seed)
 }

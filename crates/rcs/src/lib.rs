@@ -29,8 +29,17 @@
 //!   readings (`docs/sensing.md`).
 //! - [`control`]: shape setpoint → feasible → actuator lengths → feedforward + PI with
 //!   anti-windup → valve commands in `[0, 1]`.
-//! - [`plant`]: the one narrow [`plant::Plant`] trait; the emulated nine-valve plant and a
-//!   seeded fault injector. The loop cannot see past the trait.
+//! - [`plant`]: the one narrow [`plant::Plant`] trait; the emulated nine-valve plant, the
+//!   Cosserat-rod plant, a seeded fault injector, and the CAN plant: only an adapter
+//!   ([`plant::can::CanOpenPlant`]) over the `valvebus` crate's CANopen manager, whose
+//!   nodes are the `valve-node` crate's `no_std` logic. The loop cannot see past the trait.
+//!
+//! ## Why the valve bus is two crates of its own
+//! The node logic (`valve-node`) is firmware for a valve board as much as the emulator's
+//! node, so it has no std, no allocation and no clock; the manager (`valvebus`) is std
+//! (it keeps per-node scripts and counters) but knows nothing of the loop. The RCS depends
+//! on `valvebus` for the bus and on `valve-node` only to run the emulated valves as a
+//! node's I/O (`plant::can::emulated_node`, the `valve-node` program and the tests).
 //! - [`timing`]: clock trait (real and mock), absolute deadlines without catch-up bursts,
 //!   the wait (sleep or hybrid sleep-then-spin), fixed-size histograms, the bare-loop
 //!   baseline.

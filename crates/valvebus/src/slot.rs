@@ -1,4 +1,4 @@
-//! The manager's view of each node ([`Slot`]: where it is in its life, its newest
+//! The manager's view of each node (`Slot`: where it is in its life, its newest
 //! readings, its timeouts) and the counters the manager keeps per node and for the bus.
 
 use canopen::emcy::Emergency;

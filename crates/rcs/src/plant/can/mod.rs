@@ -4,7 +4,7 @@
 //! `docs/can-protocol.md`'s); this file only maps its API and its faults onto the
 //! plant's, one to one, and runs its blocking start-up on the RCS's [`Clock`].
 //!
-//! [`emulated_node`] is the other half of the wiring: the emulated valve model as the
+//! [`emulated_node`](mod@emulated_node) is the other half of the wiring: the emulated valve model as the
 //! I/O of a `valve_node::ValveNode` (the `valve-node` program and the tests).
 
 pub mod emulated_node;

@@ -1,7 +1,8 @@
 //! An in-memory CAN bus with the arm's valve nodes on it and seeded fault injection, for
-//! host tests of the CAN plant under a mock clock: the manager's end implements
-//! [`embedded_can::nb::Can`] ([`SimCan`]), the nodes are [`ValveNode`]s, and
-//! [`SimNet::step`] lets time pass (the test hands the same dt to the plant).
+//! host tests of the manager under a mock clock: the manager's end implements
+//! [`embedded_can::nb::Can`] ([`SimCan`]), the nodes are [`HostedNode`]s over any
+//! [`ModelIo`] (the RCS puts its emulated valves there), and [`SimNet::step`] lets time
+//! pass (the test hands the same dt to the manager).
 //!
 //! Faults ([`SimFaults`]): frames dropped in either direction with a probability, extra
 //! delay and random jitter (which reorders frames) on the way to the manager, a silent
@@ -13,14 +14,13 @@ use std::cell::RefCell;
 use std::collections::VecDeque;
 use std::rc::Rc;
 
-use canopen::{Frame, Message, NodeId};
+use canopen::{Frame, Message};
 use embedded_can::{ErrorKind, Id, StandardId};
 
-use super::BusEvent;
-use super::node::{NodeFaults, ValveNode};
-use crate::config::can::SocketCanConfig;
-use crate::config::{ArmConfig, EmulatedConfig};
-use crate::plant::rng::SplitMix64;
+use valve_node::NodeFaults;
+
+use crate::fault::BusEvent;
+use crate::hosted::{HostedNode, ModelIo};
 
 /// A classic CAN frame as the in-memory bus carries it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -110,14 +110,30 @@ pub struct SimFaults {
     pub tx_capacity: usize,
 }
 
+/// SplitMix64 (Steele, Lea & Flood 2014), the generator of the RCS's emulated sensor
+/// noise, for the seeded fault injection: deterministic for a seed.
+#[derive(Debug, Clone)]
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    /// Uniform in `[0, 1)`.
+    fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+}
+
 #[derive(Debug)]
-struct Net {
+struct Net<IO> {
     now_us: u64,
     seq: u64,
     to_manager: Vec<(u64, u64, Frame)>,
     to_nodes: Vec<Frame>,
     errors: VecDeque<SimError>,
-    nodes: Vec<ValveNode>,
+    nodes: Vec<HostedNode<IO>>,
     faults: SimFaults,
     frozen: Vec<(u16, Frame)>,
     rng: SplitMix64,
@@ -126,24 +142,29 @@ struct Net {
 }
 
 /// The bus with its nodes. Clone handles share the bus.
-#[derive(Debug, Clone)]
-pub struct SimNet(Rc<RefCell<Net>>);
+#[derive(Debug)]
+pub struct SimNet<IO>(Rc<RefCell<Net<IO>>>);
+
+impl<IO> Clone for SimNet<IO> {
+    fn clone(&self) -> Self {
+        Self(Rc::clone(&self.0))
+    }
+}
 
 /// The manager's end of the bus.
-#[derive(Debug, Clone)]
-pub struct SimCan(Rc<RefCell<Net>>);
+#[derive(Debug)]
+pub struct SimCan<IO>(Rc<RefCell<Net<IO>>>);
 
-impl SimNet {
-    /// A bus with one node per id of `bus.node_ids()`, node `i` driving section `i` of
-    /// `arm` with the emulated plant's parameters; `seed` drives the fault injection.
+impl<IO> Clone for SimCan<IO> {
+    fn clone(&self) -> Self {
+        Self(Rc::clone(&self.0))
+    }
+}
+
+impl<IO: ModelIo> SimNet<IO> {
+    /// A bus with `nodes` on it; `seed` drives the fault injection.
     #[must_use]
-    pub fn new(arm: &ArmConfig, params: EmulatedConfig, bus: SocketCanConfig, seed: u64) -> Self {
-        let nodes = bus
-            .node_ids()
-            .iter()
-            .enumerate()
-            .filter_map(|(i, &id)| NodeId::new(id).map(|n| ValveNode::new(n, arm, i, params, bus)))
-            .collect();
+    pub fn new(nodes: Vec<HostedNode<IO>>, seed: u64) -> Self {
         Self(Rc::new(RefCell::new(Net {
             now_us: 0,
             seq: 0,
@@ -153,7 +174,7 @@ impl SimNet {
             nodes,
             faults: SimFaults::default(),
             frozen: Vec::new(),
-            rng: SplitMix64::new(seed),
+            rng: SplitMix64(seed),
             trace: Vec::new(),
             keep_trace: false,
         })))
@@ -161,7 +182,7 @@ impl SimNet {
 
     /// The manager's end.
     #[must_use]
-    pub fn manager(&self) -> SimCan {
+    pub fn manager(&self) -> SimCan<IO> {
         SimCan(Rc::clone(&self.0))
     }
 
@@ -222,7 +243,7 @@ impl SimNet {
     }
 
     /// Runs `f` on the node with id `node`.
-    pub fn with_node<R>(&self, node: u8, f: impl FnOnce(&ValveNode) -> R) -> Option<R> {
+    pub fn with_node<R>(&self, node: u8, f: impl FnOnce(&HostedNode<IO>) -> R) -> Option<R> {
         self.0
             .borrow()
             .nodes
@@ -286,7 +307,7 @@ impl SimNet {
     }
 }
 
-impl embedded_can::nb::Can for SimCan {
+impl<IO> embedded_can::nb::Can for SimCan<IO> {
     type Frame = SimFrame;
     type Error = SimError;
 

@@ -11,8 +11,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("cargo:rerun-if-changed=proto");
     let fds = protox::compile([PROTO], ["proto"])?;
     let out = PathBuf::from(std::env::var("OUT_DIR")?);
-    // Source info kept: the field comments travel with the schema into every log.
+    // Source info kept: the field comments travel with the schema into every log (once, as
+    // the `/rcs/config` channel's schema; the other channels store the compact set).
     std::fs::write(out.join("rcs_descriptor.bin"), fds.encode_to_vec())?;
+    let mut compact = fds.clone();
+    for f in &mut compact.file {
+        f.source_code_info = None;
+    }
+    std::fs::write(out.join("rcs_descriptor_compact.bin"), compact.encode_to_vec())?;
     prost_build::Config::new().out_dir(&out).compile_fds(fds)?;
     Ok(())
 }

@@ -156,6 +156,11 @@ pub fn read_run(path: &Path) -> Result<Run, LogSourceError> {
     let mut next_cmd = 0;
     for m in arms {
         let rec = &m.message;
+        // Log format 2: the measured shape is on checkpoints only (`Arm.omitted` bit 0 set
+        // on the other ticks); panels are drawn from checkpoints.
+        if rec.omitted & 1 != 0 {
+            continue;
+        }
         let shape = shape(&rec.measured_length_m, &rec.measured_curvature_per_m)
             .map_err(|e| bad(TOPIC_ARM, m.sequence, e))?;
         while next_cmd < commands.len() && commands[next_cmd].0 <= m.log_time_ns {

@@ -14,8 +14,9 @@
 //!   pure Rust, so no `protoc` on the build machine — and generates [`prost`] structs with
 //!   encode *and* decode (the `foxglove::Encode` derive only encodes, and its derived schema
 //!   is not stable across SDK versions; replay must decode bit-exactly).
-//! - [`DESCRIPTOR_SET`]: the compiled `FileDescriptorSet`. The writer stores it as the MCAP
-//!   schema of each channel (`encoding = "protobuf"`, name = [`LogTopic::FULL_NAME`]), so
+//! - [`DESCRIPTOR_SET`]: the compiled `FileDescriptorSet` (with comments; without them:
+//!   [`DESCRIPTOR_SET_COMPACT`]). The writer stores it as the MCAP schema of `/rcs/config`
+//!   and the compact set as the schema of each other channel (`encoding = "protobuf"`, name = [`LogTopic::FULL_NAME`]), so
 //!   Foxglove and Python (`mcap-protobuf-support`) decode the log from the file alone.
 //! - [`LogTopic`]: which topic carries which message; [`read_topic`] decodes a topic of a log
 //!   file (also of an unfinished one) into typed messages.
@@ -48,6 +49,12 @@ pub mod rcs {
 /// The `FileDescriptorSet` (protobuf-encoded) of every record message, with source info
 /// (field comments). Stored as each channel's MCAP schema data.
 pub const DESCRIPTOR_SET: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/rcs_descriptor.bin"));
+
+/// [`DESCRIPTOR_SET`] without source info (no comments): the same messages, fields and
+/// numbers. Stored as the MCAP schema data of every channel but `/rcs/config` (whose schema
+/// is the full set), so the comments travel with each log once, not once per channel.
+pub const DESCRIPTOR_SET_COMPACT: &[u8] =
+    include_bytes!(concat!(env!("OUT_DIR"), "/rcs_descriptor_compact.bin"));
 
 /// MCAP schema and message encoding of these records.
 pub const ENCODING: &str = "protobuf";

@@ -171,6 +171,118 @@ pub struct ArmRec {
     pub input: crate::core::TickInput,
     /// Written by a what-if replay (the wake and valve-write times mean nothing then).
     pub replayed: bool,
+    /// What of this tick goes to the log ([`ArmLogPolicy::of_tick`]).
+    pub logged: ArmLogged,
+}
+
+/// Which groups of an `/rcs/arm` record a tick writes, and the count resolutions
+/// (log format 2, docs/log-format.md "Checkpoints and counts").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmLogged {
+    /// The recomputed outputs (shapes, set-points, estimates, valid mask, valve commands).
+    pub outputs: bool,
+    /// The sensor readings.
+    pub readings: bool,
+    /// One count of `length_counts` (m; 0 = always doubles).
+    pub length_resolution_m: f64,
+    /// One count of `pressure_counts` (kPa; 0 = always doubles).
+    pub pressure_resolution_kpa: f64,
+}
+
+impl ArmLogged {
+    /// Everything, readings as doubles (format 1's record).
+    pub const FULL: Self = Self {
+        outputs: true,
+        readings: true,
+        length_resolution_m: 0.0,
+        pressure_resolution_kpa: 0.0,
+    };
+}
+
+/// The run's rule for [`ArmLogged`]: checkpoint interval, readings policy, resolutions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmLogPolicy {
+    /// Outputs on tick 1 and every multiple of this.
+    pub checkpoint_every_ticks: u64,
+    /// Readings on every tick (else on checkpoints only).
+    pub readings_every_tick: bool,
+    /// Length count (m).
+    pub length_resolution_m: f64,
+    /// Pressure count (kPa).
+    pub pressure_resolution_kpa: f64,
+}
+
+impl ArmLogPolicy {
+    /// The policy of a configuration: `[log]` for the checkpoints and readings; the
+    /// resolutions are the plant's (the emulator's `[plant.emulated]` quantisation, the CAN
+    /// nodes' scaling; the rod plant uses the emulator's sensors).
+    #[must_use]
+    pub fn of(cfg: &crate::config::RcsConfig) -> Self {
+        use crate::config::PlantConfig;
+        let (length_resolution_m, pressure_resolution_kpa) = match &cfg.plant {
+            PlantConfig::Emulated(e) => (e.length_resolution_m, e.pressure_resolution_kpa),
+            PlantConfig::Rod(r) => (
+                r.emulated.length_resolution_m,
+                r.emulated.pressure_resolution_kpa,
+            ),
+            PlantConfig::SocketCan(c) => (c.length_m_per_count, c.pressure_kpa_per_count),
+        };
+        Self {
+            checkpoint_every_ticks: cfg.log.checkpoint_every_ticks.max(1),
+            readings_every_tick: cfg.log.readings_every_tick,
+            length_resolution_m,
+            pressure_resolution_kpa,
+        }
+    }
+
+    /// Tick 1 and every multiple of the interval are checkpoints.
+    #[must_use]
+    pub fn is_checkpoint(&self, tick: u64) -> bool {
+        tick == 1 || tick.is_multiple_of(self.checkpoint_every_ticks.max(1))
+    }
+
+    /// What `tick` writes.
+    #[must_use]
+    pub fn of_tick(&self, tick: u64) -> ArmLogged {
+        let outputs = self.is_checkpoint(tick);
+        ArmLogged {
+            outputs,
+            readings: outputs || self.readings_every_tick,
+            length_resolution_m: self.length_resolution_m,
+            pressure_resolution_kpa: self.pressure_resolution_kpa,
+        }
+    }
+}
+
+/// `values` as whole counts of `resolution` when every value is exactly
+/// `(count as f64) * resolution` (the reader's expression) with the count in `i32`; None
+/// otherwise (NaN, out of range, off the grid, or `resolution` not positive and finite).
+#[must_use]
+pub fn as_counts(values: &[f64], resolution: f64) -> Option<Vec<i32>> {
+    if !(resolution > 0.0 && resolution.is_finite()) {
+        return None;
+    }
+    values
+        .iter()
+        .map(|&v| {
+            let c = (v / resolution).round();
+            if !(c >= f64::from(i32::MIN) && c <= f64::from(i32::MAX)) {
+                return None;
+            }
+            let c = c as i32;
+            ((f64::from(c) * resolution).to_bits() == v.to_bits()).then_some(c)
+        })
+        .collect()
+}
+
+/// `values` (doubles) or `counts` × `resolution`, as a log-format-2 reader computes them.
+#[must_use]
+pub fn from_counts(doubles: &[f64], counts: &[i32], resolution: f64) -> Vec<f64> {
+    if doubles.is_empty() {
+        counts.iter().map(|&c| f64::from(c) * resolution).collect()
+    } else {
+        doubles.to_vec()
+    }
 }
 
 /// Most discs a contact record carries (the arm file allows no more).
@@ -267,23 +379,44 @@ pub enum LogRecord {
 pub fn arm_message(r: &ArmRec) -> rcs::Arm {
     let n = usize::from(r.sections).min(16);
     let a = 3 * n;
+    let w = r.logged;
+    let out = |v: &[f64]| if w.outputs { v.to_vec() } else { Vec::new() };
+    let shape = |s: &[[f64; 2]; 16], k: usize| {
+        if w.outputs {
+            s[..n].iter().map(|s| s[k]).collect()
+        } else {
+            Vec::new()
+        }
+    };
+    // A reading group as counts when exact, else as doubles (never both).
+    let reading = |v: &[f64], resolution: f64| match w.readings {
+        false => (Vec::new(), Vec::new()),
+        true => match as_counts(v, resolution) {
+            Some(c) => (Vec::new(), c),
+            None => (v.to_vec(), Vec::new()),
+        },
+    };
+    let (lengths_m, length_counts) = reading(&r.lengths_m[..a], w.length_resolution_m);
+    let (pressures_kpa, pressure_counts) =
+        reading(&r.pressures_kpa[..a], w.pressure_resolution_kpa);
     rcs::Arm {
         tick: r.tick,
         state: r.state.to_owned(),
-        setpoint_length_m: r.setpoint[..n].iter().map(|s| s[0]).collect(),
-        setpoint_curvature_per_m: r.setpoint[..n].iter().map(|s| s[1]).collect(),
-        measured_length_m: r.measured[..n].iter().map(|s| s[0]).collect(),
-        measured_curvature_per_m: r.measured[..n].iter().map(|s| s[1]).collect(),
-        length_setpoints_m: r.length_setpoints_m[..a].to_vec(),
-        lengths_m: r.lengths_m[..a].to_vec(),
-        pressures_kpa: r.pressures_kpa[..a].to_vec(),
-        estimated_lengths_m: r.estimated_lengths_m[..a].to_vec(),
-        estimated_pressures_kpa: r.estimated_pressures_kpa[..a].to_vec(),
-        sensor_valid_mask: r.sensor_valid_mask,
-        valve_commands: r.valve_commands[..a].to_vec(),
+        setpoint_length_m: shape(&r.setpoint, 0),
+        setpoint_curvature_per_m: shape(&r.setpoint, 1),
+        measured_length_m: shape(&r.measured, 0),
+        measured_curvature_per_m: shape(&r.measured, 1),
+        length_setpoints_m: out(&r.length_setpoints_m[..a]),
+        lengths_m,
+        pressures_kpa,
+        estimated_lengths_m: out(&r.estimated_lengths_m[..a]),
+        estimated_pressures_kpa: out(&r.estimated_pressures_kpa[..a]),
+        sensor_valid_mask: if w.outputs { r.sensor_valid_mask } else { 0 },
+        valve_commands: out(&r.valve_commands[..a]),
         wake_latency_us: r.wake_latency_us,
-        period_us: r.period_us,
-        dt_us: r.dt_us,
+        // Format 2 leaves these out: they are `period_ns / 1000` and `dt_ns / 1000`.
+        period_us: 0,
+        dt_us: 0,
         missed: r.missed,
         now_ns: r.now_ns,
         period_ns: r.period_ns,
@@ -294,6 +427,9 @@ pub fn arm_message(r: &ArmRec) -> rcs::Arm {
         estop: r.input.estop,
         new_session: r.input.new_session,
         replayed: r.replayed,
+        omitted: u32::from(!w.outputs) | (u32::from(!w.readings) << 1),
+        length_counts,
+        pressure_counts,
     }
 }
 
@@ -581,8 +717,16 @@ impl runlog::Record for LogRecord {
     }
 }
 
+/// The schema of an RCS channel: the compact descriptor set (no comments), but for
+/// `/rcs/config`, which carries the commented one (docs/log-format.md, "Container").
 fn own_schema(full_name: &str) -> Schema {
-    Schema::new(full_name, logschema::ENCODING, logschema::DESCRIPTOR_SET)
+    use logschema::LogTopic as _;
+    let data = if full_name == rcs::Config::FULL_NAME {
+        logschema::DESCRIPTOR_SET
+    } else {
+        logschema::DESCRIPTOR_SET_COMPACT
+    };
+    Schema::new(full_name, logschema::ENCODING, data)
 }
 
 /// Topic and schema of every RCS channel, in registration order (the `CH_*` indices of
@@ -608,6 +752,9 @@ pub fn channels() -> [(&'static str, Schema); CHANNEL_COUNT] {
 /// Number of RCS channels.
 pub const CHANNEL_COUNT: usize = 9;
 
+/// The log format this build writes (`Config.log_format`): 2 = checkpoints and counts.
+pub const LOG_FORMAT: u32 = 2;
+
 /// The `/rcs/config` record (protobuf), made once before the loop starts.
 #[must_use]
 ///
@@ -618,6 +765,7 @@ pub fn config_bytes(
     plant_description: &str,
     initial: &[crate::plant::Reading],
 ) -> Vec<u8> {
+    let p = ArmLogPolicy::of(cfg);
     let sections = cfg
         .arm
         .sections
@@ -655,6 +803,11 @@ pub fn config_bytes(
         control_path_matches_text: cfg.control_path_matches_text(),
         initial_lengths_m: initial.iter().map(|r| r.length_m).collect(),
         initial_pressures_kpa: initial.iter().map(|r| r.pressure_kpa).collect(),
+        log_format: LOG_FORMAT,
+        checkpoint_every_ticks: p.checkpoint_every_ticks,
+        length_resolution_m: p.length_resolution_m,
+        pressure_resolution_kpa: p.pressure_resolution_kpa,
+        readings_every_tick: p.readings_every_tick,
     }
     .encode_to_vec()
 }

@@ -78,9 +78,11 @@ pub fn contact_record<P: Plant>(core: &Core<P>, tick: u64) -> logrec::ContactRec
     rec
 }
 
-/// The per-tick arm record of the run log (no allocation).
+/// The per-tick arm record of the run log (no allocation); `logged` says which groups the
+/// writer puts in the file ([`logrec::ArmLogPolicy::of_tick`]).
 pub fn arm_record<P: Plant>(
     core: &Core<P>,
+    logged: logrec::ArmLogged,
     tick: u64,
     now: Timestamp,
     t: &crate::timing::TickTiming,
@@ -109,6 +111,7 @@ pub fn arm_record<P: Plant>(
         valves_written_mono_ns: 0,
         input,
         replayed: false,
+        logged,
     };
     for (d, s) in rec.setpoint.iter_mut().zip(core.setpoint()) {
         *d = [s.length_m, s.signed_curvature_per_m];

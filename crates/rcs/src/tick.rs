@@ -67,6 +67,8 @@ pub struct LoopTick<P> {
     tick: u64,
     telemetry_schedule: TelemetrySchedule,
     scene_every: u64,
+    /// What each tick's `/rcs/arm` record carries.
+    arm_log: crate::logrec::ArmLogPolicy,
     status_every: u64,
     baseline_wake_p99_us: Option<u64>,
     period_ns: u64,
@@ -131,6 +133,7 @@ impl<P: Plant> LoopTick<P> {
             tick: 0,
             telemetry_schedule: TelemetrySchedule::from_rate_hz(cfg.link.telemetry_rate_hz),
             scene_every: every(rate, cfg.log.scene_rate_hz),
+            arm_log: crate::logrec::ArmLogPolicy::of(cfg),
             status_every: ((cfg.loop_.status_interval_s * rate).round() as u64).max(1),
             baseline_wake_p99_us: None,
             period_ns: cfg.loop_.period_ns(),
@@ -291,7 +294,8 @@ impl<P: Plant> LoopTick<P> {
                 earlier_fault: d.earlier_fault,
             });
         }
-        let mut arm = arm_record(core, tick, now, t, TickInput::of(&arrivals));
+        let logged = self.arm_log.of_tick(tick);
+        let mut arm = arm_record(core, logged, tick, now, t, TickInput::of(&arrivals));
         arm.valves_written_mono_ns = valves_written.as_nanos();
         log.send(CH_ARM, now, LogRecord::Arm(arm));
         if !core.discs().is_empty() {

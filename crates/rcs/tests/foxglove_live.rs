@@ -85,6 +85,8 @@ fn a_websocket_client_decodes_scene_and_curvature_matching_the_rcs() {
     cfg.link.bind = "127.0.0.1:0".parse().expect("addr");
     cfg.link.key_file = Some(dir.path().join("link.key"));
     cfg.log.dir = dir.path().join("logs");
+    // Every tick a checkpoint: the scene check below needs the measured shape of its tick.
+    cfg.log.checkpoint_every_ticks = 1;
     cfg.loop_.baseline_s = 0.0;
     let plant = plant_from_config(&cfg).expect("plant");
     let (prepared, live) =

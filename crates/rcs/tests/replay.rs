@@ -37,8 +37,11 @@ fn config(dir: &std::path::Path, edits: &[(&str, &str)]) -> RcsConfig {
 }
 
 /// Records a run: arm, move in two modes, e-stop, re-arm, move again; returns its log.
-fn record(dir: &std::path::Path) -> std::path::PathBuf {
-    let cfg = config(dir, &[]);
+/// `readings_every_tick`: the log's readings on every tick (for a replay on them), else on
+/// checkpoints only (the emulated plant's default).
+fn record(dir: &std::path::Path, readings_every_tick: bool) -> std::path::PathBuf {
+    let mut cfg = config(dir, &[]);
+    cfg.log.readings_every_tick = readings_every_tick;
     let plant = plant_from_config(&cfg).expect("plant");
     let prepared = prepare(cfg, plant).expect("prepare");
     let key = link::keyfile::load(&prepared.key().path).expect("key");
@@ -100,9 +103,17 @@ fn record(dir: &std::path::Path) -> std::path::PathBuf {
 #[test]
 fn a_recorded_run_replays_bit_for_bit_and_a_changed_value_is_found() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let path = record(dir.path());
+    let path = record(dir.path(), true);
     let rec = Recording::read(&path).expect("readable");
     assert!(rec.complete, "finished log");
+    // Outputs on checkpoints (tick 1 and every 25th, the shipped default), readings on every tick.
+    let every = rec.checkpoint_every_ticks;
+    assert_eq!(every, 25);
+    assert!(
+        rec.ticks
+            .iter()
+            .all(|t| t.outputs_logged == (t.tick == 1 || t.tick % every == 0) && t.readings_logged)
+    );
     assert!(rec.config_matches_text);
     assert_eq!(rec.first_gap, None, "no record dropped");
     assert!(rec.ticks.len() > 500, "{} ticks", rec.ticks.len());
@@ -130,8 +141,10 @@ fn a_recorded_run_replays_bit_for_bit_and_a_changed_value_is_found() {
     assert_eq!(v.ticks, rec.ticks.len());
     assert_eq!(rec.initial_readings.len(), 9);
 
-    // One ULP in one logged valve command is found, at its tick.
-    let k = rec.ticks.len() / 2;
+    // One ULP in one logged valve command is found, at its tick (a checkpoint), located to
+    // within the checkpoint interval.
+    let k = rec.ticks.len() / 2 / every as usize * every as usize - 1;
+    assert!(rec.ticks[k].outputs_logged);
     let mut changed = rec.clone();
     let x = &mut changed.ticks[k].valve_commands[4];
     *x = f64::from_bits(x.to_bits() + 1);
@@ -143,6 +156,8 @@ fn a_recorded_run_replays_bit_for_bit_and_a_changed_value_is_found() {
         (d.tick, d.quantity, d.index),
         (changed.ticks[k].tick, Quantity::ValveCommand, 4)
     );
+    assert_eq!(d.since_tick, d.tick - every + 1, "{d}");
+    assert!(d.to_string().contains("within ticks"), "{d}");
 
     // A changed sensor reading changes that tick's measured shape, on the sensor replay.
     let mut changed = rec.clone();
@@ -169,14 +184,23 @@ fn a_recorded_run_replays_bit_for_bit_and_a_changed_value_is_found() {
         .divergence
         .expect("found");
     assert!(d.tick >= changed.ticks[j].tick, "{d}");
-    assert!(d.tick <= changed.ticks[j].tick + 1, "{d}");
+    assert!(d.tick <= changed.ticks[j].tick + every, "{d}");
+    assert!(d.since_tick <= changed.ticks[j].tick + 1, "{d}");
 }
 
 #[test]
 fn what_if_on_other_gains_differs_writes_a_log_and_that_log_replays() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let path = record(dir.path());
+    let path = record(dir.path(), false);
     let rec = Recording::read(&path).expect("readable");
+    // The emulated plant's default: readings on checkpoints only, so no replay on them.
+    assert!(rec.ticks.iter().any(|t| !t.readings_logged));
+    let e = verify_from_sensors(&rec).expect_err("readings left out");
+    assert!(
+        matches!(e, ReplayError::NoReadings { tick: 2 }),
+        "{e}"
+    );
+    assert_eq!(verify(&rec).expect("replays").divergence, None);
 
     let mut edited = config(dir.path(), &[]);
     edited.controller.kp_per_m *= 0.25;

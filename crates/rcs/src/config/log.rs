@@ -1,5 +1,6 @@
 //! `[log]`: whether and where the run log is written, the capacity of the channel to its
-//! writer thread, and the rate of the Foxglove scene records.
+//! writer thread, the rate of the Foxglove scene records, and how often `/rcs/arm` carries
+//! what replay recomputes (checkpoints) and the sensor readings.
 
 use std::path::PathBuf;
 
@@ -19,10 +20,35 @@ pub struct LogConfig {
     pub channel_capacity: usize,
     /// Rate (Hz) of Foxglove transforms and scene.
     pub scene_rate_hz: f64,
+    /// `/rcs/arm` carries the recomputed outputs (shapes, set-points, estimates, valve
+    /// commands) on tick 1 and every multiple of this (1 = every tick).
+    pub checkpoint_every_ticks: u64,
+    /// `/rcs/arm` carries the sensor readings on every tick (else on checkpoints only:
+    /// allowed for plants replay re-runs). Default: true for the CAN plant (its readings are
+    /// the replay's input), false for the emulated and rod plants.
+    pub readings_every_tick: bool,
 }
 
-/// `[log]`; the scene rate may not exceed the loop rate `rate_hz`.
-pub(super) fn validate(ctx: Ctx<'_>, g: &RawLog, rate_hz: f64) -> Result<LogConfig, ConfigError> {
+/// `[log]`; the scene rate may not exceed the loop rate `rate_hz`. `replay_reruns_plant`:
+/// the plant is one replay re-runs (emulated, rod), so the readings may be left to
+/// checkpoints; for any other plant `log.readings_every_tick = false` is an error.
+pub(super) fn validate(
+    ctx: Ctx<'_>,
+    g: &RawLog,
+    rate_hz: f64,
+    replay_reruns_plant: bool,
+) -> Result<LogConfig, ConfigError> {
+    let readings_every_tick = match &g.readings_every_tick {
+        None => !replay_reruns_plant,
+        Some(v) if !*v.get_ref() && !replay_reruns_plant => {
+            return Err(ctx.at(
+                "log.readings_every_tick",
+                v.span(),
+                "must be true for this plant: its readings are what a replay feeds back",
+            ));
+        }
+        Some(v) => *v.get_ref(),
+    };
     Ok(LogConfig {
         enabled: g.enabled.unwrap_or(true),
         dir: g
@@ -41,9 +67,18 @@ pub(super) fn validate(ctx: Ctx<'_>, g: &RawLog, rate_hz: f64) -> Result<LogConf
             ctx,
             "log.scene_rate_hz",
             g.scene_rate_hz.as_ref(),
-            30.0,
+            10.0,
             0.1,
             rate_hz,
         )?,
+        checkpoint_every_ticks: opt_int(
+            ctx,
+            "log.checkpoint_every_ticks",
+            g.checkpoint_every_ticks.as_ref(),
+            25,
+            1,
+            1000,
+        )? as u64,
+        readings_every_tick,
     })
 }

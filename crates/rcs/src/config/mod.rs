@@ -180,7 +180,8 @@ fn validate(
     let plant = plant::validate(ctx, &raw.plant, &arm, rate_hz, emulated)?;
     let controller = control::validate_controller(ctx, &raw.controller)?;
     let synergy = control::validate_synergy(ctx, &raw.synergy)?;
-    let log = log::validate(ctx, &raw.log, rate_hz)?;
+    let reruns = !matches!(plant, PlantConfig::SocketCan(_));
+    let log = log::validate(ctx, &raw.log, rate_hz, reruns)?;
     let realtime = loop_thread::validate_realtime(ctx, &raw.realtime)?;
 
     Ok(RcsConfig {

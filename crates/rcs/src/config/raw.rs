@@ -174,6 +174,8 @@ pub struct RawLog {
     pub enabled: Option<bool>,
     pub channel_capacity: Option<Spanned<i64>>,
     pub scene_rate_hz: Option<Spanned<f64>>,
+    pub checkpoint_every_ticks: Option<Spanned<i64>>,
+    pub readings_every_tick: Option<Spanned<bool>>,
 }
 
 #[derive(Debug, Default, Deserialize)]

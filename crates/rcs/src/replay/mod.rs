@@ -97,6 +97,7 @@ pub fn what_if_logged(rec: &Recording, other: &RcsConfig) -> Result<WhatIfRun, W
     let at = |now_ns: u64| unix0.saturating_add(now_ns.saturating_sub(mono0));
     let mut state = State::Idle;
     let scene_every = ((other.loop_.rate_hz / other.log.scene_rate_hz).round() as u64).max(1);
+    let arm_log = crate::logrec::ArmLogPolicy::of(other);
     let sender = log.as_ref().map(|(l, ids)| (l.sender(), *ids));
     let what_if = what_if(rec, other, |r| {
         let Some((tx, ids)) = &sender else { return };
@@ -131,7 +132,7 @@ pub fn what_if_logged(rec: &Recording, other: &RcsConfig) -> Result<WhatIfRun, W
             cmd.replayed = true;
             tx.send_waiting(ids[CH_COMMAND], at(t.now_ns), LogRecord::Command(cmd));
         }
-        let mut arm = arm_record(core, t.tick, now, &timing, t.input);
+        let mut arm = arm_record(core, arm_log.of_tick(t.tick), t.tick, now, &timing, t.input);
         arm.replayed = true;
         tx.send_waiting(ids[CH_ARM], at(t.now_ns), LogRecord::Arm(arm));
         if !core.discs().is_empty() {

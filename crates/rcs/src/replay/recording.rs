@@ -26,6 +26,9 @@ pub struct RecordedTick {
     pub input: TickInput,
     /// State name after the tick.
     pub state: String,
+    /// The tick's outputs below (shapes, set-points, valve commands) are in the log: a
+    /// checkpoint (false: left out, and the four lists below are empty).
+    pub outputs_logged: bool,
     /// Setpoint shape after the tick.
     pub setpoint: Vec<PlanarShape>,
     /// Measured shape of the tick.
@@ -34,8 +37,11 @@ pub struct RecordedTick {
     pub length_setpoints_m: Vec<f64>,
     /// Valve commands written (0..1).
     pub valve_commands: Vec<f64>,
-    /// The plant's readings of the tick (missing values NaN).
+    /// The plant's readings of the tick (missing values NaN); empty when the log left them
+    /// out (`readings_logged` false).
     pub readings: Vec<Reading>,
+    /// The readings are in the log.
+    pub readings_logged: bool,
 }
 
 /// A run as its log recorded it.
@@ -64,6 +70,9 @@ pub struct Recording {
     pub complete: bool,
     /// The first tick number missing between logged ticks (records dropped: queue full).
     pub first_gap: Option<u64>,
+    /// Outputs are logged on tick 1 and every multiple of this (1: every tick; a format-1
+    /// log).
+    pub checkpoint_every_ticks: u64,
 }
 
 /// Why a log could not be read as a run.
@@ -176,6 +185,7 @@ impl Recording {
             });
         };
         // A file cut short may hold chunks out of time order: order by tick.
+        let (lres, pres) = (c.length_resolution_m, c.pressure_resolution_kpa);
         let mut by_tick = BTreeMap::new();
         for d in logschema::read_topic::<rcs::Arm>(path)? {
             let a = d.message;
@@ -190,6 +200,9 @@ impl Recording {
                 })?),
                 None => None,
             };
+            let lengths_m = crate::logrec::from_counts(&a.lengths_m, &a.length_counts, lres);
+            let pressures_kpa =
+                crate::logrec::from_counts(&a.pressures_kpa, &a.pressure_counts, pres);
             by_tick.insert(
                 a.tick,
                 RecordedTick {
@@ -204,11 +217,13 @@ impl Recording {
                         new_session: a.new_session,
                     },
                     state: a.state,
+                    outputs_logged: a.omitted & 1 == 0,
                     setpoint: shapes(&a.setpoint_length_m, &a.setpoint_curvature_per_m),
                     measured: shapes(&a.measured_length_m, &a.measured_curvature_per_m),
                     length_setpoints_m: a.length_setpoints_m,
                     valve_commands: a.valve_commands,
-                    readings: readings(&a.lengths_m, &a.pressures_kpa),
+                    readings: readings(&lengths_m, &pressures_kpa),
+                    readings_logged: a.omitted & 2 == 0,
                 },
             );
         }
@@ -230,6 +245,7 @@ impl Recording {
             ticks,
             complete: back.complete,
             first_gap,
+            checkpoint_every_ticks: c.checkpoint_every_ticks.max(1),
         })
     }
 

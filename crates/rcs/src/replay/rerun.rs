@@ -33,8 +33,12 @@ pub enum Quantity {
 /// The first tick where the replay and the log differ.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Divergence {
-    /// Tick number.
+    /// Tick number: the first compared tick that differs (outputs are compared on
+    /// checkpoints only, the state on every tick).
     pub tick: u64,
+    /// The first tick the difference may have begun at: the tick after the last checkpoint
+    /// found identical (`tick` itself when every tick is a checkpoint).
+    pub since_tick: u64,
     /// What differed.
     pub quantity: Quantity,
     /// Section (shapes) or actuator (valves) index.
@@ -51,7 +55,7 @@ impl std::fmt::Display for Divergence {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match (&self.quantity, &self.states) {
             (Quantity::State, Some((l, r))) => {
-                write!(f, "tick {}: state logged {l}, replayed {r}", self.tick)
+                write!(f, "tick {}: state logged {l}, replayed {r}", self.tick)?;
             }
             (q, _) => write!(
                 f,
@@ -61,8 +65,16 @@ impl std::fmt::Display for Divergence {
                 self.logged,
                 self.replayed,
                 self.replayed - self.logged
-            ),
+            )?,
         }
+        if self.since_tick < self.tick {
+            write!(
+                f,
+                "; outputs are logged on checkpoints only, so it began within ticks {}..={}",
+                self.since_tick, self.tick
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -102,6 +114,15 @@ pub enum ReplayError {
     /// The log holds no tick that can be replayed.
     #[error("the log holds no replayable tick (tick 1 is missing)")]
     NoTicks,
+    /// A replay on the logged readings needs them on every tick.
+    #[error(
+        "tick {tick} has no sensor readings in the log (written with log.readings_every_tick \
+         = false: readings on checkpoints only); replay without --from-sensors re-runs the plant"
+    )]
+    NoReadings {
+        /// The first tick without readings.
+        tick: u64,
+    },
 }
 
 /// What stood in for the plant in a replay.
@@ -218,6 +239,7 @@ fn shape_divergence(
             let d = |quantity, logged: f64, replayed: f64| {
                 (logged.to_bits() != replayed.to_bits()).then_some(Divergence {
                     tick,
+                    since_tick: tick,
                     quantity,
                     index: i,
                     logged,
@@ -238,6 +260,7 @@ fn shape_divergence(
 fn count_divergence(tick: u64, logged: usize, replayed: usize) -> Divergence {
     Divergence {
         tick,
+        since_tick: tick,
         quantity: Quantity::Count,
         index: 0,
         logged: logged as f64,
@@ -246,7 +269,9 @@ fn count_divergence(tick: u64, logged: usize, replayed: usize) -> Divergence {
     }
 }
 
-/// The first difference between a replayed tick and its log record.
+/// The first difference between a replayed tick and its log record: the state on every
+/// tick, the outputs where the record has them (a checkpoint). `since_tick` is left at the
+/// tick ([`Comparer`] widens it).
 #[must_use]
 pub fn compare<P: Plant>(r: &Replayed<'_, P>) -> Option<Divergence> {
     let (l, core) = (r.logged, r.core);
@@ -254,12 +279,16 @@ pub fn compare<P: Plant>(r: &Replayed<'_, P>) -> Option<Divergence> {
     if l.state != state {
         return Some(Divergence {
             tick: l.tick,
+            since_tick: l.tick,
             quantity: Quantity::State,
             index: 0,
             logged: f64::NAN,
             replayed: f64::NAN,
             states: Some((l.state.clone(), state)),
         });
+    }
+    if !l.outputs_logged {
+        return None;
     }
     shape_divergence(
         l.tick,
@@ -290,6 +319,7 @@ pub fn compare<P: Plant>(r: &Replayed<'_, P>) -> Option<Divergence> {
             .find(|(_, (a, b))| a.to_bits() != b.to_bits())
             .map(|(i, (a, b))| Divergence {
                 tick: l.tick,
+                since_tick: l.tick,
                 quantity: Quantity::ValveCommand,
                 index: i,
                 logged: *a,
@@ -299,59 +329,100 @@ pub fn compare<P: Plant>(r: &Replayed<'_, P>) -> Option<Divergence> {
     })
 }
 
+/// [`compare`] over a run: remembers the last checkpoint found identical, so a divergence
+/// says from which tick on it may have begun.
+#[derive(Debug, Default)]
+struct Comparer {
+    last_identical_checkpoint: u64,
+    divergence: Option<Divergence>,
+}
+
+impl Comparer {
+    /// Compares one tick; false once a difference is found.
+    fn tick<P: Plant>(&mut self, r: &Replayed<'_, P>) -> bool {
+        match compare(r) {
+            Some(mut d) => {
+                d.since_tick = self.last_identical_checkpoint + 1;
+                self.divergence = Some(d);
+                false
+            }
+            None => {
+                if r.logged.outputs_logged {
+                    self.last_identical_checkpoint = r.logged.tick;
+                }
+                true
+            }
+        }
+    }
+}
+
 /// Replays the recording on its own configuration and reports the first difference: on a
-/// fresh emulated plant if the run used one, else on its logged sensor readings.
+/// fresh emulated (or rod) plant if the run used one, else on its logged sensor readings.
 pub fn verify(rec: &Recording) -> Result<Verified, ReplayError> {
     let cfg = logged_config(rec)?;
+    let c = std::cell::RefCell::new(Comparer::default());
+    let (plant, ticks) = replay_own(
+        rec,
+        &cfg,
+        |r| c.borrow_mut().tick(&r),
+        |r| c.borrow_mut().tick(&r),
+    )?;
+    Ok(Verified {
+        plant,
+        ticks,
+        divergence: c.into_inner().divergence,
+    })
+}
+
+/// Runs the recording on its own configuration `cfg` the way [`verify`] does — a fresh
+/// emulated plant (`on_emulated` sees each tick), a fresh rod plant or, for a CAN run, the
+/// logged readings (`on_other`) — and says which.
+fn replay_own(
+    rec: &Recording,
+    cfg: &RcsConfig,
+    on_emulated: impl FnMut(Replayed<'_>) -> bool,
+    mut on_other: impl FnMut(Replayed<'_, Box<dyn Plant>>) -> bool,
+) -> Result<(ReplayPlant, usize), ReplayError> {
     match cfg.plant {
-        PlantConfig::Emulated(_) => {
-            let mut divergence = None;
-            let ticks = run_ticks(rec, &cfg, |r| {
-                divergence = compare(&r);
-                divergence.is_none()
-            })?;
-            Ok(Verified {
-                plant: ReplayPlant::Emulated,
-                ticks,
-                divergence,
-            })
-        }
+        PlantConfig::Emulated(_) => Ok((ReplayPlant::Emulated, run_ticks(rec, cfg, on_emulated)?)),
         PlantConfig::Rod(r) => {
             let plant = crate::plant::rod::RodPlant::new(&cfg.arm, &r).map_err(|_| {
                 ReplayError::NotEmulated {
                     plant: rec.plant.clone(),
                 }
             })?;
-            let mut divergence = None;
-            let ticks = run_on(rec, &cfg, plant, |r| {
-                divergence = compare(&r);
-                divergence.is_none()
-            })?;
-            Ok(Verified {
-                plant: ReplayPlant::Rod,
-                ticks,
-                divergence,
-            })
+            let ticks = run_on(rec, cfg, Box::new(plant) as Box<dyn Plant>, &mut on_other)?;
+            Ok((ReplayPlant::Rod, ticks))
         }
-        PlantConfig::SocketCan(_) => verify_from_sensors(rec),
+        PlantConfig::SocketCan(_) => {
+            let plant = recorded_sensors(rec)?;
+            let ticks = run_on(rec, cfg, Box::new(plant) as Box<dyn Plant>, &mut on_other)?;
+            Ok((ReplayPlant::RecordedSensors, ticks))
+        }
     }
+}
+
+/// The recording's readings as a plant, if every replayable tick has them.
+fn recorded_sensors(rec: &Recording) -> Result<RecordedPlant, ReplayError> {
+    if let Some(t) = rec.replayable().iter().find(|t| !t.readings_logged) {
+        return Err(ReplayError::NoReadings { tick: t.tick });
+    }
+    Ok(RecordedPlant::new(rec))
 }
 
 /// Replays the recording on its own configuration fed with its logged sensor readings
 /// ([`RecordedPlant`]): checks the control path for any plant. Plant faults and refused
 /// valve writes are not replayed (the log has them only as state changes), so such a run
-/// differs from the tick of its first plant fault on.
+/// differs from the tick of its first plant fault on. Needs the readings on every tick
+/// ([`ReplayError::NoReadings`] otherwise).
 pub fn verify_from_sensors(rec: &Recording) -> Result<Verified, ReplayError> {
     let cfg = logged_config(rec)?;
-    let mut divergence = None;
-    let ticks = run_on(rec, &cfg, RecordedPlant::new(rec), |r| {
-        divergence = compare(&r);
-        divergence.is_none()
-    })?;
+    let mut c = Comparer::default();
+    let ticks = run_on(rec, &cfg, recorded_sensors(rec)?, |r| c.tick(&r))?;
     Ok(Verified {
         plant: ReplayPlant::RecordedSensors,
         ticks,
-        divergence,
+        divergence: c.divergence,
     })
 }
 
@@ -373,18 +444,43 @@ pub fn what_if(
             other: b,
         });
     }
+    // The logged run's outputs on every tick: from the log where every tick has them (a
+    // format-1 log, or checkpoints every tick), else recomputed by replaying the run on its
+    // own configuration (bit for bit the logged run where `rcs replay LOG` says identical).
     let mut logged = RunSummary::new(&logged_cfg);
+    if rec.replayable().iter().all(|t| t.outputs_logged) {
+        for l in rec.replayable() {
+            logged.add(&Sample {
+                dt_ns: l.dt_ns,
+                moving: l.state == "moving",
+                setpoint: &l.setpoint,
+                measured: &l.measured,
+                valves: &l.valve_commands,
+            });
+        }
+    } else {
+        let cell = std::cell::RefCell::new(&mut logged);
+        let add = |l: &RecordedTick, setpoint: &[PlanarShape], measured: &[PlanarShape], valves: &[f64]| {
+            cell.borrow_mut().add(&Sample {
+                dt_ns: l.dt_ns,
+                moving: l.state == "moving",
+                setpoint,
+                measured,
+                valves,
+            });
+            true
+        };
+        replay_own(
+            rec,
+            &logged_cfg,
+            |r| add(r.logged, r.core.setpoint(), r.core.measured(), r.core.valves()),
+            |r| add(r.logged, r.core.setpoint(), r.core.measured(), r.core.valves()),
+        )?;
+    }
     let mut replayed = RunSummary::new(other);
     run_ticks(rec, other, |r| {
         on_tick(&r);
         let l = r.logged;
-        logged.add(&Sample {
-            dt_ns: l.dt_ns,
-            moving: l.state == "moving",
-            setpoint: &l.setpoint,
-            measured: &l.measured,
-            valves: &l.valve_commands,
-        });
         replayed.add(&Sample {
             dt_ns: l.dt_ns,
             moving: r.core.state() == crate::state::State::Moving,

@@ -815,10 +815,36 @@ pub fn config_bytes(
 #[cfg(test)]
 mod tests {
     use super::{applied_command, command_of_applied};
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
     use link::{Command, CommandFlags, Mode};
     use proptest::prelude::*;
 
     proptest! {
+        /// A reading the emulator quantised (or a CAN count times its scaling) is always
+        /// written as counts, and `count as f64 * resolution` gives back the same f64, bit
+        /// for bit; any value `as_counts` accepts comes back exact (else it is left a double).
+        #[test]
+        fn quantised_readings_round_trip_as_counts(
+            raw in prop::collection::vec(-2000.0f64..2000.0, 1..48),
+            res in prop_oneof![Just(0.1), Just(0.0001), Just(0.05), 1e-6f64..10.0],
+            any_bits in prop::collection::vec(any::<u64>(), 1..8),
+        ) {
+            let q: Vec<f64> = raw.iter().map(|&v| crate::plant::emulated::quantise(v, res)).collect();
+            let c = super::as_counts(&q, res).expect("quantised values are counts");
+            let back = super::from_counts(&[], &c, res);
+            prop_assert_eq!(bits(&back), bits(&q));
+            let counts: Vec<i32> = raw.iter().map(|&v| (v * 7.0).round() as i32).collect();
+            let can: Vec<f64> = counts.iter().map(|&k| f64::from(k) * res).collect();
+            prop_assert_eq!(super::as_counts(&can, res), Some(counts));
+            let odd: Vec<f64> = any_bits.iter().map(|&b| f64::from_bits(b)).collect();
+            if let Some(c) = super::as_counts(&odd, res) {
+                prop_assert_eq!(bits(&super::from_counts(&[], &c, res)), bits(&odd));
+            }
+        }
+
         /// What `/rcs/arm` stores of a command comes back as the same command (less the
         /// session and send time, which it does not store), bit for bit.
         #[test]

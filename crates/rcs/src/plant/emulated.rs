@@ -131,10 +131,11 @@ impl EmulatedPlant {
 }
 
 /// `v` as the nearest whole multiple of `resolution` (a sensor's count times its scaling);
-/// `v` itself when `resolution` is 0.
-fn quantise(v: f64, resolution: f64) -> f64 {
+/// `v` itself when `resolution` is 0. Count 0 gives +0.0 (as a CAN node's 0 count does),
+/// never -0.0, so every quantised reading is logged as counts (`logrec::as_counts`).
+pub(crate) fn quantise(v: f64, resolution: f64) -> f64 {
     if resolution > 0.0 {
-        (v / resolution).round() * resolution
+        (v / resolution).round() * resolution + 0.0
     } else {
         v
     }

@@ -420,7 +420,8 @@ pub fn arm_message(r: &ArmRec) -> rcs::Arm {
         missed: r.missed,
         now_ns: r.now_ns,
         period_ns: r.period_ns,
-        dt_ns: r.dt_ns,
+        // Format 2: absent (0) when equal to `period_ns` (a control step is never 0).
+        dt_ns: if r.dt_ns == r.period_ns { 0 } else { r.dt_ns },
         valves_written_mono_ns: r.valves_written_mono_ns,
         command: r.input.command.as_ref().map(applied_command),
         late: r.input.late,

@@ -209,7 +209,8 @@ impl Recording {
                     tick: a.tick,
                     now_ns: a.now_ns,
                     period_ns: a.period_ns,
-                    dt_ns: a.dt_ns,
+                    // Format 2 leaves `dt_ns` out when it equals `period_ns`.
+                    dt_ns: if a.dt_ns == 0 { a.period_ns } else { a.dt_ns },
                     input: TickInput {
                         command,
                         late: a.late,

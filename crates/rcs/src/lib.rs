@@ -20,7 +20,8 @@
 //!   the Foxglove SDK's well-known messages (`foxglove` crate, chosen for its official
 //!   schemas and its WebSocket server rather than copying schema texts).
 //! - [`live_view`]: `rcs --foxglove`: the same records served live by the SDK's
-//!   WebSocket server, behind a bounded queue that drops and counts.
+//!   WebSocket server, behind a bounded queue that drops and counts; [`live_relay`]: the
+//!   WebSocket relay in front of it that counts what each client lost.
 //! - [`core`]: one tick of the control path with time and inputs passed in.
 //! - [`state`]: the pure safety state machine (idle → armed → moving → holding → fault).
 //! - [`sensors`]: plausibility of every reading, per-actuator invalid counts and
@@ -57,6 +58,7 @@ pub mod core;
 pub mod estimator;
 pub mod event;
 pub mod live;
+pub mod live_relay;
 pub mod live_view;
 pub mod logrec;
 pub mod loopback;

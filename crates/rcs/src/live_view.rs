@@ -22,8 +22,10 @@
 //!
 //! Drops: messages this module drops (its queue full) are counted, reported every 2 s and at
 //! the end with the number of clients. The SDK drops the oldest queued messages of a client
-//! that reads too slowly and says so only in a throttled "outbox for client … full" line; SDK
-//! 0.30.3 exposes no count of those, so per-client losses are not counted (docs/log-format.md).
+//! that reads too slowly and exposes no count of those (SDK 0.30.3), so clients do not talk
+//! to the SDK directly: [`crate::live_relay`] listens on ADDR, relays each connection to the
+//! SDK's server on a loopback port through a bounded queue of its own per client, and counts
+//! what it drops per client — in the status line, `/rcs/timing` and the end summary.
 //!
 //! Off unless asked: without `--foxglove` nothing of this module runs and no port is opened.
 //! The live view needs the run log (it is fed from its writer thread): `--no-log` with
@@ -76,6 +78,15 @@ pub enum LiveViewError {
     /// The server thread could not be started.
     #[error("foxglove live view: cannot start its thread: {0}")]
     Spawn(#[source] std::io::Error),
+    /// The client port could not be bound.
+    #[error("foxglove live view on {addr}: {source}")]
+    Bind {
+        /// The address asked for.
+        addr: SocketAddr,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 /// Counters of the live view.
@@ -85,6 +96,36 @@ pub struct LiveCounters {
     pub sent: AtomicU64,
     /// Messages dropped because the queue to the server thread was full.
     pub dropped: AtomicU64,
+}
+
+/// The live view's counters, shared with the loop (for `/rcs/timing`).
+#[derive(Debug, Clone)]
+pub struct LiveStats {
+    counters: Arc<LiveCounters>,
+    clients: Arc<crate::live_relay::RelayStats>,
+}
+
+/// The live view's drops at one moment (`Copy`: built in the loop thread, no allocation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LiveSnapshot {
+    /// Messages the RCS dropped toward the server (its queue full).
+    pub queue_dropped: u64,
+    /// Messages dropped for slow clients, all together.
+    pub client_dropped: u64,
+    /// Per client slot.
+    pub clients: [Option<crate::live_relay::ClientDrops>; crate::live_relay::MAX_CLIENTS],
+}
+
+impl LiveStats {
+    /// The counters now (atomics; the client addresses with `try_lock`: never blocks).
+    #[must_use]
+    pub fn snapshot(&self) -> LiveSnapshot {
+        LiveSnapshot {
+            queue_dropped: self.counters.dropped.load(Ordering::Relaxed),
+            client_dropped: self.clients.dropped_total(),
+            clients: self.clients.clients(),
+        }
+    }
 }
 
 struct Item {
@@ -113,8 +154,10 @@ impl ServerListener for Latch {
     }
 }
 
-/// The running live view: the SDK's server and the thread feeding it.
+/// The running live view: the SDK's server, the relay in front of it and the thread
+/// feeding it.
 pub struct LiveView {
+    relay: Option<crate::live_relay::Relay>,
     server: Option<foxglove::WebSocketServerHandle>,
     thread: Option<JoinHandle<()>>,
     stop: Arc<AtomicBool>,
@@ -197,10 +240,15 @@ impl LiveView {
             .name("octarm rcs")
             .context(&ctx)
             .listener(Arc::new(Latch { tx: latch_tx }))
-            .bind(addr.ip().to_string(), addr.port())
+            // Clients reach it through the relay only (its per-client drop counts).
+            .bind("127.0.0.1", 0)
             .start_blocking()
             .map_err(|source| LiveViewError::Start { addr, source })?;
-        let bound = SocketAddr::new(addr.ip(), server.port());
+        let upstream = SocketAddr::from(([127, 0, 0, 1], server.port()));
+        let relay = crate::live_relay::Relay::start(addr, upstream)
+            .map_err(|source| LiveViewError::Bind { addr, source })?;
+        let bound = relay.addr();
+        let relay_stats = relay.stats();
         let (tx, rx) = crossbeam_channel::bounded(QUEUE_CAPACITY);
         let counters = Arc::new(LiveCounters::default());
         let stop = Arc::new(AtomicBool::new(false));
@@ -215,11 +263,12 @@ impl LiveView {
                         requests: latch_rx,
                         record: None,
                     };
-                    forward(&rx, &by_id, latch, &counters, &stop);
+                    forward(&rx, &by_id, latch, &counters, &relay_stats, &stop);
                 })
                 .map_err(LiveViewError::Spawn)?
         };
         let view = Self {
+            relay: Some(relay),
             server: Some(server),
             thread: Some(thread),
             stop,
@@ -251,6 +300,21 @@ impl LiveView {
         self.server.as_ref().map_or(0, |s| s.client_count())
     }
 
+    /// The counters, to share with the loop.
+    #[must_use]
+    pub fn stats(&self) -> LiveStats {
+        LiveStats {
+            counters: Arc::clone(&self.counters),
+            clients: self.relay.as_ref().map_or_else(Default::default, |r| r.stats()),
+        }
+    }
+
+    /// What each client lost (the relay's counters; shared, never blocking to read).
+    #[must_use]
+    pub fn client_drops(&self) -> Option<Arc<crate::live_relay::RelayStats>> {
+        self.relay.as_ref().map(crate::live_relay::Relay::stats)
+    }
+
     /// Stops the thread and the server (what was queued is forwarded first).
     pub fn stop(mut self) {
         self.stop_inner();
@@ -260,6 +324,9 @@ impl LiveView {
         self.stop.store(true, Ordering::Relaxed);
         if let Some(t) = self.thread.take() {
             let _ = t.join();
+        }
+        if let Some(mut r) = self.relay.take() {
+            r.stop();
         }
         if let Some(s) = self.server.take() {
             s.stop().wait_blocking();
@@ -287,10 +354,11 @@ fn forward(
     by_id: &[Option<Arc<RawChannel>>],
     mut latch: Latched,
     counters: &LiveCounters,
+    clients: &crate::live_relay::RelayStats,
     stop: &AtomicBool,
 ) {
     let mut next_report = Instant::now() + REPORT_INTERVAL;
-    let mut reported = (0, 0);
+    let mut reported = (0, 0, 0);
     let channel = |id: u16| by_id.get(usize::from(id)).and_then(Option::as_ref);
     loop {
         if let (Some(id), Some((t, data))) = (latch.channel, &latch.record) {
@@ -325,16 +393,39 @@ fn forward(
             let now = (
                 counters.sent.load(Ordering::Relaxed),
                 counters.dropped.load(Ordering::Relaxed),
+                clients.dropped_total(),
             );
             if now != reported {
                 reported = now;
                 tracing::info!(
                     "foxglove live view: {} messages served, {} dropped by the RCS (queue \
-                     full); the SDK's own drops for slow clients are not counted",
+                     full); {}",
                     now.0,
-                    now.1
+                    now.1,
+                    client_summary(clients)
                 );
             }
         }
     }
+}
+
+/// "N dropped for slow clients (ADDR: n, …)", as the status line and the end summary say it.
+#[must_use]
+pub fn client_summary(clients: &crate::live_relay::RelayStats) -> String {
+    let each: Vec<String> = clients
+        .clients()
+        .iter()
+        .flatten()
+        .map(|c| {
+            let gone = if c.connected { "" } else { ", gone" };
+            format!("{}: {}{gone}", c.addr, c.dropped)
+        })
+        .collect();
+    format!(
+        "{} dropped for slow clients ({} clients so far{}{})",
+        clients.dropped_total(),
+        clients.clients_total(),
+        if each.is_empty() { "" } else { ": " },
+        each.join(", ")
+    )
 }

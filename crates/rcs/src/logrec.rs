@@ -339,6 +339,8 @@ pub struct TimingRec {
     pub bus: crate::plant::IoTotals,
     /// Per-node counters; entries with node id 0 (not a bus node id) are unused.
     pub nodes: [crate::plant::NodeIo; crate::plant::MAX_NODES],
+    /// The live view's drops (None without `--foxglove`).
+    pub live: Option<crate::live_view::LiveSnapshot>,
 }
 
 /// The measured shape, for the Foxglove topics.
@@ -569,6 +571,19 @@ pub fn timing_message(r: &TimingRec) -> rcs::Timing {
             overruns: s.overruns,
         }),
         log_dropped: r.log_dropped,
+        live_dropped: r.live.map_or(0, |l| l.queue_dropped),
+        live_client_dropped: r.live.map_or(0, |l| l.client_dropped),
+        live_clients: r.live.map_or_else(Vec::new, |l| {
+            l.clients
+                .iter()
+                .flatten()
+                .map(|c| rcs::LiveClient {
+                    addr: c.addr.to_string(),
+                    dropped: c.dropped,
+                    connected: c.connected,
+                })
+                .collect()
+        }),
         rejected: r.rejected,
         delayed: r.delayed,
         valve_write_failures: r.valve_write_failures,

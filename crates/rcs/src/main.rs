@@ -359,10 +359,13 @@ fn run(args: &Args) -> Result<(), RunError> {
     tracing::info!("stopped: {summary}");
     if let Some(l) = live {
         let (sent, dropped) = l.counts();
+        let clients = l
+            .client_drops()
+            .map(|c| rcs::live_view::client_summary(&c))
+            .unwrap_or_default();
         tracing::info!(
             "foxglove live view: {sent} messages served, {dropped} dropped by the RCS (queue \
-             full); drops of slow clients inside the Foxglove SDK are not counted (SDK 0.30.3 \
-             exposes no count: watch for its \"outbox for client … full\" line)"
+             full); {clients}"
         );
         l.stop();
     }

@@ -44,6 +44,7 @@ pub(crate) fn timing_record<P: Plant>(
         sensor_read_failures: p.read_failures,
         bus: core.plant().io_totals(),
         nodes,
+        live: log.live.as_ref().map(crate::live_view::LiveStats::snapshot),
     }
 }
 
@@ -154,6 +155,8 @@ pub(crate) struct Log {
     pub(crate) tx: Option<(LogSender<LogRecord>, [ChannelId; CHANNEL_COUNT])>,
     pub(crate) unix0_ns: u64,
     pub(crate) mono0: Timestamp,
+    /// The live view's counters (`rcs --foxglove`), read without blocking for `/rcs/timing`.
+    pub(crate) live: Option<crate::live_view::LiveStats>,
 }
 
 impl Log {

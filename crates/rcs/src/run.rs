@@ -146,6 +146,8 @@ pub struct Prepared<P> {
     key: KeyInfo,
     local_addr: SocketAddr,
     pub(crate) log: Option<(RunLog<LogRecord>, [ChannelId; CHANNEL_COUNT])>,
+    /// The live view's counters, for `/rcs/timing` (None without `--foxglove`).
+    pub(crate) live: Option<crate::live_view::LiveStats>,
     plant_description: String,
 }
 
@@ -268,6 +270,7 @@ pub fn prepare_with_live_view<P: Plant>(
             key: key_info,
             local_addr,
             log,
+            live: live.as_ref().map(LiveView::stats),
             plant_description,
         },
         live,
@@ -554,6 +557,7 @@ impl<P: Plant> LoopTick<P> {
             core,
             net,
             log: runlog_,
+            live,
             ..
         } = p;
         let (handle, ids) = match runlog_ {
@@ -566,6 +570,7 @@ impl<P: Plant> LoopTick<P> {
             tx,
             unix0_ns: runlog::unix_time_ns(),
             mono0,
+            live,
         };
         (Self::new(&cfg, core, net, log), handle)
     }

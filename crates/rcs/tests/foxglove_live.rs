@@ -338,3 +338,100 @@ fn a_late_joiner_receives_the_configuration() {
     assert_eq!(logged.len(), 1, "written once");
     assert_eq!(prost::Message::encode_to_vec(&logged[0].message), got);
 }
+
+/// A client that subscribes to everything and then stops reading loses messages, and the
+/// live view counts them for that client: in its counters, in `/rcs/timing`
+/// (`live_client_dropped`, `live_clients`) and so in the end summary. Behaviour only: the test
+/// waits until drops appear (no timed assertion).
+#[test]
+fn a_stalled_client_loses_messages_and_they_are_counted_for_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut cfg = RcsConfig::builtin().expect("valid");
+    cfg.link.bind = "127.0.0.1:0".parse().expect("addr");
+    cfg.link.key_file = Some(dir.path().join("link.key"));
+    cfg.log.dir = dir.path().join("logs");
+    cfg.loop_.baseline_s = 0.0;
+    cfg.loop_.status_interval_s = 0.5;
+    let plant = plant_from_config(&cfg).expect("plant");
+    let (prepared, live) =
+        prepare_with_live_view(cfg, plant, Some("127.0.0.1:0".parse().expect("addr")))
+            .expect("prepare with the live view");
+    let live = live.expect("live view started");
+    let handle = prepared
+        .spawn(Arc::new(AtomicBool::new(false)), RunOptions::default())
+        .expect("spawn");
+    let mut ws = connect(live.addr());
+    let me = match ws.get_ref() {
+        MaybeTlsStream::Plain(s) => s.local_addr().expect("addr"),
+        _ => unreachable!("plain"),
+    };
+    // Subscribe to every advertised channel, then stop reading.
+    let deadline = Instant::now() + WAIT;
+    let mut subscribed = 0;
+    while subscribed == 0 {
+        assert!(Instant::now() < deadline, "no advertise");
+        match ws.read() {
+            Ok(Message::Text(t)) => {
+                let v: serde_json::Value = serde_json::from_str(t.as_str()).expect("json");
+                if v["op"] != "advertise" {
+                    continue;
+                }
+                let subs: Vec<_> = v["channels"]
+                    .as_array()
+                    .expect("channels")
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| serde_json::json!({"id": i + 1, "channelId": c["id"]}))
+                    .collect();
+                subscribed = subs.len();
+                let req = serde_json::json!({"op": "subscribe", "subscriptions": subs});
+                ws.send(Message::text(req.to_string())).expect("subscribe");
+            }
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e))
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) => {}
+            Err(e) => panic!("websocket: {e}"),
+        }
+    }
+    let stats = live.client_drops().expect("the relay's counters");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while stats.dropped_total() == 0 {
+        assert!(
+            Instant::now() < deadline,
+            "a stalled client lost nothing in 60 s"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    // Let a status interval pass with the drops in it.
+    std::thread::sleep(Duration::from_millis(1200));
+    let log_path = handle.log_path.clone().expect("logging");
+    handle.stop_and_join().expect("clean stop");
+    let clients = stats.clients();
+    let mine = clients
+        .iter()
+        .flatten()
+        .find(|c| c.addr == me)
+        .expect("the stalled client has a slot");
+    assert!(mine.dropped > 0, "{mine:?}");
+    assert_eq!(
+        clients.iter().flatten().map(|c| c.dropped).sum::<u64>(),
+        stats.dropped_total()
+    );
+    let summary = rcs::live_view::client_summary(&stats);
+    assert!(summary.contains(&format!("{me}: ")), "{summary}");
+    drop(ws);
+    live.stop();
+    let timing = logschema::read_topic::<logschema::rcs::Timing>(&log_path).expect("log");
+    let last = &timing.last().expect("timing records").message;
+    assert_eq!(last.kind, "run");
+    assert!(last.live_client_dropped > 0, "{last:?}");
+    let logged = last
+        .live_clients
+        .iter()
+        .find(|c| c.addr == me.to_string())
+        .expect("the stalled client in /rcs/timing");
+    assert!(logged.dropped > 0 && logged.dropped <= last.live_client_dropped);
+}

@@ -18,7 +18,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for f in &mut compact.file {
         f.source_code_info = None;
     }
-    std::fs::write(out.join("rcs_descriptor_compact.bin"), compact.encode_to_vec())?;
+    std::fs::write(
+        out.join("rcs_descriptor_compact.bin"),
+        compact.encode_to_vec(),
+    )?;
     prost_build::Config::new().out_dir(&out).compile_fds(fds)?;
     Ok(())
 }

@@ -172,7 +172,9 @@ pub struct Relay {
 
 impl std::fmt::Debug for Relay {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Relay").field("addr", &self.addr).finish_non_exhaustive()
+        f.debug_struct("Relay")
+            .field("addr", &self.addr)
+            .finish_non_exhaustive()
     }
 }
 
@@ -273,7 +275,8 @@ fn connect(
     client.set_nodelay(true)?;
     // A small kernel send buffer, so what a stalled client cannot take stays in (and is
     // dropped from) the counted queue rather than in megabytes of socket buffer.
-    let _ = nix::sys::socket::setsockopt(&client, nix::sys::socket::sockopt::SndBuf, &CLIENT_SNDBUF);
+    let _ =
+        nix::sys::socket::setsockopt(&client, nix::sys::socket::sockopt::SndBuf, &CLIENT_SNDBUF);
     let up = TcpStream::connect(upstream)?;
     up.set_nodelay(true)?;
     if let Ok(mut s) = streams.lock() {
@@ -428,7 +431,13 @@ mod tests {
         }
         assert_eq!(
             got,
-            [(5, true), (20, false), (304, true), (70_010, true), (4, false)]
+            [
+                (5, true),
+                (20, false),
+                (304, true),
+                (70_010, true),
+                (4, false)
+            ]
         );
         // A torn frame is an error, not a frame.
         let torn = frame(0x82, &[1; 10]);

@@ -305,7 +305,10 @@ impl LiveView {
     pub fn stats(&self) -> LiveStats {
         LiveStats {
             counters: Arc::clone(&self.counters),
-            clients: self.relay.as_ref().map_or_else(Default::default, |r| r.stats()),
+            clients: self
+                .relay
+                .as_ref()
+                .map_or_else(Default::default, |r| r.stats()),
         }
     }
 

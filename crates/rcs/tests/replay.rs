@@ -196,10 +196,7 @@ fn what_if_on_other_gains_differs_writes_a_log_and_that_log_replays() {
     // The emulated plant's default: readings on checkpoints only, so no replay on them.
     assert!(rec.ticks.iter().any(|t| !t.readings_logged));
     let e = verify_from_sensors(&rec).expect_err("readings left out");
-    assert!(
-        matches!(e, ReplayError::NoReadings { tick: 2 }),
-        "{e}"
-    );
+    assert!(matches!(e, ReplayError::NoReadings { tick: 2 }), "{e}");
     assert_eq!(verify(&rec).expect("replays").divergence, None);
 
     let mut edited = config(dir.path(), &[]);

@@ -140,3 +140,46 @@ fn static_map_round_trip() {
         }
     }
 }
+
+/// `[log]` checkpoints and readings: defaults per plant, the range, and readings left to
+/// checkpoints refused for the CAN plant (its readings are the replay's input).
+#[test]
+fn log_checkpoints_and_readings_are_validated() {
+    let c = RcsConfig::builtin().expect("valid");
+    assert_eq!(c.log.checkpoint_every_ticks, 25);
+    assert!(
+        !c.log.readings_every_tick,
+        "emulated: the replay re-runs the plant"
+    );
+    let can = RcsConfig::from_strs(
+        "arm = \"x.toml\"\n[plant]\nkind = \"socketcan\"\n",
+        BUILTIN_ARM_TOML,
+    )
+    .expect("valid");
+    assert!(
+        can.log.readings_every_tick,
+        "CAN: readings are replay input"
+    );
+    let e = rcs_err("[plant]\nkind = \"socketcan\"\n[log]\nreadings_every_tick = false\n");
+    assert_eq!(
+        (e.key(), e.line()),
+        (Some("log.readings_every_tick"), Some(5))
+    );
+    for bad in ["0", "1001", "-3"] {
+        let e = rcs_err(&format!("[log]\ncheckpoint_every_ticks = {bad}\n"));
+        assert_eq!(
+            (e.key(), e.line()),
+            (Some("log.checkpoint_every_ticks"), Some(3)),
+            "{bad}"
+        );
+    }
+    let c = RcsConfig::from_strs(
+        "arm = \"x.toml\"\n[log]\ncheckpoint_every_ticks = 1\nreadings_every_tick = true\n",
+        BUILTIN_ARM_TOML,
+    )
+    .expect("valid");
+    assert_eq!(
+        (c.log.checkpoint_every_ticks, c.log.readings_every_tick),
+        (1, true)
+    );
+}

@@ -460,7 +460,10 @@ pub fn what_if(
         }
     } else {
         let cell = std::cell::RefCell::new(&mut logged);
-        let add = |l: &RecordedTick, setpoint: &[PlanarShape], measured: &[PlanarShape], valves: &[f64]| {
+        let add = |l: &RecordedTick,
+                   setpoint: &[PlanarShape],
+                   measured: &[PlanarShape],
+                   valves: &[f64]| {
             cell.borrow_mut().add(&Sample {
                 dt_ns: l.dt_ns,
                 moving: l.state == "moving",
@@ -473,8 +476,22 @@ pub fn what_if(
         replay_own(
             rec,
             &logged_cfg,
-            |r| add(r.logged, r.core.setpoint(), r.core.measured(), r.core.valves()),
-            |r| add(r.logged, r.core.setpoint(), r.core.measured(), r.core.valves()),
+            |r| {
+                add(
+                    r.logged,
+                    r.core.setpoint(),
+                    r.core.measured(),
+                    r.core.valves(),
+                )
+            },
+            |r| {
+                add(
+                    r.logged,
+                    r.core.setpoint(),
+                    r.core.measured(),
+                    r.core.valves(),
+                )
+            },
         )?;
     }
     let mut replayed = RunSummary::new(other);

@@ -548,7 +548,14 @@ fn parts(c: &mut Criterion) {
             group.bench_function(BenchmarkId::new("log_enqueue", n), |bch| {
                 bch.iter(|| {
                     k += 1;
-                    let rec = arm_record(&core, rcs::logrec::ArmLogged::FULL, k, t.deadline, &t, Default::default());
+                    let rec = arm_record(
+                        &core,
+                        rcs::logrec::ArmLogged::FULL,
+                        k,
+                        t.deadline,
+                        &t,
+                        Default::default(),
+                    );
                     black_box(tx.send(ids[3], k, LogRecord::Arm(rec)))
                 })
             });

@@ -55,7 +55,8 @@ fn a_recorded_run_is_drawn_where_the_log_says_the_arm_was() {
     let log = record_with_retries(&script, &dir.path().join("logs"));
     let run = read_run(&log).expect("read the log");
     assert!(run.arm_name.contains("OctArm"), "{}", run.arm_name);
-    assert!(run.frames.len() > 500, "{} frames", run.frames.len());
+    // Frames are the log's checkpoints (every 25th tick: 20 per second at 500 Hz).
+    assert!(run.frames.len() > 50, "{} frames", run.frames.len());
 
     let times = [0.2, 1.7, 3.3];
     let out = dir.path().join("strip.svg");
@@ -71,8 +72,8 @@ fn a_recorded_run_is_drawn_where_the_log_says_the_arm_was() {
 
     for (panel, &t_s) in strip.panels.iter().zip(&times) {
         let frame = &run.frames[panel.frame_index];
-        // The nearest frame: within one tick or so of the asked time (2 ms at 500 Hz; a
-        // loaded machine can skip a few).
+        // The nearest frame: within half a checkpoint interval of the asked time (25 ms at
+        // 500 Hz and every 25th tick; a loaded machine can skip a few ticks more).
         assert!((frame.t_s - t_s).abs() < 0.05, "{} vs {t_s}", frame.t_s);
         assert_eq!(panel.t_s, frame.t_s);
 

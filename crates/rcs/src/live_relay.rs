@@ -16,7 +16,8 @@
 //!
 //! The SDK's own queue for the relay never fills (the relay reads it at loopback speed), so
 //! the counts here are what each client lost. Clients are kept in [`MAX_CLIENTS`] slots
-//! (the oldest disconnected slot is reused; its losses stay in the total).
+//! (a disconnected client's slot is reused; its losses stay in the total; beyond
+//! [`MAX_CLIENTS`] clients at once, the later ones share the last slot).
 
 use std::collections::VecDeque;
 use std::io::{BufRead, BufReader, Read, Write};
@@ -166,9 +167,12 @@ pub struct Relay {
     addr: SocketAddr,
     stop: Arc<AtomicBool>,
     stats: Arc<RelayStats>,
-    streams: Arc<Mutex<Vec<TcpStream>>>,
+    streams: Arc<Streams>,
     thread: Option<JoinHandle<()>>,
 }
+
+/// The open connections (client and SDK side), by connection number, to close at the stop.
+type Streams = Mutex<Vec<(u64, [TcpStream; 2])>>;
 
 impl std::fmt::Debug for Relay {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -189,7 +193,7 @@ impl Relay {
         let addr = listener.local_addr()?;
         let stop = Arc::new(AtomicBool::new(false));
         let stats = Arc::new(RelayStats::default());
-        let streams = Arc::new(Mutex::new(Vec::new()));
+        let streams = Arc::new(Streams::default());
         let thread = {
             let (stop, stats, streams) = (stop.clone(), stats.clone(), streams.clone());
             std::thread::Builder::new()
@@ -224,8 +228,10 @@ impl Relay {
             let _ = t.join();
         }
         if let Ok(mut s) = self.streams.lock() {
-            for st in s.drain(..) {
-                let _ = st.shutdown(Shutdown::Both);
+            for (_, pair) in s.drain(..) {
+                for st in pair {
+                    let _ = st.shutdown(Shutdown::Both);
+                }
             }
         }
     }
@@ -242,7 +248,7 @@ fn accept_loop(
     upstream: SocketAddr,
     stop: &AtomicBool,
     stats: &Arc<RelayStats>,
-    streams: &Mutex<Vec<TcpStream>>,
+    streams: &Arc<Streams>,
 ) {
     while !stop.load(Ordering::Relaxed) {
         match listener.accept() {
@@ -269,7 +275,7 @@ fn connect(
     peer: SocketAddr,
     upstream: SocketAddr,
     stats: &Arc<RelayStats>,
-    streams: &Mutex<Vec<TcpStream>>,
+    streams: &Arc<Streams>,
 ) -> std::io::Result<()> {
     client.set_nonblocking(false)?;
     client.set_nodelay(true)?;
@@ -279,10 +285,9 @@ fn connect(
         nix::sys::socket::setsockopt(&client, nix::sys::socket::sockopt::SndBuf, &CLIENT_SNDBUF);
     let up = TcpStream::connect(upstream)?;
     up.set_nodelay(true)?;
+    let id = stats.clients_total.load(Ordering::Relaxed);
     if let Ok(mut s) = streams.lock() {
-        s.retain(|st| st.peer_addr().is_ok());
-        s.push(client.try_clone()?);
-        s.push(up.try_clone()?);
+        s.push((id, [client.try_clone()?, up.try_clone()?]));
     }
     let slot = stats.take_slot(peer);
     let outbox = Arc::new(Outbox::default());
@@ -301,7 +306,7 @@ fn connect(
             let _ = read_upstream(&mut r, &reader_box, &reader_stats, slot);
             reader_box.close();
         })?;
-    let (writer_stats, mut c_write) = (stats.clone(), client);
+    let (writer_stats, mut c_write, streams) = (stats.clone(), client, Arc::clone(streams));
     std::thread::Builder::new()
         .name("rcs-live-write".into())
         .spawn(move || {
@@ -314,6 +319,9 @@ fn connect(
             writer_stats.slots[slot]
                 .connected
                 .store(false, Ordering::Relaxed);
+            if let Ok(mut s) = streams.lock() {
+                s.retain(|(i, _)| *i != id);
+            }
         })?;
     Ok(())
 }

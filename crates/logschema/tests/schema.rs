@@ -21,11 +21,17 @@ fn every_topic_names_a_message_of_the_descriptor_set() {
         assert!(pool.get_message_by_name(name).is_some(), "{name}");
     }
     assert_eq!(Arm::FULL_NAME, "octarm.rcs.v1.Arm");
-    // Per-tick doubles are doubles (replay compares bit for bit).
+    // Per-tick doubles are doubles (replay compares bit for bit); the readings' whole
+    // counts (log format 2) are sint32.
     let arm = pool.get_message_by_name(Arm::FULL_NAME).expect("Arm");
     for f in arm.fields() {
         if f.is_list() {
-            assert_eq!(f.kind(), Kind::Double, "{}", f.name());
+            let want = if f.name().ends_with("_counts") {
+                Kind::Sint32
+            } else {
+                Kind::Double
+            };
+            assert_eq!(f.kind(), want, "{}", f.name());
             assert!(f.is_packed(), "{} packed", f.name());
         }
     }

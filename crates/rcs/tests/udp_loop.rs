@@ -251,7 +251,13 @@ fn commands_move_the_arm_and_the_log_has_every_channel() {
     assert_eq!(back.channels["/rcs/arm"].schema_name, "octarm.rcs.v1.Arm");
     assert_eq!(back.channels["/rcs/arm"].schema_encoding, "protobuf");
     let arm = logschema::read_topic::<logschema::rcs::Arm>(&path).expect("arm");
-    let last = &arm.last().expect("some").message;
+    // The last checkpoint (log format 2: outputs on checkpoints only).
+    let last = &arm
+        .iter()
+        .rev()
+        .find(|a| a.message.omitted & 1 == 0)
+        .expect("a checkpoint")
+        .message;
     assert_eq!(last.valve_commands.len(), 9);
     assert_eq!(last.measured_curvature_per_m.len(), 3);
 

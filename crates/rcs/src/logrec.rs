@@ -225,7 +225,7 @@ impl ArmLogPolicy {
                 r.emulated.length_resolution_m,
                 r.emulated.pressure_resolution_kpa,
             ),
-            PlantConfig::SocketCan(c) => (c.length_m_per_count, c.pressure_kpa_per_count),
+            PlantConfig::SocketCan(c) => (c.bus.length_m_per_count, c.bus.pressure_kpa_per_count),
         };
         Self {
             checkpoint_every_ticks: cfg.log.checkpoint_every_ticks.max(1),

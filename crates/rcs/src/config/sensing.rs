@@ -228,13 +228,13 @@ pub(super) fn estimator(
                 "estimator.pressure_noise_kpa",
                 &r.pressure_noise_kpa,
                 out.pressure_noise_kpa,
-                can.pressure_kpa_per_count,
+                can.bus.pressure_kpa_per_count,
             ),
             (
                 "estimator.length_noise_m",
                 &r.length_noise_m,
                 out.length_noise_m,
-                can.length_m_per_count,
+                can.bus.length_m_per_count,
             ),
         ] {
             let least = quantisation_sigma(step);

@@ -151,8 +151,9 @@ fn log_checkpoints_and_readings_are_validated() {
         !c.log.readings_every_tick,
         "emulated: the replay re-runs the plant"
     );
+    let est = crate::config::sensing::tests::CAN_ESTIMATOR;
     let can = RcsConfig::from_strs(
-        "arm = \"x.toml\"\n[plant]\nkind = \"socketcan\"\n",
+        &format!("arm = \"x.toml\"\n[plant]\nkind = \"socketcan\"\n{est}"),
         BUILTIN_ARM_TOML,
     )
     .expect("valid");
@@ -160,7 +161,9 @@ fn log_checkpoints_and_readings_are_validated() {
         can.log.readings_every_tick,
         "CAN: readings are replay input"
     );
-    let e = rcs_err("[plant]\nkind = \"socketcan\"\n[log]\nreadings_every_tick = false\n");
+    let e = rcs_err(&format!(
+        "[plant]\nkind = \"socketcan\"\n[log]\nreadings_every_tick = false\n{est}"
+    ));
     assert_eq!(
         (e.key(), e.line()),
         (Some("log.readings_every_tick"), Some(5))

@@ -120,7 +120,8 @@ fn write_dbc(config: Option<&std::path::Path>, out: Option<&std::path::Path>) ->
             rcs::config::can::SocketCanConfig::default_for(cfg.arm.section_count(), r.emulated)
         }
     };
-    let text = rcs::plant::can::dbc::dbc(&bus);
+    let bus = bus.bus;
+    let text = valvebus::dbc::dbc(&bus);
     match out {
         Some(p) => match std::fs::write(p, text) {
             Ok(()) => {
@@ -359,10 +360,13 @@ fn run(args: &Args) -> Result<(), RunError> {
     tracing::info!("stopped: {summary}");
     if let Some(l) = live {
         let (sent, dropped) = l.counts();
+        let clients = l
+            .client_drops()
+            .map(|c| rcs::live_view::client_summary(&c))
+            .unwrap_or_default();
         tracing::info!(
             "foxglove live view: {sent} messages served, {dropped} dropped by the RCS (queue \
-             full); drops of slow clients inside the Foxglove SDK are not counted (SDK 0.30.3 \
-             exposes no count: watch for its \"outbox for client … full\" line)"
+             full); {clients}"
         );
         l.stop();
     }

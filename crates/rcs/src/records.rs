@@ -44,6 +44,7 @@ pub(crate) fn timing_record<P: Plant>(
         sensor_read_failures: p.read_failures,
         bus: core.plant().io_totals(),
         nodes,
+        live: log.live.as_ref().map(crate::live_view::LiveStats::snapshot),
     }
 }
 
@@ -78,9 +79,11 @@ pub fn contact_record<P: Plant>(core: &Core<P>, tick: u64) -> logrec::ContactRec
     rec
 }
 
-/// The per-tick arm record of the run log (no allocation).
+/// The per-tick arm record of the run log (no allocation); `logged` says which groups the
+/// writer puts in the file ([`logrec::ArmLogPolicy::of_tick`]).
 pub fn arm_record<P: Plant>(
     core: &Core<P>,
+    logged: logrec::ArmLogged,
     tick: u64,
     now: Timestamp,
     t: &crate::timing::TickTiming,
@@ -109,6 +112,7 @@ pub fn arm_record<P: Plant>(
         valves_written_mono_ns: 0,
         input,
         replayed: false,
+        logged,
     };
     for (d, s) in rec.setpoint.iter_mut().zip(core.setpoint()) {
         *d = [s.length_m, s.signed_curvature_per_m];
@@ -151,6 +155,8 @@ pub(crate) struct Log {
     pub(crate) tx: Option<(LogSender<LogRecord>, [ChannelId; CHANNEL_COUNT])>,
     pub(crate) unix0_ns: u64,
     pub(crate) mono0: Timestamp,
+    /// The live view's counters (`rcs --foxglove`), read without blocking for `/rcs/timing`.
+    pub(crate) live: Option<crate::live_view::LiveStats>,
 }
 
 impl Log {

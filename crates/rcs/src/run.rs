@@ -77,7 +77,7 @@ pub enum RunError {
         /// The interface.
         interface: String,
         /// What failed, in words.
-        error: crate::plant::can::StartupError,
+        error: valvebus::StartupError,
     },
     /// Link set-up failed.
     #[error(transparent)]
@@ -105,13 +105,14 @@ pub fn plant_from_config(cfg: &RcsConfig) -> Result<Box<dyn Plant + Send>, RunEr
         )),
         #[cfg(target_os = "linux")]
         PlantConfig::SocketCan(c) => {
-            use crate::plant::can::{CanOpenPlant, linux};
-            let interface = c.interface.to_string();
+            use crate::plant::can::CanOpenPlant;
+            use valvebus::socket as linux;
+            let interface = c.bus.interface.to_string();
             let bus = linux::open(&interface).map_err(|source| RunError::CanOpen {
                 interface: interface.clone(),
                 source,
             })?;
-            let mut plant = CanOpenPlant::new(bus, linux::classify, c);
+            let mut plant = CanOpenPlant::new(bus, linux::classify, c.bus);
             let period_ns = cfg.loop_.period_ns();
             plant
                 .start_up(&MonotonicClock, period_ns)
@@ -146,6 +147,8 @@ pub struct Prepared<P> {
     key: KeyInfo,
     local_addr: SocketAddr,
     pub(crate) log: Option<(RunLog<LogRecord>, [ChannelId; CHANNEL_COUNT])>,
+    /// The live view's counters, for `/rcs/timing` (None without `--foxglove`).
+    pub(crate) live: Option<crate::live_view::LiveStats>,
     plant_description: String,
 }
 
@@ -165,7 +168,7 @@ pub fn check<P: Plant>(cfg: &RcsConfig, plant: Option<P>) -> Result<String, RunE
         None => match &cfg.plant {
             PlantConfig::SocketCan(c) => format!(
                 "SocketCAN on {} (not opened by --check: the bus and its valve nodes are left alone)",
-                c.interface
+                c.bus.interface
             ),
             PlantConfig::Emulated(_) => "emulated (not built)".to_string(),
             PlantConfig::Rod(_) => "Cosserat rod (not built)".to_string(),
@@ -268,6 +271,7 @@ pub fn prepare_with_live_view<P: Plant>(
             key: key_info,
             local_addr,
             log,
+            live: live.as_ref().map(LiveView::stats),
             plant_description,
         },
         live,
@@ -554,6 +558,7 @@ impl<P: Plant> LoopTick<P> {
             core,
             net,
             log: runlog_,
+            live,
             ..
         } = p;
         let (handle, ids) = match runlog_ {
@@ -566,6 +571,7 @@ impl<P: Plant> LoopTick<P> {
             tx,
             unix0_ns: runlog::unix_time_ns(),
             mono0,
+            live,
         };
         (Self::new(&cfg, core, net, log), handle)
     }

@@ -1,6 +1,6 @@
 //! The valve bus as a DBC file (for candump decoders, cantools, SavvyCAN, ...), written
 //! from the configured node ids, manager id, PDO mappings and scaling of
-//! `[plant.socketcan]`, so a lab with other ids can decode its own bus:
+//! the RCS's `[plant.socketcan]`, so a lab with other ids can decode its own bus:
 //! `cargo run -p rcs -- dbc [--config FILE] [--out FILE]`. The shipped
 //! `config/octarm-valves.dbc` is this for the default configuration (a test keeps the two
 //! the same).
@@ -15,11 +15,11 @@ use std::fmt::Write as _;
 use canopen::od;
 use canopen::pdo::MapEntry;
 
-use crate::config::can::SocketCanConfig;
+use crate::config::BusConfig;
 
 /// The DBC text for `cfg`.
 #[must_use]
-pub fn dbc(cfg: &SocketCanConfig) -> String {
+pub fn dbc(cfg: &BusConfig) -> String {
     let ids = cfg.node_ids();
     let nodes: Vec<String> = ids.iter().map(|n| format!("Node{n}")).collect();
     let all = nodes.join(",");
@@ -113,7 +113,7 @@ fn pdo(
     entries: &[MapEntry],
     sender: &str,
     receiver: &str,
-    cfg: &SocketCanConfig,
+    cfg: &BusConfig,
 ) {
     if entries.is_empty() {
         return;
@@ -161,7 +161,7 @@ fn pdo(
 }
 
 /// Signal name, scale (unit per count) and unit of a mapping entry.
-fn signal(e: &MapEntry, cfg: &SocketCanConfig) -> (String, f64, &'static str) {
+fn signal(e: &MapEntry, cfg: &BusConfig) -> (String, f64, &'static str) {
     match (e.index, e.sub) {
         (od::ANALOG_OUTPUT_16, s) => (
             format!("Valve{s}"),

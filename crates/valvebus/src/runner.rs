@@ -16,7 +16,7 @@ use std::collections::VecDeque;
 use canopen::Frame;
 use embedded_can::{Frame as _, Id, StandardId};
 
-use super::node::ValveNode;
+use crate::hosted::{HostedNode, ModelIo};
 
 /// What the runner did, for the program's summary line and the tests.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -41,8 +41,8 @@ pub struct RunnerCounters {
 
 /// The nodes and their transmit queue.
 #[derive(Debug)]
-pub struct NodeRunner {
-    nodes: Vec<ValveNode>,
+pub struct NodeRunner<IO> {
+    nodes: Vec<HostedNode<IO>>,
     step_us: u64,
     next_step_us: u64,
     pending: VecDeque<Frame>,
@@ -50,11 +50,16 @@ pub struct NodeRunner {
     counters: RunnerCounters,
 }
 
-impl NodeRunner {
+impl<IO: ModelIo> NodeRunner<IO> {
     /// `nodes` stepped every `step_us` from `start_us`; at most `max_pending` frames wait
     /// for the bus.
     #[must_use]
-    pub fn new(nodes: Vec<ValveNode>, start_us: u64, step_us: u64, max_pending: usize) -> Self {
+    pub fn new(
+        nodes: Vec<HostedNode<IO>>,
+        start_us: u64,
+        step_us: u64,
+        max_pending: usize,
+    ) -> Self {
         let step_us = step_us.max(1);
         Self {
             nodes,
@@ -68,12 +73,12 @@ impl NodeRunner {
 
     /// The nodes.
     #[must_use]
-    pub fn nodes(&self) -> &[ValveNode] {
+    pub fn nodes(&self) -> &[HostedNode<IO>] {
         &self.nodes
     }
 
     /// The nodes, mutably (fault switches).
-    pub fn nodes_mut(&mut self) -> &mut [ValveNode] {
+    pub fn nodes_mut(&mut self) -> &mut [HostedNode<IO>] {
         &mut self.nodes
     }
 

@@ -94,7 +94,8 @@ impl Controller {
         &self.models
     }
 
-    /// Clears the integrators (after venting, so the next hold starts clean).
+    /// Clears the integrators and ends every valve hold (after venting, so the next hold
+    /// starts clean).
     pub fn reset(&mut self) {
         self.integral.fill(0.0);
         self.release_holds();
@@ -112,7 +113,7 @@ impl Controller {
     /// over an arm that is already pressurised (at start-up, or when arming resynchronises
     /// the setpoint to the measured shape) does not move it while the integrator would
     /// otherwise relearn the model error. The integrator limit still applies; a missing
-    /// reading leaves that integrator at 0.
+    /// reading leaves that integrator at 0. Every valve hold ends.
     pub fn start_bumpless(&mut self, setpoints_m: &[f64], readings: &[Reading]) {
         for (i, m) in self.models.iter().enumerate() {
             let (Some(&l_ref), Some(r)) = (setpoints_m.get(i), readings.get(i)) else {
@@ -132,6 +133,7 @@ impl Controller {
 
     /// One control step: setpoints (m) and readings in, valve commands out (all slices
     /// of the actuator count; extra elements are ignored, missing ones left untouched).
+    /// An actuator on hold (module doc) outputs its held command.
     pub fn update(
         &mut self,
         setpoints_m: &[f64],
@@ -194,8 +196,7 @@ impl Controller {
             } else {
                 *avg += (*out - *avg) * (3.0 * dt / g.hold_after_s).min(1.0);
             }
-            if g.hold_engage_m > 0.0 && *steady >= g.hold_after_s && e.abs() <= g.hold_engage_m
-            {
+            if g.hold_engage_m > 0.0 && *steady >= g.hold_after_s && e.abs() <= g.hold_engage_m {
                 *out = self.mean_u[i];
                 *held = Some(*out);
             }

@@ -58,12 +58,12 @@ pub const MODE_KEYS: [&str; 5] = [
     "tuned_sweep",
 ];
 
-/// `[controller]`.
+/// `[controller]`: `hold_release_m` must not be below `hold_engage_m`.
 pub(super) fn validate_controller(
     ctx: Ctx<'_>,
     c: &RawController,
 ) -> Result<ControllerGains, ConfigError> {
-    Ok(ControllerGains {
+    let gains = ControllerGains {
         kp_per_m: opt_in(
             ctx,
             "controller.kp_per_m",
@@ -112,7 +112,19 @@ pub(super) fn validate_controller(
             0.0,
             0.1,
         )?,
-    })
+    };
+    if gains.hold_release_m < gains.hold_engage_m {
+        let span = c.hold_release_m.as_ref().map_or(0..0, Spanned::span);
+        return Err(ctx.at(
+            "controller.hold_release_m",
+            span,
+            format!(
+                "must be >= controller.hold_engage_m ({})",
+                gains.hold_engage_m
+            ),
+        ));
+    }
+    Ok(gains)
 }
 
 /// `[synergy]`: `alpha.max` must not be below `alpha.min`.

@@ -94,6 +94,16 @@ fn wait_mode_is_parsed_and_checked_with_positions() {
 
 #[test]
 fn rcs_semantic_errors() {
+    let e = rcs_err("[controller]\nhold_engage_m = 0.001\nhold_release_m = 0.0005\n");
+    assert_eq!(
+        (e.key(), e.line()),
+        (Some("controller.hold_release_m"), Some(4))
+    );
+    let e = rcs_err("[controller]\nhold_after_s = -1.0\n");
+    assert_eq!(
+        (e.key(), e.line()),
+        (Some("controller.hold_after_s"), Some(3))
+    );
     let e = rcs_err("[watchdog]\nstale_ms = 600\nlost_ms = 500\n");
     assert_eq!((e.key(), e.line()), (Some("watchdog.lost_ms"), Some(4)));
     let e = rcs_err("[link]\nbind = \"nowhere\"\n");

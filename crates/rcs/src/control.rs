@@ -319,7 +319,7 @@ mod tests {
             assert_eq!(u, held);
         }
         // A missing reading keeps the hold.
-        ctl.update(&set, &vec![Reading::MISSING; 9], dt, &mut u);
+        ctl.update(&set, &[Reading::MISSING; 9], dt, &mut u);
         assert_eq!(u, held);
         // An error beyond hold_release_m hands the actuator back to the PI.
         ctl.update(&set, &reading(&set, -2.0 * g.hold_release_m), dt, &mut u);

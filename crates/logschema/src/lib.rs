@@ -79,6 +79,8 @@ topics! {
     Timing => "/rcs/timing",
     Config => "/rcs/config",
     Contact => "/rcs/contact",
+    Objects => "/rcs/objects",
+    Physics => "/rcs/physics",
 }
 
 /// One decoded message with its log metadata.

@@ -35,7 +35,8 @@
 //! 4. when moving, the synergy [`Engine`] steps the shape setpoint with the newest
 //!    command, its dt bounded by the scheduler, its speeds clamped to the configured caps;
 //!    (step 1 also computes the measured shape's contact with the arm file's discs:
-//!    [`Core::contacts`], `docs/grasp.md`);
+//!    [`Core::contacts`], `docs/grasp.md`; where they are now when the plant moves them,
+//!    [`Plant::object_positions_m`], else where the arm file puts them);
 //! 5. the setpoint is clamped to feasible, turned into actuator lengths, and the
 //!    [`Controller`] computes valve commands from the estimate (NaN for an actuator
 //!    whose reading is invalid: feedforward plus its held integral), or all zero when
@@ -191,6 +192,8 @@ pub struct Core<P> {
     counters: PlantCounters,
     last_write_error: Option<PlantFault>,
     discs: Vec<Disc>,
+    object_positions_m: Vec<[f64; 2]>,
+    objects_moved: bool,
     contact_tolerance_m: f64,
     contacts: Vec<DiscContact>,
     section_contacts: Vec<SectionContact>,
@@ -284,6 +287,12 @@ impl<P: Plant> Core<P> {
             counters: PlantCounters::default(),
             last_write_error: None,
             discs: arm.discs.clone(),
+            object_positions_m: arm
+                .discs
+                .iter()
+                .map(|d| [d.centre_x_m, d.centre_z_m])
+                .collect(),
+            objects_moved: false,
             contact_tolerance_m: arm.contact_tolerance_m,
             contacts: vec![DiscContact::default(); arm.discs.len()],
             section_contacts: vec![SectionContact::default(); arm.discs.len() * n],
@@ -370,6 +379,7 @@ impl<P: Plant> Core<P> {
             self.counters.read_failures = self.counters.read_failures.saturating_add(1);
             self.readings.fill(Reading::MISSING);
         }
+        self.track_objects();
         let was_ready = self.sensors.ready();
         let verdict = self
             .sensors
@@ -570,6 +580,27 @@ impl<P: Plant> Core<P> {
         })
     }
 
+    /// Where the discs are now, when the plant moves them ([`Plant::object_positions_m`]).
+    /// A non-finite position is not taken: that disc stays where it was.
+    fn track_objects(&mut self) {
+        self.objects_moved = self.plant.object_positions_m(&mut self.object_positions_m);
+        if self.objects_moved {
+            for (d, p) in self.discs.iter_mut().zip(&self.object_positions_m) {
+                if p[0].is_finite() && p[1].is_finite() {
+                    d.centre_x_m = p[0];
+                    d.centre_z_m = p[1];
+                }
+            }
+        }
+    }
+
+    /// The plant reported where the discs are this tick (it moves them): [`Self::discs`]
+    /// are its positions, which the log records every tick (`/rcs/objects`).
+    #[must_use]
+    pub fn objects_moved(&self) -> bool {
+        self.objects_moved
+    }
+
     /// Contact of the measured shape with every configured disc (`docs/grasp.md`). A
     /// disc whose computation is refused (it cannot be: shapes and discs are validated)
     /// reads as no contact.
@@ -596,7 +627,8 @@ impl<P: Plant> Core<P> {
         self.section_contacts.get(disc * n..(disc + 1) * n)
     }
 
-    /// The configured discs.
+    /// The discs the contact check used this tick: the arm file's, at the positions the
+    /// plant reported if it moves them ([`Self::objects_moved`]).
     #[must_use]
     pub fn discs(&self) -> &[Disc] {
         &self.discs

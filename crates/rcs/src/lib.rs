@@ -19,6 +19,8 @@
 //!   records as protobuf (the `logschema` crate's `.proto`, prost types), the 3D view as
 //!   the Foxglove SDK's well-known messages (`foxglove` crate, chosen for its official
 //!   schemas and its WebSocket server rather than copying schema texts).
+//! - [`physics_rec`]: the records of a simulating plant (the rod's true centre line, the
+//!   discs where they are, contact forces; `/rcs/objects`, `/rcs/physics`, `/arm/physics`).
 //! - [`live_view`]: `rcs --foxglove`: the same records served live by the SDK's
 //!   WebSocket server, behind a bounded queue that drops and counts.
 //! - [`core`]: one tick of the control path with time and inputs passed in.
@@ -61,6 +63,7 @@ pub mod live_view;
 pub mod logrec;
 pub mod loopback;
 pub mod net;
+pub mod physics_rec;
 pub mod plant;
 pub mod records;
 pub mod replay;

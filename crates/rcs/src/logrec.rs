@@ -17,6 +17,9 @@
 //! | `/rcs/config` | `octarm.rcs.v1.Config`: both files' text, and the arm's limits as validated | once, at start |
 //! | `/tf` | `foxglove.FrameTransforms`: `base` → `section_i` end frames | `log.scene_rate_hz` |
 //! | `/arm/scene` | `foxglove.SceneUpdate`: backbone line strips, one colour per section (the OCU's) | `log.scene_rate_hz` |
+//! | `/rcs/objects` | `octarm.rcs.v1.Objects`: where the discs were for the contact check ([`crate::physics_rec`]) | every tick, when the plant moves discs |
+//! | `/rcs/physics` | `octarm.rcs.v1.Physics`: the simulated rod's true centre line, discs, contact forces | `log.scene_rate_hz`, when the plant simulates |
+//! | `/arm/physics` | `foxglove.SceneUpdate`: the same drawn (true centre line, discs, force arrows) | with `/rcs/physics` |
 //!
 //! Adding a field: the `.proto` field (logschema), the `ArmRec`-style struct field here, and
 //! one line in its conversion function.
@@ -260,6 +263,12 @@ pub enum LogRecord {
     Scene(SceneRec),
     /// `/rcs/contact`.
     Contact(ContactRec),
+    /// `/rcs/objects`.
+    Objects(crate::physics_rec::ObjectsRec),
+    /// `/rcs/physics`.
+    Physics(crate::physics_rec::PhysicsRec),
+    /// `/arm/physics`.
+    PhysicsScene(crate::physics_rec::PhysicsRec),
 }
 
 /// `/rcs/arm`: the per-tick record (only the arm's sections and actuators).
@@ -577,6 +586,15 @@ impl runlog::Record for LogRecord {
             Self::Frames(r) => foxglove::Encode::encode(&r.frames(), out).map_err(|_| PROTOBUF),
             Self::Scene(r) => foxglove::Encode::encode(&r.scene(), out).map_err(|_| PROTOBUF),
             Self::Contact(r) => contact_message(r).encode(out).map_err(|_| PROTOBUF),
+            Self::Objects(r) => crate::physics_rec::objects_message(r)
+                .encode(out)
+                .map_err(|_| PROTOBUF),
+            Self::Physics(r) => crate::physics_rec::physics_message(r)
+                .encode(out)
+                .map_err(|_| PROTOBUF),
+            Self::PhysicsScene(r) => {
+                foxglove::Encode::encode(&r.scene(), out).map_err(|_| PROTOBUF)
+            }
         }
     }
 }
@@ -602,11 +620,14 @@ pub fn channels() -> [(&'static str, Schema); CHANNEL_COUNT] {
         ("/arm/scene", wk(fg::SceneUpdate::get_schema())),
         (rcs::Config::TOPIC, own_schema(rcs::Config::FULL_NAME)),
         (rcs::Contact::TOPIC, own_schema(rcs::Contact::FULL_NAME)),
+        (rcs::Objects::TOPIC, own_schema(rcs::Objects::FULL_NAME)),
+        (rcs::Physics::TOPIC, own_schema(rcs::Physics::FULL_NAME)),
+        ("/arm/physics", wk(fg::SceneUpdate::get_schema())),
     ]
 }
 
 /// Number of RCS channels.
-pub const CHANNEL_COUNT: usize = 9;
+pub const CHANNEL_COUNT: usize = 12;
 
 /// The `/rcs/config` record (protobuf), made once before the loop starts.
 #[must_use]

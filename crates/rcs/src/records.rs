@@ -177,6 +177,9 @@ pub(crate) const CH_TF: usize = 5;
 pub(crate) const CH_SCENE: usize = 6;
 pub(crate) const CH_CONFIG: usize = 7;
 pub(crate) const CH_CONTACT: usize = 8;
+pub(crate) const CH_OBJECTS: usize = 9;
+pub(crate) const CH_PHYSICS: usize = 10;
+pub(crate) const CH_PHYSICS_SCENE: usize = 11;
 pub(crate) const CHANNEL_COUNT: usize = logrec::CHANNEL_COUNT;
 
 /// The record of an accepted command (`/rcs/command`).

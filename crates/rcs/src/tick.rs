@@ -14,7 +14,9 @@
 //! 4. the per-tick arm record is enqueued to the run log (with the tick's wake time, the
 //!    clock read right after the valve write, and the sequence of the command applied: the
 //!    input-to-valve latency join, docs/performance.md), the Foxglove transforms and scene
-//!    at `log.scene_rate_hz`;
+//!    at `log.scene_rate_hz`; for a plant that moves discs their positions every tick
+//!    (`/rcs/objects`), for a simulating plant its physics at the scene rate
+//!    ([`crate::physics_rec`]);
 //! 5. telemetry is filled, signed and sent every `1 / link.telemetry_rate_hz` of RCS time
 //!    ([`TelemetrySchedule`]: on the first tick at or after each deadline, whatever ticks
 //!    a stall cost; deadlines a stall skipped are not made up in a burst);
@@ -30,9 +32,11 @@ use crate::core::{Arrivals, Core, TickInput, TickOutcome};
 use crate::event::Event;
 use crate::logrec::{LogRecord, RejectRec, StateRec};
 use crate::net::{Net, RejectKind};
+use crate::physics_rec;
 use crate::plant::Plant;
 use crate::records::{
-    CH_ARM, CH_COMMAND, CH_CONTACT, CH_REJECT, CH_SCENE, CH_STATE, CH_TF, CH_TIMING, Log,
+    CH_ARM, CH_COMMAND, CH_CONTACT, CH_OBJECTS, CH_PHYSICS, CH_PHYSICS_SCENE, CH_REJECT, CH_SCENE,
+    CH_STATE, CH_TF, CH_TIMING, Log,
     arm_record, command_record, contact_record, fault_cause, scene_record, timing_record,
 };
 use crate::state::{Fault, State};
@@ -301,11 +305,19 @@ impl<P: Plant> LoopTick<P> {
                 LogRecord::Contact(contact_record(core, tick)),
             );
         }
+        if core.objects_moved() {
+            let rec = physics_rec::objects_record(tick, core.discs());
+            log.send(CH_OBJECTS, now, LogRecord::Objects(rec));
+        }
         let scene = tick.is_multiple_of(self.scene_every);
         if scene {
             let rec = scene_record(core, log.unix_ns(now));
             log.send(CH_TF, now, LogRecord::Frames(rec));
             log.send(CH_SCENE, now, LogRecord::Scene(rec));
+            if let Some(p) = physics_rec::physics_record(core, tick, log.unix_ns(now)) {
+                log.send(CH_PHYSICS, now, LogRecord::Physics(p));
+                log.send(CH_PHYSICS_SCENE, now, LogRecord::PhysicsScene(p));
+            }
         }
         let mut telemetry_sent = false;
         if self.telemetry_schedule.due(now.as_nanos()) {

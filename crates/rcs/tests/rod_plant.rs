@@ -1,7 +1,10 @@
 //! The Cosserat-rod plant in the RCS: the shipped `config/rod.toml` is valid and a bad
 //! `[plant.rod]` or `[[disc]]` value is named with its key and line; its valves are the
-//! emulator's bit for bit; a moving run recorded by the real loop on it replays bit for
-//! bit on a fresh rod plant.
+//! emulator's bit for bit; the core judges contact where the plant has pushed a free disc
+//! (and where the arm file puts it on the emulator); a moving run recorded by the real
+//! loop on it logs the discs every tick and the physics at the scene rate, and replays bit
+//! for bit on a fresh rod plant and on its recorded readings; a what-if on another rod
+//! configuration runs, and its log replays.
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -13,7 +16,9 @@ use rcs::loopback::{LoopbackOcu, moving_command};
 use rcs::plant::Plant;
 use rcs::plant::emulated::EmulatedPlant;
 use rcs::plant::rod::RodPlant;
-use rcs::replay::{Recording, ReplayPlant, verify};
+use rcs::core::Core;
+use rcs::replay::{Recording, ReplayPlant, verify, verify_from_sensors, what_if_logged};
+use rcs::timing::Timestamp;
 use rcs::run::{RunOptions, plant_from_config, prepare};
 
 const ROD_TOML: &str = include_str!("../../../config/rod.toml");
@@ -107,13 +112,71 @@ fn rod_plant_valves_are_the_emulators_bit_for_bit() {
     }
 }
 
+/// The shipped objects arm with its free disc moved to `x_m` (right of the arm).
+fn arm_with_free_disc_at(x_m: f64) -> String {
+    ARM_TOML.replacen("centre_x_m = 0.25", &format!("centre_x_m = {x_m}"), 1)
+}
+
+#[test]
+fn the_core_judges_contact_where_the_plant_has_moved_the_disc() {
+    // The free disc overlaps the straight arm: the rod pushes it away at once.
+    let arm = arm_with_free_disc_at(0.1);
+    let cfg = RcsConfig::from_strs(ROD_TOML, &arm).expect("valid");
+    let PlantConfig::Rod(r) = cfg.plant else {
+        panic!("rod plant")
+    };
+    let mut core = Core::new(&cfg, RodPlant::new(&cfg.arm, &r).expect("rod")).expect("core");
+    for k in 1..=250u64 {
+        core.tick(Timestamp::from_nanos(k * 2_000_000), 0.002, 0.002, None);
+    }
+    assert!(core.objects_moved());
+    let plant_disc = core.plant().arm().rod().discs()[0];
+    let seen = core.discs()[0];
+    assert!(
+        seen.centre_x_m > 0.1 + 0.01,
+        "pushed to the right: {}",
+        seen.centre_x_m
+    );
+    assert_eq!(
+        (seen.centre_x_m.to_bits(), seen.centre_z_m.to_bits()),
+        (plant_disc.x_m.to_bits(), plant_disc.z_m.to_bits()),
+        "the core sees the plant's position"
+    );
+    // The fixed post stays where the arm file puts it.
+    assert_eq!((core.discs()[1].centre_x_m, core.discs()[1].centre_z_m), (-0.32, 0.5));
+    // The physics: the rod's nodes, both discs, the push on the free one.
+    let mut snap = rcs::plant::physics::PhysicsSnapshot::default();
+    assert!(core.plant().physics(&mut snap));
+    assert_eq!(snap.centre_line().len(), 3 * 8 + 1);
+    assert_eq!(snap.discs().len(), 2);
+    assert!(snap.discs()[0].free && !snap.discs()[1].free);
+    // The emulator knows nothing of objects: the arm file's positions stand.
+    let emu_cfg = RcsConfig::from_strs(
+        &ROD_TOML.replace("kind = \"rod\"", "kind = \"emulated\""),
+        &arm,
+    )
+    .expect("valid");
+    let PlantConfig::Emulated(e) = emu_cfg.plant else {
+        panic!("emulated")
+    };
+    let mut emu = Core::new(&emu_cfg, EmulatedPlant::new(&emu_cfg.arm, e)).expect("core");
+    let mut snap = rcs::plant::physics::PhysicsSnapshot::default();
+    assert!(!emu.plant().physics(&mut snap));
+    for k in 1..=10u64 {
+        emu.tick(Timestamp::from_nanos(k * 2_000_000), 0.002, 0.002, None);
+    }
+    assert!(!emu.objects_moved());
+    assert_eq!(emu.discs()[0].centre_x_m, 0.1);
+}
+
 /// Records a moving run on the rod plant through the real loop; returns its log.
 fn record(dir: &std::path::Path) -> std::path::PathBuf {
+    let arm = arm_with_free_disc_at(0.15);
     let text = ROD_TOML
         .replace("stale_ms = 100", "stale_ms = 300")
         .replace("max_command_delay_ms = 100", "max_command_delay_ms = 300")
         .replace("lost_ms = 500", "lost_ms = 2000");
-    let mut cfg = RcsConfig::from_strs(&text, ARM_TOML).expect("valid");
+    let mut cfg = RcsConfig::from_strs(&text, &arm).expect("valid");
     cfg.link.bind = "127.0.0.1:0".parse().expect("addr");
     cfg.link.key_file = Some(dir.join("link.key"));
     cfg.log.dir = dir.join("logs");
@@ -177,4 +240,39 @@ fn a_moving_run_on_the_rod_plant_replays_bit_for_bit() {
     assert_eq!(v.plant, ReplayPlant::Rod);
     assert_eq!(v.divergence, None);
     assert_eq!(v.ticks, rec.ticks.len());
+    // The free disc's position is logged every tick, and it was pushed.
+    assert!(rec.ticks.iter().all(|t| t.objects.is_some()));
+    let first = rec.ticks[0].objects.as_ref().expect("objects")[0];
+    let last = rec.ticks.last().and_then(|t| t.objects.as_ref()).expect("objects")[0];
+    assert!(last[0] > first[0], "pushed: {first:?} -> {last:?}");
+    // Replayed on its own readings (and logged disc positions), bit for bit too.
+    let s = verify_from_sensors(&rec).expect("replays");
+    assert_eq!((s.plant, s.divergence), (ReplayPlant::RecordedSensors, None));
+    // The physics at the scene rate (30 Hz at 500 Hz: every 17th tick).
+    let log = &rec.path;
+    let phys = logschema::read_topic::<logschema::rcs::Physics>(log).expect("physics");
+    let expect = rec.ticks.len() / 17;
+    assert!(
+        phys.len() + 1 >= expect && phys.len() <= expect + 1,
+        "{} records for {} ticks",
+        phys.len(),
+        rec.ticks.len()
+    );
+    let p = &phys.last().expect("one").message;
+    assert_eq!(p.centre_line_x_m.len(), 25);
+    assert_eq!(p.discs.len(), 2);
+    assert!(p.discs[0].free);
+    // What-if on another rod configuration (other gains): it runs, writes a log that
+    // replays bit for bit on a fresh rod plant.
+    let other_text = ROD_TOML
+        .replace("kp_per_m = 20.0", "kp_per_m = 10.0")
+        .replace("dir = \"logs\"", &format!("dir = {:?}", log.parent().expect("dir")));
+    let arm = arm_with_free_disc_at(0.15);
+    let other = RcsConfig::from_strs(&other_text, &arm).expect("valid");
+    let run = what_if_logged(&rec, &other).expect("what-if on the rod");
+    assert_eq!(run.what_if.replayed.ticks, rec.ticks.len() as u64);
+    let wrec = Recording::read(&run.log_path.expect("a what-if log")).expect("readable");
+    assert!(wrec.ticks.iter().all(|t| t.objects.is_some()));
+    let w = verify(&wrec).expect("replays");
+    assert_eq!((w.plant, w.divergence), (ReplayPlant::Rod, None));
 }

@@ -229,9 +229,18 @@ fn commands_move_the_arm_and_the_log_has_every_channel() {
     assert_eq!(s.log.map(|l| l.dropped), Some(0));
     let back = runlog::read_back(&path).expect("readable");
     assert!(back.complete, "finished file has summary and footer");
+    // No rejects in this run; the shipped arm has no discs; the emulator moves no objects
+    // and simulates no physics.
+    const EMPTY_HERE: [&str; 5] = [
+        "/rcs/reject",
+        "/rcs/contact",
+        "/rcs/objects",
+        "/rcs/physics",
+        "/arm/physics",
+    ];
     for (topic, _) in rcs::logrec::channels() {
-        if topic == "/rcs/reject" || topic == "/rcs/contact" {
-            continue; // no rejects in this run; the shipped arm has no discs
+        if EMPTY_HERE.contains(&topic) {
+            continue;
         }
         assert!(
             back.count(topic) > 0,
@@ -239,7 +248,7 @@ fn commands_move_the_arm_and_the_log_has_every_channel() {
             back.channels.keys()
         );
     }
-    for topic in ["/rcs/reject", "/rcs/contact"] {
+    for topic in EMPTY_HERE {
         assert!(back.channels.contains_key(topic), "{topic} registered");
         assert_eq!(back.count(topic), 0, "{topic}");
     }

@@ -26,7 +26,7 @@
 //! damping `v, ω ← exp(−γ h)·(v, ω)` after the kick. [`Rod::advance`] splits any dt into
 //! equal sub-steps no longer than [`Rod::max_substep_s`].
 
-use crate::disc::{ContactForce, ContactLaw, Disc, ground_force};
+use crate::disc::{ContactForce, ContactLaw, Disc, DiscLoad, ground_force};
 use crate::math::{ceil, cos, exp, sin, sin_cos, sqrt};
 use crate::params::{Clamp, RodError, RodParams, SHEAR_CORRECTION, positive};
 use alloc::vec;
@@ -76,7 +76,7 @@ pub struct Rod {
     discs: Vec<Disc>,
     disc_fx: Vec<f64>,
     disc_fz: Vec<f64>,
-    disc_contact_n: Vec<f64>,
+    disc_loads: Vec<DiscLoad>,
     law: ContactLaw,
     max_substep_s: f64,
     time_s: f64,
@@ -161,7 +161,7 @@ impl Rod {
             discs: Vec::with_capacity(MAX_DISCS),
             disc_fx: vec![0.0; MAX_DISCS],
             disc_fz: vec![0.0; MAX_DISCS],
-            disc_contact_n: vec![0.0; MAX_DISCS],
+            disc_loads: vec![DiscLoad::default(); MAX_DISCS],
             law: ContactLaw {
                 k: params.contact_stiffness_n_per_m,
                 nu: params.contact_damping_n_s_per_m,
@@ -435,7 +435,7 @@ impl Rod {
             let (gfx, gfz) = ground_force(d, g_plane, g_normal);
             self.disc_fx[k] = gfx;
             self.disc_fz[k] = gfz;
-            self.disc_contact_n[k] = 0.0;
+            self.disc_loads[k] = DiscLoad::default();
         }
         for j in 0..self.n {
             self.contact_n[j] = 0.0;
@@ -446,10 +446,11 @@ impl Rod {
                 0.5 * (self.vz[j] + self.vz[j + 1]),
             );
             for (k, d) in self.discs.iter().enumerate() {
-                if let Some(ContactForce { fx, fz, normal_n }) = self.law.element(d, p0, p1, v) {
+                if let Some(cf) = self.law.element(d, p0, p1, v) {
+                    let ContactForce { fx, fz, normal_n, .. } = cf;
                     self.disc_fx[k] += fx;
                     self.disc_fz[k] += fz;
-                    self.disc_contact_n[k] += normal_n;
+                    self.disc_loads[k].add(&cf);
                     self.contact_n[j] += normal_n;
                     self.fx[j] -= 0.5 * fx;
                     self.fz[j] -= 0.5 * fz;
@@ -567,7 +568,16 @@ impl Rod {
     /// Total normal contact force on disc `k` (N) in the last step.
     #[must_use]
     pub fn disc_contact_force_n(&self, k: usize) -> f64 {
-        self.disc_contact_n.get(k).copied().unwrap_or(0.0)
+        self.disc_loads
+            .get(k)
+            .map_or(0.0, |l| l.normal_magnitude_n)
+    }
+
+    /// What the rod did to each disc in the last force evaluation (one entry per disc, in
+    /// the order they were added): normal and friction force on the disc, contact point.
+    #[must_use]
+    pub fn disc_loads(&self) -> &[DiscLoad] {
+        &self.disc_loads[..self.discs.len()]
     }
 
     /// Simulated time (s).

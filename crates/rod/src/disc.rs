@@ -90,12 +90,61 @@ pub(crate) struct ContactLaw {
     pub rod_radius_m: f64,
 }
 
-/// Result of one element–disc contact: force on the disc (x, z), and its normal part.
+/// Result of one element–disc contact: force on the disc (x, z), its normal part (as a
+/// magnitude and as a vector) and the contact point on the rod's surface.
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct ContactForce {
     pub fx: f64,
     pub fz: f64,
     pub normal_n: f64,
+    pub normal_x_n: f64,
+    pub normal_z_n: f64,
+    pub point_x_m: f64,
+    pub point_z_m: f64,
+}
+
+/// What the rod does to one disc in the last force evaluation (the last sub-step of an
+/// `advance`): the sums over every element touching it. Forces act **on the disc** (the
+/// rod feels the opposite), in the base frame's bend plane `(x, z)`, in N.
+///
+/// This is the contact-force record other layers read (the RCS's log and 3D view,
+/// reflexes): `Rod::disc_loads`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DiscLoad {
+    /// Sum of the normal forces `F_n` (x, z) (N), pushing the disc away from the rod.
+    pub normal_n: (f64, f64),
+    /// Sum of the friction forces `F_t` (x, z) (N), along the rod's surface.
+    pub friction_n: (f64, f64),
+    /// Sum of the normal forces' magnitudes (N) (≥ |`normal_n`|: opposite pushes cancel
+    /// in the vector sum, not here).
+    pub normal_magnitude_n: f64,
+    /// Contact point (x, z) (m): the mean of the elements' contact points (the point of
+    /// the element's centre line closest to the disc centre, moved by the rod radius
+    /// toward the centre), weighted by their normal force magnitudes; `None` without
+    /// contact (or with contact but zero normal force).
+    pub point_m: Option<(f64, f64)>,
+    /// Elements touching the disc.
+    pub elements: u32,
+}
+
+impl DiscLoad {
+    /// Adds one element's contact.
+    #[inline]
+    pub(crate) fn add(&mut self, c: &ContactForce) {
+        self.normal_n.0 += c.normal_x_n;
+        self.normal_n.1 += c.normal_z_n;
+        self.friction_n.0 += c.fx - c.normal_x_n;
+        self.friction_n.1 += c.fz - c.normal_z_n;
+        // A running weighted mean: no division by a zero total.
+        let w = c.normal_n;
+        self.normal_magnitude_n += w;
+        if w > 0.0 {
+            let (px, pz) = self.point_m.unwrap_or((c.point_x_m, c.point_z_m));
+            let t = w / self.normal_magnitude_n;
+            self.point_m = Some((px + t * (c.point_x_m - px), pz + t * (c.point_z_m - pz)));
+        }
+        self.elements += 1;
+    }
 }
 
 impl ContactLaw {
@@ -146,6 +195,10 @@ impl ContactLaw {
             fx: fnorm * nx - ft * ux,
             fz: fnorm * nz - ft * uz,
             normal_n: fnorm,
+            normal_x_n: fnorm * nx,
+            normal_z_n: fnorm * nz,
+            point_x_m: p0.0 + t * ex + self.rod_radius_m * nx,
+            point_z_m: p0.1 + t * ez + self.rod_radius_m * nz,
         })
     }
 }

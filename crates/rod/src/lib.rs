@@ -5,7 +5,8 @@
 //! (cylinders normal to the bend plane), and pneumatic extensors behind valves.
 //!
 //! - [`cosserat`]: the rod and its integrator ([`Rod`]);
-//! - [`disc`]: discs and the contact law ([`Disc`]);
+//! - [`disc`]: discs, the contact law and what the rod does to each disc ([`Disc`],
+//!   [`DiscLoad`]: normal and friction force, contact point);
 //! - [`pneumatic`]: valves, static map, sensed actuator path lengths ([`PneumaticArm`]);
 //! - [`params`]: parameters and their validation ([`RodParams`], [`RodError`]).
 //!
@@ -28,6 +29,6 @@ pub mod params;
 pub mod pneumatic;
 
 pub use cosserat::{MAX_DISCS, MAX_ELEMENTS, Rod};
-pub use disc::Disc;
+pub use disc::{Disc, DiscLoad};
 pub use params::{Clamp, RodError, RodParams, SHEAR_CORRECTION};
 pub use pneumatic::{PneumaticArm, SectionSpec, ValveParams};

@@ -190,6 +190,45 @@ fn fixed_disc_stops_the_rod_and_pushes_back() {
 }
 
 #[test]
+fn disc_loads_report_normal_friction_and_the_contact_point() {
+    // The rod leans on a fixed disc under gravity toward +x and comes to rest there.
+    let mut p = arm_params();
+    p.gravity_m_per_s2 = [9.81, 0.0, 0.0];
+    p.damping_per_s = 5.0;
+    p.contact_stiffness_n_per_m = 1e5;
+    let mut rod = Rod::uniform(p, 40, 1.0).expect("rod");
+    rod.add_disc(Disc::fixed(0.2, 0.8, 0.1).expect("disc"))
+        .expect("add");
+    run(&mut rod, 3.0);
+    let [load] = rod.disc_loads() else {
+        panic!("one load per disc")
+    };
+    // The rod pushes the disc toward +x (away from the rod, which is on its left).
+    assert!(load.normal_n.0 > 1.0, "{load:?}");
+    assert!(load.elements >= 1);
+    assert!((load.normal_magnitude_n - rod.disc_contact_force_n(0)).abs() < 1e-12);
+    assert!(load.normal_n.0.hypot(load.normal_n.1) <= load.normal_magnitude_n * (1.0 + 1e-12));
+    // Friction is bounded by Coulomb's μ|F_n|.
+    let mu = p.friction_coefficient;
+    assert!(
+        load.friction_n.0.hypot(load.friction_n.1) <= mu * load.normal_magnitude_n + 1e-9,
+        "{load:?}"
+    );
+    // The contact point is on the rim (to the penetration depth), on the rod's side.
+    let (px, pz) = load.point_m.expect("a contact point");
+    let d = (px - 0.2).hypot(pz - 0.8);
+    assert!((d - 0.1).abs() < 0.01, "point ({px}, {pz}) at {d} m from the centre");
+    assert!(px < 0.2, "on the rod's side: {px}");
+    // Without contact: nothing, and no point.
+    let mut clear = Rod::uniform(arm_params(), 10, 1.0).expect("rod");
+    clear
+        .add_disc(Disc::fixed(2.0, 0.5, 0.1).expect("disc"))
+        .expect("add");
+    clear.advance(2e-3);
+    assert_eq!(clear.disc_loads()[0], rod::DiscLoad::default());
+}
+
+#[test]
 fn a_free_disc_is_pushed_and_ground_friction_stops_it() {
     let mut p = arm_params();
     p.gravity_m_per_s2 = [0.0, -9.81, 0.0];

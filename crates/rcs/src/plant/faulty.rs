@@ -198,6 +198,14 @@ impl<P: Plant> Plant for FaultyPlant<P> {
     fn take_over(&mut self) {
         self.inner.take_over();
     }
+
+    fn object_positions_m(&self, out: &mut [[f64; 2]]) -> bool {
+        self.inner.object_positions_m(out)
+    }
+
+    fn physics(&self, out: &mut super::physics::PhysicsSnapshot) -> bool {
+        self.inner.physics(out)
+    }
 }
 
 #[cfg(test)]

@@ -198,6 +198,12 @@ impl<P: Plant> Plant for Kept<P> {
     fn node_io(&self, out: &mut [NodeIo; MAX_NODES]) -> usize {
         self.with(0, |p| p.node_io(out))
     }
+    fn object_positions_m(&self, out: &mut [[f64; 2]]) -> bool {
+        self.with(false, |p| p.object_positions_m(out))
+    }
+    fn physics(&self, out: &mut super::physics::PhysicsSnapshot) -> bool {
+        self.with(false, |p| p.physics(out))
+    }
     fn take_over(&mut self) {
         if let Some(mut k) = self.keeper.take() {
             self.own = k.finish();

@@ -4,12 +4,16 @@
 //! it, the emulator integrates with it), reads sensed pressures and actuator lengths,
 //! and asks for faults. It cannot see past this trait: the emulator
 //! ([`emulated::EmulatedPlant`]), the Cosserat-rod plant ([`rod::RodPlant`]), the fault injector ([`faulty::FaultyPlant`]) and, in
-//! the hardware issue, the SocketCAN driver are interchangeable.
+//! the hardware issue, the SocketCAN driver are interchangeable. A simulating plant also
+//! says where the objects it moves are ([`Plant::object_positions_m`], which the core's
+//! contact check uses) and what it knows of the physics ([`Plant::physics`], for the log
+//! and the 3D view only).
 
 pub mod can;
 pub mod emulated;
 pub mod faulty;
 pub mod kept;
+pub mod physics;
 pub mod rng;
 pub mod rod;
 
@@ -205,6 +209,22 @@ pub trait Plant {
     /// RCS set up (see [`kept::Kept`]) stops, and the plant is the loop's alone. Called
     /// once, by the loop thread, before the loop (not in a tick).
     fn take_over(&mut self) {}
+    /// Where the arm file's discs are now: `[x_m, z_m]` of disc `i` (arm-file order) into
+    /// `out[i]`, and `true`, for a plant that moves them (the rod plant with a free disc);
+    /// the core then judges contact against these positions. `false` (the default, and
+    /// hardware, the emulator, a plant of fixed discs only): the arm file's positions
+    /// stand, `out` is left alone. Cheap: called every tick, after [`Plant::read`].
+    fn object_positions_m(&self, out: &mut [[f64; 2]]) -> bool {
+        let _ = out;
+        false
+    }
+    /// The plant's physical truth (a simulator's centre line, discs, contact forces) into
+    /// `out`, and `true`; `false` (default) for a plant that has none. For the log and
+    /// the 3D view only (never for control); called at the scene rate, not every tick.
+    fn physics(&self, out: &mut physics::PhysicsSnapshot) -> bool {
+        let _ = out;
+        false
+    }
 }
 
 impl<P: Plant + ?Sized> Plant for Box<P> {
@@ -240,5 +260,11 @@ impl<P: Plant + ?Sized> Plant for Box<P> {
     }
     fn take_over(&mut self) {
         (**self).take_over();
+    }
+    fn object_positions_m(&self, out: &mut [[f64; 2]]) -> bool {
+        (**self).object_positions_m(out)
+    }
+    fn physics(&self, out: &mut physics::PhysicsSnapshot) -> bool {
+        (**self).physics(out)
     }
 }

@@ -11,6 +11,7 @@
 
 use rod::{PneumaticArm, RodError};
 
+use super::physics::{DiscPhysics, PhysicsSnapshot};
 use super::rng::SplitMix64;
 use super::{Plant, PlantFault, Reading};
 use crate::config::ArmConfig;
@@ -84,6 +85,39 @@ impl Plant for RodPlant {
 
     fn fault(&self) -> Option<PlantFault> {
         None
+    }
+
+    fn object_positions_m(&self, out: &mut [[f64; 2]]) -> bool {
+        let discs = self.arm.rod().discs();
+        if !discs.iter().any(rod::Disc::is_free) {
+            return false;
+        }
+        for (o, d) in out.iter_mut().zip(discs) {
+            *o = [d.x_m, d.z_m];
+        }
+        true
+    }
+
+    fn physics(&self, out: &mut PhysicsSnapshot) -> bool {
+        let r = self.arm.rod();
+        out.set_centre_line(r.elements() + 1, r.nodes());
+        let mut n = 0;
+        for ((o, d), l) in out.disc.iter_mut().zip(r.discs()).zip(r.disc_loads()) {
+            *o = DiscPhysics {
+                centre_m: [d.x_m, d.z_m],
+                radius_m: d.radius_m,
+                velocity_m_per_s: [d.vx_m_per_s, d.vz_m_per_s],
+                free: d.is_free(),
+                normal_force_n: [l.normal_n.0, l.normal_n.1],
+                friction_force_n: [l.friction_n.0, l.friction_n.1],
+                normal_magnitude_n: l.normal_magnitude_n,
+                contact_point_m: l.point_m.map_or([f64::NAN; 2], |(x, z)| [x, z]),
+                contact_elements: l.elements,
+            };
+            n += 1;
+        }
+        out.discs = n;
+        true
     }
 
     fn describe(&self) -> String {

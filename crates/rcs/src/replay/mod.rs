@@ -11,8 +11,8 @@
 //! - [`recording`]: the log → a [`Recording`] (plain data; the only module that knows the
 //!   log's encoding);
 //! - [`rerun`]: a [`Recording`] through a core → per-tick outputs, compared with the log
-//!   ([`verify`]: the first [`Divergence`], if any), on a fresh emulated plant (the plant
-//!   model re-run too) or on the logged sensor readings ([`recorded_plant`]: any plant,
+//!   ([`verify`]: the first [`Divergence`], if any), on a fresh plant model, emulated or
+//!   rod (the plant model re-run too) or on the logged sensor readings ([`recorded_plant`]: any plant,
 //!   real hardware included, the control path only);
 //! - [`summary`]: what a run did, as the what-if comparison prints it (tracking error,
 //!   time at limits, final shape), for the logged run and the replayed one alike.
@@ -40,8 +40,8 @@ use std::path::PathBuf;
 use crate::config::RcsConfig;
 use crate::logrec::{LogRecord, StateRec};
 use crate::records::{
-    CH_ARM, CH_COMMAND, CH_CONTACT, CH_SCENE, CH_STATE, CH_TF, arm_record, command_record,
-    contact_record, scene_record,
+    CH_ARM, CH_COMMAND, CH_CONTACT, CH_OBJECTS, CH_PHYSICS, CH_PHYSICS_SCENE, CH_SCENE, CH_STATE,
+    CH_TF, arm_record, command_record, contact_record, scene_record,
 };
 use crate::run::{RunError, open_log};
 use crate::state::{Fault, State};
@@ -76,7 +76,8 @@ pub enum WhatIfError {
 
 /// [`what_if`], writing the replayed run to a log `<other.log.dir>/replay-<UTC>.mcap` with
 /// the records of a live run — configuration, per-tick arm state, the commands applied,
-/// state changes, contact, and the 3D view's transforms and scene at the live cadence — its
+/// state changes, contact, the discs' positions and the plant's physics (a rod plant), and
+/// the 3D view's transforms and scenes at the live cadence — its
 /// times those of the original ticks. Records a live loop alone can fill are marked
 /// `replayed` (docs/log-format.md); there is no `/rcs/timing` (no loop was timed).
 pub fn what_if_logged(rec: &Recording, other: &RcsConfig) -> Result<WhatIfRun, WhatIfError> {
@@ -84,9 +85,8 @@ pub fn what_if_logged(rec: &Recording, other: &RcsConfig) -> Result<WhatIfRun, W
         let plant = format!("what-if replay of {}", rec.path.display());
         // The first reading, as the replay's core will take it (a fresh plant, same seed).
         let mut initial = vec![crate::plant::Reading::MISSING; other.arm.actuator_count()];
-        if let crate::config::PlantConfig::Emulated(e) = other.plant {
-            use crate::plant::Plant as _;
-            let _ = crate::plant::emulated::EmulatedPlant::new(&other.arm, e).read(&mut initial);
+        if let Ok(mut p) = rerun::fresh_plant(other, &rec.plant) {
+            let _ = p.read(&mut initial);
         }
         open_log(other, &plant, "replay", &initial, None)?.0
     } else {
@@ -139,10 +139,18 @@ pub fn what_if_logged(rec: &Recording, other: &RcsConfig) -> Result<WhatIfRun, W
             tx.send_waiting(ids[CH_CONTACT], at(t.now_ns), LogRecord::Contact(contact));
         }
         // The 3D view's records, at the live loop's cadence (every `scene_every` ticks).
+        if core.objects_moved() {
+            let objects = crate::physics_rec::objects_record(t.tick, core.discs());
+            tx.send_waiting(ids[CH_OBJECTS], at(t.now_ns), LogRecord::Objects(objects));
+        }
         if t.tick.is_multiple_of(scene_every) {
             let scene = scene_record(core, at(t.now_ns));
             tx.send_waiting(ids[CH_TF], at(t.now_ns), LogRecord::Frames(scene));
             tx.send_waiting(ids[CH_SCENE], at(t.now_ns), LogRecord::Scene(scene));
+            if let Some(p) = crate::physics_rec::physics_record(core, t.tick, at(t.now_ns)) {
+                tx.send_waiting(ids[CH_PHYSICS], at(t.now_ns), LogRecord::Physics(p));
+                tx.send_waiting(ids[CH_PHYSICS_SCENE], at(t.now_ns), LogRecord::PhysicsScene(p));
+            }
         }
     })?;
     drop(sender);

@@ -10,6 +10,8 @@ use crate::replay::recording::Recording;
 pub struct RecordedPlant {
     /// `frames[0]`: before tick 1; `frames[k]`: tick k's.
     frames: Vec<Vec<Reading>>,
+    /// `objects[k]`: tick k's disc positions, if logged.
+    objects: Vec<Option<Vec<[f64; 2]>>>,
     at: usize,
     actuators: usize,
 }
@@ -20,9 +22,12 @@ impl RecordedPlant {
     pub fn new(rec: &Recording) -> Self {
         let mut frames = vec![rec.initial_readings.clone()];
         frames.extend(rec.replayable().iter().map(|t| t.readings.clone()));
+        let mut objects = vec![None];
+        objects.extend(rec.replayable().iter().map(|t| t.objects.clone()));
         let actuators = rec.initial_readings.len();
         Self {
             frames,
+            objects,
             at: 0,
             actuators,
         }
@@ -52,6 +57,16 @@ impl Plant for RecordedPlant {
 
     fn fault(&self) -> Option<PlantFault> {
         None
+    }
+
+    fn object_positions_m(&self, out: &mut [[f64; 2]]) -> bool {
+        let Some(Some(objects)) = self.objects.get(self.at) else {
+            return false;
+        };
+        for (o, p) in out.iter_mut().zip(objects) {
+            *o = *p;
+        }
+        true
     }
 
     fn describe(&self) -> String {

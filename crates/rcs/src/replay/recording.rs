@@ -36,6 +36,9 @@ pub struct RecordedTick {
     pub valve_commands: Vec<f64>,
     /// The plant's readings of the tick (missing values NaN).
     pub readings: Vec<Reading>,
+    /// Where the discs were for the tick's contact check (`/rcs/objects`, `[x_m, z_m]`
+    /// per disc), for a plant that moves them; `None` otherwise (the arm file's stand).
+    pub objects: Option<Vec<[f64; 2]>>,
 }
 
 /// A run as its log recorded it.
@@ -209,8 +212,21 @@ impl Recording {
                     length_setpoints_m: a.length_setpoints_m,
                     valve_commands: a.valve_commands,
                     readings: readings(&a.lengths_m, &a.pressures_kpa),
+                    objects: None,
                 },
             );
+        }
+        for d in logschema::read_topic::<rcs::Objects>(path)? {
+            let o = d.message;
+            if let Some(t) = by_tick.get_mut(&o.tick) {
+                t.objects = Some(
+                    o.centre_x_m
+                        .iter()
+                        .zip(&o.centre_z_m)
+                        .map(|(&x, &z)| [x, z])
+                        .collect(),
+                );
+            }
         }
         let ticks: Vec<RecordedTick> = by_tick.into_values().collect();
         let first_gap = ticks

@@ -1,4 +1,5 @@
-//! A recording's inputs through a fresh core and emulated plant, tick by tick.
+//! A recording's inputs through a fresh core and a fresh plant model (emulated or
+//! Cosserat rod), tick by tick.
 
 use octarm_kin::PlanarShape;
 
@@ -26,6 +27,10 @@ pub enum Quantity {
     MeasuredCurvature,
     /// An actuator's valve command.
     ValveCommand,
+    /// A disc's centre x, where the plant moves discs (`/rcs/objects`).
+    ObjectX,
+    /// A disc's centre z.
+    ObjectZ,
     /// The number of sections or actuators.
     Count,
 }
@@ -75,10 +80,10 @@ pub enum ReplayError {
     /// The core refused the configuration.
     #[error("core: {0}")]
     Core(#[from] CoreError),
-    /// Replay runs the emulated plant; the run used another.
+    /// Replay re-runs a plant model (emulated or rod); the configuration names another.
     #[error(
-        "this run used the plant {plant:?}; replay re-runs the emulated plant only (a \
-         what-if replay with --config naming an emulated plant works on any log)"
+        "this run used the plant {plant:?}; replay re-runs a plant model only (emulated or \
+         rod; a what-if replay with --config naming one works on any log)"
     )]
     NotEmulated {
         /// The logged plant.
@@ -144,9 +149,23 @@ pub fn logged_config(rec: &Recording) -> Result<RcsConfig, ReplayError> {
     Ok(cfg)
 }
 
+/// A fresh plant model of `cfg` (same seed): the emulator or the Cosserat rod.
+pub fn fresh_plant(cfg: &RcsConfig, logged_plant: &str) -> Result<Box<dyn Plant>, ReplayError> {
+    let refused = || ReplayError::NotEmulated {
+        plant: logged_plant.to_owned(),
+    };
+    match cfg.plant {
+        PlantConfig::Emulated(e) => Ok(Box::new(EmulatedPlant::new(&cfg.arm, e))),
+        PlantConfig::Rod(r) => Ok(Box::new(
+            crate::plant::rod::RodPlant::new(&cfg.arm, &r).map_err(|_| refused())?,
+        )),
+        PlantConfig::SocketCan(_) => Err(refused()),
+    }
+}
+
 /// One replayed tick's outputs, borrowed from the core.
 #[derive(Debug)]
-pub struct Replayed<'a, P = EmulatedPlant> {
+pub struct Replayed<'a, P = Box<dyn Plant>> {
     /// The logged tick it replays.
     pub logged: &'a RecordedTick,
     /// The core after the tick.
@@ -154,19 +173,14 @@ pub struct Replayed<'a, P = EmulatedPlant> {
 }
 
 /// Runs the recording's replayable ticks through a fresh core on `cfg` and a fresh
-/// emulated plant of `cfg` (which must name one), calling `each` after every tick; stops
-/// early when `each` says false.
+/// plant model of `cfg` ([`fresh_plant`]: it must name the emulator or the rod), calling
+/// `each` after every tick; stops early when `each` says false.
 pub fn run_ticks(
     rec: &Recording,
     cfg: &RcsConfig,
     each: impl FnMut(Replayed<'_>) -> bool,
 ) -> Result<usize, ReplayError> {
-    let PlantConfig::Emulated(e) = cfg.plant else {
-        return Err(ReplayError::NotEmulated {
-            plant: rec.plant.clone(),
-        });
-    };
-    run_on(rec, cfg, EmulatedPlant::new(&cfg.arm, e), each)
+    run_on(rec, cfg, fresh_plant(cfg, &rec.plant)?, each)
 }
 
 /// [`run_ticks`] on any plant.
@@ -297,44 +311,55 @@ pub fn compare<P: Plant>(r: &Replayed<'_, P>) -> Option<Divergence> {
                 states: None,
             })
     })
+    .or_else(|| object_divergence(l, core))
+}
+
+/// Where the log has the discs' positions (`/rcs/objects`), the replay's must match.
+fn object_divergence<P: Plant>(l: &RecordedTick, core: &Core<P>) -> Option<Divergence> {
+    let logged = l.objects.as_ref()?;
+    if logged.len() != core.discs().len() {
+        return Some(count_divergence(l.tick, logged.len(), core.discs().len()));
+    }
+    logged
+        .iter()
+        .zip(core.discs())
+        .enumerate()
+        .find_map(|(i, (p, disc))| {
+            let diff = |quantity, logged: f64, replayed: f64| {
+                (logged.to_bits() != replayed.to_bits()).then_some(Divergence {
+                    tick: l.tick,
+                    quantity,
+                    index: i,
+                    logged,
+                    replayed,
+                    states: None,
+                })
+            };
+            diff(Quantity::ObjectX, p[0], disc.centre_x_m)
+                .or_else(|| diff(Quantity::ObjectZ, p[1], disc.centre_z_m))
+        })
 }
 
 /// Replays the recording on its own configuration and reports the first difference: on a
-/// fresh emulated plant if the run used one, else on its logged sensor readings.
+/// fresh plant model (emulated or rod, [`fresh_plant`]) if the run used one, else on its
+/// logged sensor readings.
 pub fn verify(rec: &Recording) -> Result<Verified, ReplayError> {
     let cfg = logged_config(rec)?;
-    match cfg.plant {
-        PlantConfig::Emulated(_) => {
-            let mut divergence = None;
-            let ticks = run_ticks(rec, &cfg, |r| {
-                divergence = compare(&r);
-                divergence.is_none()
-            })?;
-            Ok(Verified {
-                plant: ReplayPlant::Emulated,
-                ticks,
-                divergence,
-            })
-        }
-        PlantConfig::Rod(r) => {
-            let plant = crate::plant::rod::RodPlant::new(&cfg.arm, &r).map_err(|_| {
-                ReplayError::NotEmulated {
-                    plant: rec.plant.clone(),
-                }
-            })?;
-            let mut divergence = None;
-            let ticks = run_on(rec, &cfg, plant, |r| {
-                divergence = compare(&r);
-                divergence.is_none()
-            })?;
-            Ok(Verified {
-                plant: ReplayPlant::Rod,
-                ticks,
-                divergence,
-            })
-        }
-        PlantConfig::SocketCan(_) => verify_from_sensors(rec),
-    }
+    let plant = match cfg.plant {
+        PlantConfig::Emulated(_) => ReplayPlant::Emulated,
+        PlantConfig::Rod(_) => ReplayPlant::Rod,
+        PlantConfig::SocketCan(_) => return verify_from_sensors(rec),
+    };
+    let mut divergence = None;
+    let ticks = run_ticks(rec, &cfg, |r| {
+        divergence = compare(&r);
+        divergence.is_none()
+    })?;
+    Ok(Verified {
+        plant,
+        ticks,
+        divergence,
+    })
 }
 
 /// Replays the recording on its own configuration fed with its logged sensor readings

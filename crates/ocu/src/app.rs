@@ -272,6 +272,7 @@ pub fn run(
     let mut state = OperatorState::new(&op_cfg, cfg.sections, start);
     let mut latest: Option<Box<Telemetry>> = None;
     let mut view_reach_m = 0.0_f64;
+    let mut disc_origins_m: Vec<[f32; 2]> = Vec::new();
     let mut rcs_fault: Option<link::FaultReason> = None;
     let mut next_draw = start;
     let mut next_status = start;
@@ -391,6 +392,11 @@ pub fn run(
                         .filter(|l| l.is_finite() && *l > 0.0)
                         .sum();
                     view_reach_m = view_reach_m.max(length);
+                    let discs = t.active_disc_slice();
+                    if discs.len() != disc_origins_m.len() {
+                        disc_origins_m =
+                            discs.iter().map(|d| [d.centre_x_m, d.centre_z_m]).collect();
+                    }
                     latest = Some(t);
                 }
                 LinkEvent::Rejected(r) => {
@@ -473,6 +479,7 @@ pub fn run(
                         &state, &op_cfg, &link, now, &pad, &source, &latest, &log_path, show_help,
                     );
                     snap.view_reach_m = view_reach_m;
+                    snap.disc_origins_m.clone_from(&disc_origins_m);
                     t.draw(&snap).map_err(AppError::Terminal)?;
                 }
                 let wait = clock.now().saturating_since(now);
@@ -656,6 +663,7 @@ fn snapshot(
         telemetry: latest.as_deref().copied(),
         telemetry_age: link.monitor.telemetry_age(now),
         view_reach_m: 0.0,
+        disc_origins_m: Vec::new(),
         log_path: log_path
             .as_ref()
             .map_or_else(|| "off".to_string(), |p| p.display().to_string()),

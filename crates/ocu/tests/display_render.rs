@@ -39,6 +39,7 @@ fn snapshot(telemetry: Option<Telemetry>) -> Snapshot {
         telemetry,
         telemetry_age: Some(Duration::from_millis(20)),
         view_reach_m: 0.0,
+        disc_origins_m: Vec::new(),
         log_path: "logs/ocu-x.mcap".into(),
         show_help: false,
     }
@@ -317,6 +318,14 @@ fn discs_are_drawn_in_the_arm_panel_with_their_contact() {
         "{s}"
     );
     assert!(s.contains("disc 1: clear by 0.300 m · wrap +0.0°"), "{s}");
+    // A disc the rod plant has pushed says how far it moved since the OCU first saw it.
+    let mut moved = snapshot(Some(telemetry_with_discs()));
+    moved.disc_origins_m = vec![[0.25, 0.6], [-0.4, 0.3]];
+    let mut term2 = Terminal::new(TestBackend::new(120, 36)).unwrap();
+    term2.draw(|f| draw(f, &moved)).unwrap();
+    let m = text(&term2);
+    assert!(m.contains("disc 0 moved 50 mm: touching 1,2"), "{m}");
+    assert!(m.contains("disc 1: clear by 0.300 m"), "not moved: {m}");
     // The rims: red (penetrated) right of the base column, grey (clear) left of it, both
     // inside the arm panel (the left 66 columns).
     let buf = term.backend().buffer();

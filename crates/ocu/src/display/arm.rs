@@ -18,7 +18,7 @@ use ratatui::text::Span;
 use ratatui::widgets::canvas::{Canvas, Line as CanvasLine};
 use ratatui::widgets::{Block, Borders, Paragraph};
 
-use super::contact::{OUTLINE_SEGMENTS, contact_line, disc_colour, disc_outline};
+use super::contact::{OUTLINE_SEGMENTS, contact_line_from, disc_colour, disc_outline};
 use super::{SECTION_COLOURS, Snapshot};
 
 /// Points sampled per section.
@@ -109,7 +109,10 @@ pub fn draw_arm(frame: &mut Frame<'_>, area: Rect, snap: &Snapshot) {
         .enumerate()
         .take(usize::from(text_rows))
         .map(|(i, d)| {
-            ratatui::text::Line::styled(contact_line(i, d), Style::new().fg(disc_colour(d)))
+            ratatui::text::Line::styled(
+                contact_line_from(i, d, snap.disc_origins_m.get(i).copied()),
+                Style::new().fg(disc_colour(d)),
+            )
         })
         .collect();
     frame.render_widget(Paragraph::new(text), text_area);

@@ -1,7 +1,9 @@
 //! Discs and contact in the arm panel, from telemetry: each disc's rim in the bend plane
 //! (in metres, like the backbone, so both share the canvas scale) and one line of text per
 //! disc with the sections touching and penetrating it and the wrap angle
-//! (`docs/grasp.md` defines the figures; the RCS computes them every tick).
+//! (`docs/grasp.md` defines the figures; the RCS computes them every tick), and how far a
+//! disc has moved since the OCU first saw it ([`moved_words`]: on the rod plant a free
+//! disc is pushed and pulled, and telemetry carries where the RCS sees it now).
 
 use link::DiscTelemetry;
 use ratatui::style::Color;
@@ -66,6 +68,36 @@ pub fn contact_line(index: usize, disc: &DiscTelemetry) -> String {
         )
     };
     format!("disc {index}: {contact} · wrap {wrap_deg:+.1}°")
+}
+
+/// Smallest displacement [`moved_words`] reports (m).
+pub const MOVED_MIN_M: f64 = 0.001;
+
+/// How far `disc` is from `origin_m` (`[x, z]`, where the OCU first saw it), e.g.
+/// ` moved 23 mm` (the rim is drawn where it is now, which shows the direction); empty
+/// under [`MOVED_MIN_M`] or for non-finite values.
+#[must_use]
+pub fn moved_words(disc: &DiscTelemetry, origin_m: [f32; 2]) -> String {
+    let dx = f64::from(disc.centre_x_m) - f64::from(origin_m[0]);
+    let dz = f64::from(disc.centre_z_m) - f64::from(origin_m[1]);
+    let d = dx.hypot(dz);
+    if !(d.is_finite() && d >= MOVED_MIN_M) {
+        return String::new();
+    }
+    format!(" moved {:.0} mm", d * 1000.0)
+}
+
+/// [`contact_line`] with how far the disc moved from `origin_m` right after its number
+/// (so a narrow panel cuts the wrap, not the movement): `disc 0 moved 23 mm: touching 1`.
+#[must_use]
+pub fn contact_line_from(index: usize, disc: &DiscTelemetry, origin_m: Option<[f32; 2]>) -> String {
+    let line = contact_line(index, disc);
+    let moved = origin_m.map_or_else(String::new, |o| moved_words(disc, o));
+    let head = format!("disc {index}");
+    match line.strip_prefix(&head) {
+        Some(rest) => format!("{head}{moved}{rest}"),
+        None => line,
+    }
 }
 
 /// The rim colour: red when a section penetrates, yellow when one touches, grey when clear.
@@ -150,6 +182,20 @@ mod tests {
         );
         assert_eq!(sections_list(0x8001), "0,15");
         assert_eq!(sections_list(0), "none");
+    }
+
+    #[test]
+    fn a_moved_disc_says_how_far_and_which_way() {
+        let d = disc(0, 0, 0.1, 0.0);
+        assert_eq!(moved_words(&d, [0.2, 0.6]), "");
+        assert_eq!(moved_words(&d, [0.2005, 0.6]), "");
+        assert_eq!(moved_words(&d, [0.18, 0.611]), " moved 23 mm");
+        assert_eq!(moved_words(&d, [f32::NAN, 0.6]), "");
+        assert_eq!(
+            contact_line_from(2, &d, Some([0.18, 0.611])),
+            "disc 2 moved 23 mm: clear by 0.100 m · wrap +0.0°"
+        );
+        assert_eq!(contact_line_from(2, &d, None), contact_line(2, &d));
     }
 
     #[test]

@@ -85,6 +85,9 @@ pub struct Snapshot {
     /// Height of the arm view, m: the longest the arm has been in this run (so the picture
     /// grows as the arm lengthens instead of being rescaled to fit); 0 = fit the arm.
     pub view_reach_m: f64,
+    /// Where the OCU first saw each disc (`[x_m, z_m]`, telemetry order), to say how far a
+    /// pushed disc has moved; empty: not shown.
+    pub disc_origins_m: Vec<[f32; 2]>,
     /// The run-log file.
     pub log_path: String,
     /// Show the key help.

@@ -19,12 +19,16 @@
 //! | operators | [`policy`] | one policy per synergy that fits a task, and direct mode |
 //! | runner | [`episode`] | the RCS core in simulated time; metrics |
 //! | report | [`table`] | the markdown table |
+//! | rod plant | [`objects`], [`rod_episode`], [`rod_table`], [`policy::object`] | object-motion tasks on the Cosserat-rod plant: success is what a free cylinder does |
 //!
 //! Depends on `rcs` (the core and the emulated plant: the benchmark drives exactly what
 //! runs on the robot side), `link` (the command type) and `octarm-kin` (contact).
 
 pub mod episode;
+pub mod objects;
 pub mod policy;
+pub mod rod_episode;
+pub mod rod_table;
 pub mod table;
 pub mod task;
 pub mod wander;

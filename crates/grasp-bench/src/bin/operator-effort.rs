@@ -1,13 +1,60 @@
-//! Regenerates the operator-effort table in `docs/operator-effort.md` (between the
-//! `<!-- table:begin -->` and `<!-- table:end -->` markers), or prints it with `--print`.
+//! Regenerates the operator-effort tables in `docs/operator-effort.md` (the emulator's
+//! between `<!-- table:begin -->` and `<!-- table:end -->`, the rod plant's object-motion
+//! table between `<!-- rod-table:begin -->` and `<!-- rod-table:end -->`), or prints them
+//! with `--print`. `--plant emulated` or `--plant rod` makes only one of them.
 
 use std::path::PathBuf;
 
+use grasp_bench::objects::{ObjectKind, object_task};
+use grasp_bench::rod_table::{object_markdown, run_object_task};
 use grasp_bench::table::{markdown, run_task};
 use grasp_bench::task::{TaskKind, arms, task};
 
 const BEGIN: &str = "<!-- table:begin -->";
 const END: &str = "<!-- table:end -->";
+const ROD_BEGIN: &str = "<!-- rod-table:begin -->";
+const ROD_END: &str = "<!-- rod-table:end -->";
+
+/// The arms of the rod table: the Cosserat rod costs far more per tick than the emulator,
+/// so the 16-section arm is left out.
+fn rod_arms() -> Vec<(String, String)> {
+    arms().into_iter().take(2).collect()
+}
+
+/// The rod plant's object-motion rows.
+fn rod_table(only: Option<&Vec<String>>) -> Result<String, Box<dyn std::error::Error>> {
+    let mut rows = Vec::new();
+    for (label, toml) in rod_arms() {
+        for kind in ObjectKind::ALL {
+            if let Some(o) = only
+                && (!label.starts_with(o[0].as_str()) || !kind.name().starts_with(o[1].as_str()))
+            {
+                continue;
+            }
+            let t = object_task(&label, &toml, kind)?;
+            let r = run_object_task(&t, only.map(|o| o[2].as_str()))?;
+            for row in &r {
+                eprintln!(
+                    "rod / {} / {} / {}: {:?}",
+                    row.arm,
+                    row.task.name(),
+                    row.policy,
+                    row.metrics
+                );
+            }
+            rows.extend(r);
+        }
+    }
+    Ok(object_markdown(&rows))
+}
+
+/// `doc` with the text between `begin` and `end` replaced by `table`.
+fn splice(doc: &str, begin: &str, end: &str, table: &str) -> Result<String, String> {
+    let (Some(b), Some(e)) = (doc.find(begin), doc.find(end)) else {
+        return Err(format!("markers {begin} / {end} not found"));
+    };
+    Ok(format!("{}{begin}\n{table}{}", &doc[..b], &doc[e..]))
+}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let print = std::env::args().any(|a| a == "--print");
@@ -24,6 +71,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .iter()
         .position(|a| a == "--only")
         .map(|i| args[i + 1..].to_vec());
+    let plant = args
+        .iter()
+        .position(|a| a == "--plant")
+        .and_then(|i| args.get(i + 1))
+        .map_or("both", String::as_str);
+    let rod = (plant != "emulated")
+        .then(|| rod_table(only.as_ref()))
+        .transpose()?;
+    if plant == "rod" {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/operator-effort.md");
+        let table = rod.unwrap_or_default();
+        if print {
+            print!("{table}");
+            return Ok(());
+        }
+        let doc = std::fs::read_to_string(&path)?;
+        std::fs::write(&path, splice(&doc, ROD_BEGIN, ROD_END, &table)?)?;
+        eprintln!("wrote {}", path.display());
+        return Ok(());
+    }
     let mut rows = Vec::new();
     for (label, toml) in arms() {
         for kind in TaskKind::ALL {
@@ -49,15 +116,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let table = markdown(&rows);
     if print {
         print!("{table}");
+        if let Some(r) = &rod {
+            print!("\n{r}");
+        }
         return Ok(());
     }
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/operator-effort.md");
     let doc = std::fs::read_to_string(&path)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let (Some(b), Some(e)) = (doc.find(BEGIN), doc.find(END)) else {
-        return Err(format!("{}: markers {BEGIN} / {END} not found", path.display()).into());
-    };
-    let new = format!("{}{BEGIN}\n{table}{}", &doc[..b], &doc[e..]);
+    let mut new = splice(&doc, BEGIN, END, &table).map_err(|e| format!("{}: {e}", path.display()))?;
+    if let Some(r) = &rod {
+        new = splice(&new, ROD_BEGIN, ROD_END, r).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
     std::fs::write(&path, new).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     eprintln!("wrote {}", path.display());
     Ok(())

@@ -17,6 +17,7 @@
 
 pub mod curling_reach;
 pub mod direct;
+pub mod object;
 pub mod tuned_sweep;
 pub mod wrap_and_pull;
 

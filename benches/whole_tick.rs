@@ -10,7 +10,10 @@
 //!   transforms and the scene (the worst tick between status lines);
 //! - `whole/status`: as `emitting`, and every tick also closes the statistics window (the
 //!   status line, once per `loop.status_interval_s`);
-//! - `whole/no_log`: `at_rate` with the run log off (the log's share, by difference).
+//! - `whole/no_log`: `at_rate` with the run log off (the log's share, by difference);
+//! - `whole/rod_at_rate`: `at_rate` on the Cosserat-rod plant of `config/rod.toml` (3 and
+//!   6 sections, 8 elements each, one free disc beside the arm, so contact, the disc
+//!   positions every tick and the physics record at the scene rate are in the tick).
 //!
 //! Each part of the tick is also timed alone, in the same run: `net_drain` (recvmsg of
 //! one datagram + verify + session/sequence + delay gate + the `WouldBlock` recvmsg that
@@ -42,6 +45,7 @@ use octarm::rcs::logrec::{self, LogRecord};
 use octarm::rcs::loopback::{LoopbackOcu, moving_command, synthetic_arm_toml};
 use octarm::rcs::net::{DelayGate, LinkCounters, Net};
 use octarm::rcs::plant::emulated::EmulatedPlant;
+use octarm::rcs::plant::rod::RodPlant;
 use octarm::rcs::plant::{Plant, Reading};
 use octarm::rcs::run::{arm_record, fill_telemetry, prepare};
 use octarm::rcs::state::{Heard, OperatorFlags, Safety};
@@ -54,14 +58,21 @@ const SECTIONS: [usize; 4] = [1, 3, 6, 16];
 const PERIOD_NS: u64 = 1_000_000;
 
 fn timing(now: Timestamp) -> TickTiming {
+    timing_at(now, PERIOD_NS)
+}
+
+fn timing_at(now: Timestamp, period_ns: u64) -> TickTiming {
     TickTiming {
         deadline: now,
         wake_latency_ns: 0,
-        period_ns: PERIOD_NS,
+        period_ns,
         missed: 0,
-        dt_ns: PERIOD_NS,
+        dt_ns: period_ns,
     }
 }
+
+/// The rod plant's tick: `config/rod.toml`'s 500 Hz (the plant integrates over it).
+const ROD_PERIOD_NS: u64 = 2_000_000;
 
 fn config(n: usize, dir: &std::path::Path) -> RcsConfig {
     let mut cfg = RcsConfig::builtin().expect("built-in config");
@@ -71,6 +82,29 @@ fn config(n: usize, dir: &std::path::Path) -> RcsConfig {
     cfg.link.create_key_if_missing = true;
     cfg.log.dir = dir.join("logs");
     cfg
+}
+
+/// The rod plant's configuration on the synthetic arm of `n` sections, with a free disc
+/// beside the arm's middle.
+fn rod_config(n: usize, dir: &std::path::Path) -> RcsConfig {
+    let arm = format!(
+        "{}\n[[disc]]\ncentre_x_m = 0.2\ncentre_z_m = {}\nradius_m = 0.1\nmass_kg = 0.5\nfriction = 0.3\n",
+        synthetic_arm_toml(n),
+        0.15 * n as f64
+    );
+    let mut cfg = RcsConfig::from_strs(include_str!("../config/rod.toml"), &arm).expect("rod config");
+    cfg.link.bind = "127.0.0.1:0".parse().expect("addr");
+    cfg.link.key_file = Some(dir.join("link.key"));
+    cfg.link.create_key_if_missing = true;
+    cfg.log.dir = dir.join("logs");
+    cfg
+}
+
+fn rod(cfg: &RcsConfig) -> RodPlant {
+    let PlantConfig::Rod(r) = cfg.plant else {
+        panic!("rod plant")
+    };
+    RodPlant::new(&cfg.arm, &r).expect("rod plant")
 }
 
 fn emulated(cfg: &RcsConfig) -> EmulatedPlant {
@@ -90,12 +124,14 @@ enum Variant {
 
 /// A prepared RCS (real socket, key file, run log) as its loop holds it, with a scripted
 /// OCU on loopback that has completed the handshake and armed the arm: moving.
-struct Rig {
-    body: LoopTick<EmulatedPlant>,
+struct Rig<P: Plant = EmulatedPlant> {
+    body: LoopTick<P>,
     log: Option<runlog::RunLog<LogRecord>>,
     ocu: LoopbackOcu,
     cmd: Command,
     missed_commands: u64,
+    /// The tick's period handed to the plant and the controller (ns).
+    period_ns: u64,
     /// Every timed tick (ns): the per-tick median and p99 printed at the end are robust
     /// to the preemptions that inflate criterion's per-sample means on a shared machine.
     samples: Vec<u64>,
@@ -105,7 +141,28 @@ struct Rig {
 impl Rig {
     fn new(n: usize, variant: Variant) -> Self {
         let dir = tempfile::tempdir().expect("tempdir");
-        let mut cfg = config(n, dir.path());
+        let cfg = config(n, dir.path());
+        Rig::with(n, variant, dir, cfg, emulated, PERIOD_NS)
+    }
+}
+
+impl Rig<RodPlant> {
+    fn rod(n: usize) -> Self {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let cfg = rod_config(n, dir.path());
+        Rig::with(n, Variant::AtRate, dir, cfg, rod, ROD_PERIOD_NS)
+    }
+}
+
+impl<P: Plant> Rig<P> {
+    fn with(
+        n: usize,
+        variant: Variant,
+        dir: tempfile::TempDir,
+        mut cfg: RcsConfig,
+        plant: fn(&RcsConfig) -> P,
+        period_ns: u64,
+    ) -> Self {
         let rate = cfg.loop_.rate_hz;
         match variant {
             Variant::AtRate => {}
@@ -121,7 +178,7 @@ impl Rig {
             }
         }
         let key_path = cfg.link.key_file.clone().expect("key path");
-        let plant = emulated(&cfg);
+        let plant = plant(&cfg);
         let p = prepare(cfg, plant).expect("prepare");
         let addr = p.local_addr();
         let key = octarm::link::keyfile::load(&key_path).expect("key");
@@ -133,6 +190,7 @@ impl Rig {
             ocu: LoopbackOcu::new(&key, addr).expect("ocu socket"),
             cmd: moving_command(n, false),
             missed_commands: 0,
+            period_ns,
             samples: Vec::with_capacity(1 << 20),
             _dir: dir,
         };
@@ -166,7 +224,7 @@ impl Rig {
     fn tick_untimed(&mut self) {
         let now = MonotonicClock.now();
         self.body
-            .step(&MonotonicClock, now, &timing(now), &mut |_| {});
+            .step(&MonotonicClock, now, &timing_at(now, self.period_ns), &mut |_| {});
     }
 
     /// `iters` ticks, each with a fresh command waiting; the time of the ticks alone.
@@ -179,7 +237,9 @@ impl Rig {
                 self.ocu.poll(); // the OCU reads its telemetry (untimed)
             }
             let now = clock.now();
-            let out = self.body.step(&clock, now, &timing(now), &mut |_| {});
+            let out = self
+                .body
+                .step(&clock, now, &timing_at(now, self.period_ns), &mut |_| {});
             let ns = clock.now().as_nanos() - now.as_nanos();
             total_ns += ns;
             if self.samples.len() < self.samples.capacity() {
@@ -227,6 +287,24 @@ fn whole(c: &mut Criterion) {
             if let Some(l) = rig.log.take() {
                 let _ = l.finish();
             }
+        }
+    }
+    for n in [3, 6] {
+        let mut rig = Rig::rod(n);
+        group.bench_function(BenchmarkId::new("rod_at_rate", n), |b| {
+            b.iter_custom(|i| rig.run(i))
+        });
+        let s = &mut rig.samples;
+        s.sort_unstable();
+        if let (Some(p50), Some(p99)) = (quantile_us(s, 0.5), quantile_us(s, 0.99)) {
+            notes.push(format!(
+                "whole/rod_at_rate/{n}: per-tick median {p50:.2} us, p99 {p99:.2} us over {} timed ticks; {} log records dropped",
+                s.len(),
+                rig.body.log_dropped(),
+            ));
+        }
+        if let Some(l) = rig.log.take() {
+            let _ = l.finish();
         }
     }
     group.finish();

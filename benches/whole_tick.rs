@@ -92,7 +92,8 @@ fn rod_config(n: usize, dir: &std::path::Path) -> RcsConfig {
         synthetic_arm_toml(n),
         0.15 * n as f64
     );
-    let mut cfg = RcsConfig::from_strs(include_str!("../config/rod.toml"), &arm).expect("rod config");
+    let mut cfg =
+        RcsConfig::from_strs(include_str!("../config/rod.toml"), &arm).expect("rod config");
     cfg.link.bind = "127.0.0.1:0".parse().expect("addr");
     cfg.link.key_file = Some(dir.join("link.key"));
     cfg.link.create_key_if_missing = true;
@@ -223,8 +224,12 @@ impl<P: Plant> Rig<P> {
 
     fn tick_untimed(&mut self) {
         let now = MonotonicClock.now();
-        self.body
-            .step(&MonotonicClock, now, &timing_at(now, self.period_ns), &mut |_| {});
+        self.body.step(
+            &MonotonicClock,
+            now,
+            &timing_at(now, self.period_ns),
+            &mut |_| {},
+        );
     }
 
     /// `iters` ticks, each with a fresh command waiting; the time of the ticks alone.

@@ -58,7 +58,12 @@ fn tick(core: &mut Core<RodPlant>, k: &mut u64, seq: &mut u64, cmd: Option<link:
         c.sequence = *seq;
         c
     });
-    core.tick(Timestamp::from_nanos(*k * 2_000_000), TICK_S, TICK_S, cmd.as_ref());
+    core.tick(
+        Timestamp::from_nanos(*k * 2_000_000),
+        TICK_S,
+        TICK_S,
+        cmd.as_ref(),
+    );
 }
 
 /// The total normal force on the object (N), from the plant's physics.

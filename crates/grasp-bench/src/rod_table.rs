@@ -25,19 +25,19 @@ pub fn object_policies(task: &ObjectTask, sections: usize) -> Vec<ObjectOperator
         ObjectKind::WrapAndPull => vec![
             ObjectOperator::new(
                 "wrap-and-pull",
-                b(Box::new(WrapAndPullOperator::default())),
+                b(Box::<WrapAndPullOperator>::default()),
                 Mover::Pull { wrapping: tip },
                 g,
             ),
             ObjectOperator::new(
                 "curling reach",
-                b(Box::new(CurlOperator::default())),
+                b(Box::<CurlOperator>::default()),
                 Mover::Curl,
                 g,
             ),
             ObjectOperator::new(
                 "direct",
-                b(Box::new(DirectOperator::default())),
+                b(Box::<DirectOperator>::default()),
                 Mover::DirectShorten,
                 g,
             ),
@@ -56,7 +56,7 @@ pub fn object_policies(task: &ObjectTask, sections: usize) -> Vec<ObjectOperator
             ),
             ObjectOperator::new(
                 "direct",
-                b(Box::new(DirectOperator::default())),
+                b(Box::<DirectOperator>::default()),
                 Mover::DirectShorten,
                 g,
             ),

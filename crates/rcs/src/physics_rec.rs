@@ -264,7 +264,10 @@ mod tests {
             // Rotate +x by q (about y only): (1 − 2y², 0, −2yw).
             let (x, z) = (1.0 - 2.0 * q.y * q.y, -2.0 * q.y * q.w);
             let m = f[0].hypot(f[1]);
-            assert!((x - f[0] / m).abs() < 1e-12 && (z - f[1] / m).abs() < 1e-12, "{f:?}");
+            assert!(
+                (x - f[0] / m).abs() < 1e-12 && (z - f[1] / m).abs() < 1e-12,
+                "{f:?}"
+            );
             let len = a.shaft_length + a.head_length;
             assert!((len - (m * ARROW_M_PER_N).min(ARROW_MAX_M)).abs() < 1e-12);
         }
@@ -312,6 +315,9 @@ mod tests {
             3,
             &[octarm_kin::contact::Disc::new(0.2, 0.6, 0.1).expect("disc")],
         ));
-        assert_eq!((o.tick, o.centre_x_m, o.centre_z_m), (3, vec![0.2], vec![0.6]));
+        assert_eq!(
+            (o.tick, o.centre_x_m, o.centre_z_m),
+            (3, vec![0.2], vec![0.6])
+        );
     }
 }

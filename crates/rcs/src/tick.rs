@@ -36,8 +36,8 @@ use crate::physics_rec;
 use crate::plant::Plant;
 use crate::records::{
     CH_ARM, CH_COMMAND, CH_CONTACT, CH_OBJECTS, CH_PHYSICS, CH_PHYSICS_SCENE, CH_REJECT, CH_SCENE,
-    CH_STATE, CH_TF, CH_TIMING, Log,
-    arm_record, command_record, contact_record, fault_cause, scene_record, timing_record,
+    CH_STATE, CH_TF, CH_TIMING, Log, arm_record, command_record, contact_record, fault_cause,
+    scene_record, timing_record,
 };
 use crate::state::{Fault, State};
 use crate::telemetry::fill_telemetry;

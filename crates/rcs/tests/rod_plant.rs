@@ -12,14 +12,14 @@ use std::time::{Duration, Instant};
 
 use link::{Command, CommandFlags, Mode};
 use rcs::config::{PlantConfig, RcsConfig};
+use rcs::core::Core;
 use rcs::loopback::{LoopbackOcu, moving_command};
 use rcs::plant::Plant;
 use rcs::plant::emulated::EmulatedPlant;
 use rcs::plant::rod::RodPlant;
-use rcs::core::Core;
 use rcs::replay::{Recording, ReplayPlant, verify, verify_from_sensors, what_if_logged};
-use rcs::timing::Timestamp;
 use rcs::run::{RunOptions, plant_from_config, prepare};
+use rcs::timing::Timestamp;
 
 const ROD_TOML: &str = include_str!("../../../config/rod.toml");
 const ARM_TOML: &str = include_str!("../../../config/octarm-v-objects.toml");
@@ -143,7 +143,10 @@ fn the_core_judges_contact_where_the_plant_has_moved_the_disc() {
         "the core sees the plant's position"
     );
     // The fixed post stays where the arm file puts it.
-    assert_eq!((core.discs()[1].centre_x_m, core.discs()[1].centre_z_m), (-0.32, 0.5));
+    assert_eq!(
+        (core.discs()[1].centre_x_m, core.discs()[1].centre_z_m),
+        (-0.32, 0.5)
+    );
     // The physics: the rod's nodes, both discs, the push on the free one.
     let mut snap = rcs::plant::physics::PhysicsSnapshot::default();
     assert!(core.plant().physics(&mut snap));
@@ -243,11 +246,18 @@ fn a_moving_run_on_the_rod_plant_replays_bit_for_bit() {
     // The free disc's position is logged every tick, and it was pushed.
     assert!(rec.ticks.iter().all(|t| t.objects.is_some()));
     let first = rec.ticks[0].objects.as_ref().expect("objects")[0];
-    let last = rec.ticks.last().and_then(|t| t.objects.as_ref()).expect("objects")[0];
+    let last = rec
+        .ticks
+        .last()
+        .and_then(|t| t.objects.as_ref())
+        .expect("objects")[0];
     assert!(last[0] > first[0], "pushed: {first:?} -> {last:?}");
     // Replayed on its own readings (and logged disc positions), bit for bit too.
     let s = verify_from_sensors(&rec).expect("replays");
-    assert_eq!((s.plant, s.divergence), (ReplayPlant::RecordedSensors, None));
+    assert_eq!(
+        (s.plant, s.divergence),
+        (ReplayPlant::RecordedSensors, None)
+    );
     // The physics at the scene rate (30 Hz at 500 Hz: every 17th tick).
     let log = &rec.path;
     let phys = logschema::read_topic::<logschema::rcs::Physics>(log).expect("physics");
@@ -266,7 +276,10 @@ fn a_moving_run_on_the_rod_plant_replays_bit_for_bit() {
     // replays bit for bit on a fresh rod plant.
     let other_text = ROD_TOML
         .replace("kp_per_m = 20.0", "kp_per_m = 10.0")
-        .replace("dir = \"logs\"", &format!("dir = {:?}", log.parent().expect("dir")));
+        .replace(
+            "dir = \"logs\"",
+            &format!("dir = {:?}", log.parent().expect("dir")),
+        );
     let arm = arm_with_free_disc_at(0.15);
     let other = RcsConfig::from_strs(&other_text, &arm).expect("valid");
     let run = what_if_logged(&rec, &other).expect("what-if on the rod");

@@ -447,7 +447,9 @@ impl Rod {
             );
             for (k, d) in self.discs.iter().enumerate() {
                 if let Some(cf) = self.law.element(d, p0, p1, v) {
-                    let ContactForce { fx, fz, normal_n, .. } = cf;
+                    let ContactForce {
+                        fx, fz, normal_n, ..
+                    } = cf;
                     self.disc_fx[k] += fx;
                     self.disc_fz[k] += fz;
                     self.disc_loads[k].add(&cf);
@@ -568,9 +570,7 @@ impl Rod {
     /// Total normal contact force on disc `k` (N) in the last step.
     #[must_use]
     pub fn disc_contact_force_n(&self, k: usize) -> f64 {
-        self.disc_loads
-            .get(k)
-            .map_or(0.0, |l| l.normal_magnitude_n)
+        self.disc_loads.get(k).map_or(0.0, |l| l.normal_magnitude_n)
     }
 
     /// What the rod did to each disc in the last force evaluation (one entry per disc, in

@@ -217,7 +217,10 @@ fn disc_loads_report_normal_friction_and_the_contact_point() {
     // The contact point is on the rim (to the penetration depth), on the rod's side.
     let (px, pz) = load.point_m.expect("a contact point");
     let d = (px - 0.2).hypot(pz - 0.8);
-    assert!((d - 0.1).abs() < 0.01, "point ({px}, {pz}) at {d} m from the centre");
+    assert!(
+        (d - 0.1).abs() < 0.01,
+        "point ({px}, {pz}) at {d} m from the centre"
+    );
     assert!(px < 0.2, "on the rod's side: {px}");
     // Without contact: nothing, and no point.
     let mut clear = Rod::uniform(arm_params(), 10, 1.0).expect("rod");

@@ -124,9 +124,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/operator-effort.md");
     let doc = std::fs::read_to_string(&path)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let mut new = splice(&doc, BEGIN, END, &table).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut new =
+        splice(&doc, BEGIN, END, &table).map_err(|e| format!("{}: {e}", path.display()))?;
     if let Some(r) = &rod {
-        new = splice(&new, ROD_BEGIN, ROD_END, r).map_err(|e| format!("{}: {e}", path.display()))?;
+        new =
+            splice(&new, ROD_BEGIN, ROD_END, r).map_err(|e| format!("{}: {e}", path.display()))?;
     }
     std::fs::write(&path, new).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
     eprintln!("wrote {}", path.display());

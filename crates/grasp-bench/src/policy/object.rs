@@ -88,7 +88,9 @@ impl ObjectOperator {
     }
 
     fn toward_base_m(&self, obs: &Obs<'_>) -> f64 {
-        let (x0, z0) = self.start.unwrap_or((obs.disc.centre_x_m, obs.disc.centre_z_m));
+        let (x0, z0) = self
+            .start
+            .unwrap_or((obs.disc.centre_x_m, obs.disc.centre_z_m));
         x0.hypot(z0) - obs.disc.centre_x_m.hypot(obs.disc.centre_z_m)
     }
 

@@ -149,7 +149,11 @@ pub fn what_if_logged(rec: &Recording, other: &RcsConfig) -> Result<WhatIfRun, W
             tx.send_waiting(ids[CH_SCENE], at(t.now_ns), LogRecord::Scene(scene));
             if let Some(p) = crate::physics_rec::physics_record(core, t.tick, at(t.now_ns)) {
                 tx.send_waiting(ids[CH_PHYSICS], at(t.now_ns), LogRecord::Physics(p));
-                tx.send_waiting(ids[CH_PHYSICS_SCENE], at(t.now_ns), LogRecord::PhysicsScene(p));
+                tx.send_waiting(
+                    ids[CH_PHYSICS_SCENE],
+                    at(t.now_ns),
+                    LogRecord::PhysicsScene(p),
+                );
             }
         }
     })?;

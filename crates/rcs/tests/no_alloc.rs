@@ -4,7 +4,8 @@
 //! telemetry signed and sent, log records enqueued to a running MCAP writer, status
 //! windows), the events to the printing thread — perform no heap allocation on the loop
 //! thread, counted by a global allocator with a per-thread counter. The synergy,
-//! kinematics and link calls are also checked on their own.
+//! kinematics and link calls are also checked on their own, and so are the rod plant's
+//! object and physics readings.
 //!
 //! No timing is asserted: the OCU thread's pace only changes which paths are covered, and
 //! the test checks that each was covered at least once.
@@ -264,4 +265,43 @@ fn link_calls_do_not_allocate() {
         ocu.handle(&b[..n]).expect("telemetry accepted");
     }
     assert_eq!(allocations_here() - before, 0);
+}
+
+/// The rod plant's extra readings on the loop thread allocate nothing either: the core's
+/// tick with a free disc (the plant's disc positions taken every tick), the per-tick
+/// objects record and the scene-rate physics record (`rcs::physics_rec`).
+#[test]
+fn the_rod_plants_object_and_physics_readings_do_not_allocate() {
+    let cfg = RcsConfig::from_strs(
+        include_str!("../../../config/rod.toml"),
+        include_str!("../../../config/octarm-v-objects.toml"),
+    )
+    .expect("rod config");
+    let PlantConfig::Rod(r) = cfg.plant else {
+        panic!("rod plant")
+    };
+    let plant = rcs::plant::rod::RodPlant::new(&cfg.arm, &r).expect("rod plant");
+    let mut core = rcs::core::Core::new(&cfg, plant).expect("core");
+    let mut k = 0u64;
+    let mut tick = |core: &mut rcs::core::Core<rcs::plant::rod::RodPlant>| {
+        k += 1;
+        core.tick(
+            rcs::timing::Timestamp::from_nanos(k * 2_000_000),
+            0.002,
+            0.002,
+            None,
+        );
+        let o = rcs::physics_rec::objects_record(k, core.discs());
+        let p = rcs::physics_rec::physics_record(core, k, k);
+        std::hint::black_box((o, p));
+    };
+    for _ in 0..50 {
+        tick(&mut core);
+    }
+    let before = allocations_here();
+    for _ in 0..300 {
+        tick(&mut core);
+    }
+    assert_eq!(allocations_here() - before, 0, "allocations in rod ticks");
+    assert!(core.objects_moved(), "the free disc's position was taken");
 }

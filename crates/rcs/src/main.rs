@@ -249,9 +249,14 @@ fn replay(
                         ReplayPlant::Rod => "a fresh Cosserat-rod plant",
                         ReplayPlant::RecordedSensors => "the logged sensor readings",
                     };
+                    let objects = if rec.ticks.iter().any(|t| t.objects.is_some()) {
+                        ", disc positions"
+                    } else {
+                        ""
+                    };
                     println!(
                         "replayed {} ticks on {on}: identical bit for bit (state, setpoints, \
-                         measured shapes, valve commands)",
+                         measured shapes, valve commands{objects})",
                         v.ticks
                     );
                     ExitCode::SUCCESS

@@ -42,6 +42,9 @@ pub struct RecordedTick {
     pub readings: Vec<Reading>,
     /// The readings are in the log.
     pub readings_logged: bool,
+    /// Where the discs were for the tick's contact check (`/rcs/objects`, `[x_m, z_m]`
+    /// per disc), for a plant that moves them; `None` otherwise (the arm file's stand).
+    pub objects: Option<Vec<[f64; 2]>>,
 }
 
 /// A run as its log recorded it.
@@ -225,8 +228,21 @@ impl Recording {
                     valve_commands: a.valve_commands,
                     readings: readings(&lengths_m, &pressures_kpa),
                     readings_logged: a.omitted & 2 == 0,
+                    objects: None,
                 },
             );
+        }
+        for d in logschema::read_topic::<rcs::Objects>(path)? {
+            let o = d.message;
+            if let Some(t) = by_tick.get_mut(&o.tick) {
+                t.objects = Some(
+                    o.centre_x_m
+                        .iter()
+                        .zip(&o.centre_z_m)
+                        .map(|(&x, &z)| [x, z])
+                        .collect(),
+                );
+            }
         }
         let ticks: Vec<RecordedTick> = by_tick.into_values().collect();
         let first_gap = ticks

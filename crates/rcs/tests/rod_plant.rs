@@ -180,7 +180,10 @@ fn record(dir: &std::path::Path) -> std::path::PathBuf {
         .replace("max_command_delay_ms = 100", "max_command_delay_ms = 300")
         .replace("lost_ms = 500", "lost_ms = 2000")
         // Readings on every tick, so the run also replays on its own recorded readings.
-        .replace("scene_rate_hz = 30", "scene_rate_hz = 30\nreadings_every_tick = true");
+        .replace(
+            "scene_rate_hz = 30",
+            "scene_rate_hz = 30\nreadings_every_tick = true",
+        );
     let mut cfg = RcsConfig::from_strs(&text, &arm).expect("valid");
     cfg.link.bind = "127.0.0.1:0".parse().expect("addr");
     cfg.link.key_file = Some(dir.join("link.key"));

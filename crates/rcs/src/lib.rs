@@ -37,6 +37,8 @@
 //! - [`config`]: TOML → raw serde structs → validated typed config; every error names
 //!   file, key and line.
 //! - [`rt`]: optional SCHED_FIFO, CPU affinity and mlockall, with warnings when refused.
+//! - [`notify`]: systemd readiness, watchdog and stopping (`sd_notify`), sent from a
+//!   thread of its own that watches the loop's tick counter (`docs/deploy.md`).
 //!
 //! ## Safety in one paragraph
 //! Only authentic, fresh commands of the current session move the arm (link crate); an
@@ -61,6 +63,7 @@ pub mod live_view;
 pub mod logrec;
 pub mod loopback;
 pub mod net;
+pub mod notify;
 pub mod plant;
 pub mod records;
 pub mod replay;

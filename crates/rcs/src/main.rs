@@ -349,13 +349,33 @@ fn run(args: &Args) -> Result<(), RunError> {
         signal_hook::flag::register(sig, Arc::clone(&stop))
             .map_err(|e| RunError::Thread(format!("signal handler: {e}")))?;
     }
+    // Under systemd ($NOTIFY_SOCKET): READY=1 after the loop's first tick, WATCHDOG=1 while
+    // it ticks, STOPPING=1 at shutdown, from the rcs-notify thread (docs/deploy.md).
+    let progress = rcs::notify::LoopProgress::new();
+    let notifier = rcs::notify::Notifier::from_env(progress.clone(), Arc::clone(&stop))
+        .map_err(|e| RunError::Thread(format!("sd_notify thread: {e}")))?;
+    if notifier.is_some() {
+        tracing::info!(
+            "systemd notify socket found: READY=1 after the first tick{}",
+            sd_notify::watchdog_enabled().map_or_else(String::new, |w| format!(
+                ", watchdog pings every {} ms while the loop ticks (WatchdogSec {} ms)",
+                w.as_millis() / 2,
+                w.as_millis()
+            ))
+        );
+    }
+    let prepared = prepared.with_progress(progress);
     let handle = prepared.spawn(
         stop,
         RunOptions {
             duration: args.duration_s,
         },
     )?;
-    let summary = handle.join()?;
+    let summary = handle.join();
+    if let Some(n) = notifier {
+        n.finish();
+    }
+    let summary = summary?;
     tracing::info!("stopped: {summary}");
     if let Some(l) = live {
         let (sent, dropped) = l.counts();

@@ -13,6 +13,10 @@
 //! Before the loop, a bare sleep-until loop runs for `loop.baseline_s` at the same rate,
 //! on the same thread with the same scheduling, to measure what the machine gives: its
 //! wake latency is reported beside the loop's own.
+//!
+//! Under systemd the loop also bumps a tick counter after each tick
+//! ([`Prepared::with_progress`]); the `rcs-notify` thread turns it into `READY=1` and
+//! watchdog pings ([`crate::notify`]).
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -29,6 +33,7 @@ pub use crate::event::Event;
 use crate::live_view::{LiveView, LiveViewError};
 use crate::logrec::{self, LogRecord};
 use crate::net::{DelayGate, KeyInfo, Net, NetError, load_key};
+use crate::notify::LoopProgress;
 use crate::plant::Plant;
 use crate::plant::emulated::EmulatedPlant;
 use crate::records::{CH_CONFIG, CH_TIMING, CHANNEL_COUNT, Log, timing_record};
@@ -147,6 +152,7 @@ pub struct Prepared<P> {
     local_addr: SocketAddr,
     pub(crate) log: Option<(RunLog<LogRecord>, [ChannelId; CHANNEL_COUNT])>,
     plant_description: String,
+    progress: Option<LoopProgress>,
 }
 
 /// What `rcs --check` found: the configuration is valid, the arm fits the plant, the key
@@ -269,6 +275,7 @@ pub fn prepare_with_live_view<P: Plant>(
             local_addr,
             log,
             plant_description,
+            progress: None,
         },
         live,
     ))
@@ -335,6 +342,14 @@ impl<P: Plant> Prepared<P> {
     #[must_use]
     pub fn local_addr(&self) -> SocketAddr {
         self.local_addr
+    }
+
+    /// The loop bumps `progress` after every tick (for the systemd watchdog:
+    /// [`crate::notify`]).
+    #[must_use]
+    pub fn with_progress(mut self, progress: LoopProgress) -> Self {
+        self.progress = Some(progress);
+        self
     }
 
     /// The key file.
@@ -583,6 +598,7 @@ pub fn run_loop<P: Plant, C: Clock>(
     let realtime = rt::apply(&p.cfg.realtime);
     let loop_cfg = p.cfg.loop_;
     let period_ns = loop_cfg.period_ns();
+    let progress = p.progress.clone();
     let (mut body, log_handle) = LoopTick::from_prepared(p, clock.now());
 
     let baseline = (loop_cfg.baseline_s > 0.0).then(|| {
@@ -621,6 +637,9 @@ pub fn run_loop<P: Plant, C: Clock>(
         let t = sched.on_wake(now);
         body.note_wait(waited);
         body.step(clock, now, &t, &mut events);
+        if let Some(p) = &progress {
+            p.bump();
+        }
     }
     let wait_spun_ns = body.spun_ns();
     let late_finishes = body.late_finishes();

@@ -118,7 +118,6 @@ pub struct Notifier {
     thread: Option<JoinHandle<()>>,
     stop: Arc<AtomicBool>,
     checks: Arc<AtomicU64>,
-    sent: Arc<AtomicU64>,
 }
 
 impl Notifier {
@@ -150,13 +149,8 @@ impl Notifier {
         });
         let own_stop = Arc::new(AtomicBool::new(false));
         let checks = Arc::new(AtomicU64::new(0));
-        let sent = Arc::new(AtomicU64::new(0));
         let thread = {
-            let (own_stop, checks, sent) = (
-                Arc::clone(&own_stop),
-                Arc::clone(&checks),
-                Arc::clone(&sent),
-            );
+            let (own_stop, checks) = (Arc::clone(&own_stop), Arc::clone(&checks));
             std::thread::Builder::new()
                 .name("rcs-notify".into())
                 .spawn(move || {
@@ -165,10 +159,10 @@ impl Notifier {
                         let done = own_stop.load(Ordering::SeqCst);
                         let stopping = done || stop.load(Ordering::SeqCst);
                         if let Some(m) = gate.check(progress.ticks(), stopping) {
-                            send(m, &sent);
+                            send(m);
                         }
                         checks.fetch_add(1, Ordering::SeqCst);
-                        if done {
+                        if done || gate.stopped() {
                             return;
                         }
                         std::thread::park_timeout(interval);
@@ -179,7 +173,6 @@ impl Notifier {
             thread: Some(thread),
             stop: own_stop,
             checks,
-            sent,
         })
     }
 
@@ -187,12 +180,6 @@ impl Notifier {
     #[must_use]
     pub fn checks(&self) -> u64 {
         self.checks.load(Ordering::SeqCst)
-    }
-
-    /// Messages the socket accepted so far.
-    #[must_use]
-    pub fn sent(&self) -> u64 {
-        self.sent.load(Ordering::SeqCst)
     }
 
     /// Sends `STOPPING=1` (unless sent already) and ends the thread.
@@ -217,7 +204,7 @@ impl Drop for Notifier {
 
 /// One message to `$NOTIFY_SOCKET`; a failure is logged (systemd then restarts or times
 /// out the unit, which is the right outcome for an RCS it cannot hear).
-fn send(m: Message, sent: &AtomicU64) {
+fn send(m: Message) {
     let result = match m {
         Message::Ready => sd_notify::notify(&[
             NotifyState::Ready,
@@ -226,11 +213,8 @@ fn send(m: Message, sent: &AtomicU64) {
         Message::Watchdog => sd_notify::notify(&[NotifyState::Watchdog]),
         Message::Stopping => sd_notify::notify(&[NotifyState::Stopping]),
     };
-    match result {
-        Ok(()) => {
-            sent.fetch_add(1, Ordering::SeqCst);
-        }
-        Err(e) => tracing::warn!("sd_notify {m:?} failed: {e}"),
+    if let Err(e) = result {
+        tracing::warn!("sd_notify {m:?} failed: {e}");
     }
 }
 

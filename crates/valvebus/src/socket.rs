@@ -1,12 +1,12 @@
 //! Linux SocketCAN glue (the `socketcan` crate): opening the interface non-blocking with
 //! every error class reported, and telling its errors apart (bus-off, error-passive,
-//! restart, overrun, full transmit queue). Everything else in the CAN plant is
+//! restart, overrun, full transmit queue). Everything else in the valve bus is
 //! bus-neutral embedded-can.
 
 use socketcan::errors::ControllerProblems;
 use socketcan::{CanSocket, ErrorCause, Socket, SocketOptions};
 
-use super::BusEvent;
+use crate::fault::BusEvent;
 
 /// Opens `interface` (e.g. `can0`, `vcan0`) non-blocking, with error frames enabled so
 /// that bus-off and error-passive reach the plant.

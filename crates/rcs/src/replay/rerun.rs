@@ -1,4 +1,5 @@
-//! A recording's inputs through a fresh core and emulated plant, tick by tick.
+//! A recording's inputs through a fresh core and a fresh plant model (emulated or
+//! Cosserat rod), tick by tick.
 
 use octarm_kin::PlanarShape;
 
@@ -26,6 +27,10 @@ pub enum Quantity {
     MeasuredCurvature,
     /// An actuator's valve command.
     ValveCommand,
+    /// A disc's centre x, where the plant moves discs (`/rcs/objects`).
+    ObjectX,
+    /// A disc's centre z.
+    ObjectZ,
     /// The number of sections or actuators.
     Count,
 }
@@ -87,10 +92,10 @@ pub enum ReplayError {
     /// The core refused the configuration.
     #[error("core: {0}")]
     Core(#[from] CoreError),
-    /// Replay runs the emulated plant; the run used another.
+    /// Replay re-runs a plant model (emulated or rod); the configuration names another.
     #[error(
-        "this run used the plant {plant:?}; replay re-runs the emulated plant only (a \
-         what-if replay with --config naming an emulated plant works on any log)"
+        "this run used the plant {plant:?}; replay re-runs a plant model only (emulated or \
+         rod; a what-if replay with --config naming one works on any log)"
     )]
     NotEmulated {
         /// The logged plant.
@@ -165,9 +170,23 @@ pub fn logged_config(rec: &Recording) -> Result<RcsConfig, ReplayError> {
     Ok(cfg)
 }
 
+/// A fresh plant model of `cfg` (same seed): the emulator or the Cosserat rod.
+pub fn fresh_plant(cfg: &RcsConfig, logged_plant: &str) -> Result<Box<dyn Plant>, ReplayError> {
+    let refused = || ReplayError::NotEmulated {
+        plant: logged_plant.to_owned(),
+    };
+    match cfg.plant {
+        PlantConfig::Emulated(e) => Ok(Box::new(EmulatedPlant::new(&cfg.arm, e))),
+        PlantConfig::Rod(r) => Ok(Box::new(
+            crate::plant::rod::RodPlant::new(&cfg.arm, &r).map_err(|_| refused())?,
+        )),
+        PlantConfig::SocketCan(_) => Err(refused()),
+    }
+}
+
 /// One replayed tick's outputs, borrowed from the core.
 #[derive(Debug)]
-pub struct Replayed<'a, P = EmulatedPlant> {
+pub struct Replayed<'a, P = Box<dyn Plant>> {
     /// The logged tick it replays.
     pub logged: &'a RecordedTick,
     /// The core after the tick.
@@ -175,19 +194,14 @@ pub struct Replayed<'a, P = EmulatedPlant> {
 }
 
 /// Runs the recording's replayable ticks through a fresh core on `cfg` and a fresh
-/// emulated plant of `cfg` (which must name one), calling `each` after every tick; stops
-/// early when `each` says false.
+/// plant model of `cfg` ([`fresh_plant`]: it must name the emulator or the rod), calling
+/// `each` after every tick; stops early when `each` says false.
 pub fn run_ticks(
     rec: &Recording,
     cfg: &RcsConfig,
     each: impl FnMut(Replayed<'_>) -> bool,
 ) -> Result<usize, ReplayError> {
-    let PlantConfig::Emulated(e) = cfg.plant else {
-        return Err(ReplayError::NotEmulated {
-            plant: rec.plant.clone(),
-        });
-    };
-    run_on(rec, cfg, EmulatedPlant::new(&cfg.arm, e), each)
+    run_on(rec, cfg, fresh_plant(cfg, &rec.plant)?, each)
 }
 
 /// [`run_ticks`] on any plant.
@@ -287,6 +301,10 @@ pub fn compare<P: Plant>(r: &Replayed<'_, P>) -> Option<Divergence> {
             states: Some((l.state.clone(), state)),
         });
     }
+    // The discs' positions are logged on every tick; the outputs on checkpoints only.
+    if let Some(d) = object_divergence(l, core) {
+        return Some(d);
+    }
     if !l.outputs_logged {
         return None;
     }
@@ -329,6 +347,33 @@ pub fn compare<P: Plant>(r: &Replayed<'_, P>) -> Option<Divergence> {
     })
 }
 
+/// Where the log has the discs' positions (`/rcs/objects`), the replay's must match.
+fn object_divergence<P: Plant>(l: &RecordedTick, core: &Core<P>) -> Option<Divergence> {
+    let logged = l.objects.as_ref()?;
+    if logged.len() != core.discs().len() {
+        return Some(count_divergence(l.tick, logged.len(), core.discs().len()));
+    }
+    logged
+        .iter()
+        .zip(core.discs())
+        .enumerate()
+        .find_map(|(i, (p, disc))| {
+            let diff = |quantity, logged: f64, replayed: f64| {
+                (logged.to_bits() != replayed.to_bits()).then_some(Divergence {
+                    tick: l.tick,
+                    since_tick: l.tick,
+                    quantity,
+                    index: i,
+                    logged,
+                    replayed,
+                    states: None,
+                })
+            };
+            diff(Quantity::ObjectX, p[0], disc.centre_x_m)
+                .or_else(|| diff(Quantity::ObjectZ, p[1], disc.centre_z_m))
+        })
+}
+
 /// [`compare`] over a run: remembers the last checkpoint found identical, so a divergence
 /// says from which tick on it may have begun.
 #[derive(Debug, Default)]
@@ -357,46 +402,33 @@ impl Comparer {
 }
 
 /// Replays the recording on its own configuration and reports the first difference: on a
-/// fresh emulated (or rod) plant if the run used one, else on its logged sensor readings.
+/// fresh plant model (emulated or rod, [`fresh_plant`]) if the run used one, else on its
+/// logged sensor readings.
 pub fn verify(rec: &Recording) -> Result<Verified, ReplayError> {
     let cfg = logged_config(rec)?;
-    let c = std::cell::RefCell::new(Comparer::default());
-    let (plant, ticks) = replay_own(
-        rec,
-        &cfg,
-        |r| c.borrow_mut().tick(&r),
-        |r| c.borrow_mut().tick(&r),
-    )?;
+    let mut c = Comparer::default();
+    let (plant, ticks) = replay_own(rec, &cfg, |r| c.tick(&r))?;
     Ok(Verified {
         plant,
         ticks,
-        divergence: c.into_inner().divergence,
+        divergence: c.divergence,
     })
 }
 
 /// Runs the recording on its own configuration `cfg` the way [`verify`] does — a fresh
-/// emulated plant (`on_emulated` sees each tick), a fresh rod plant or, for a CAN run, the
-/// logged readings (`on_other`) — and says which.
+/// plant model (emulated or rod) or, for a CAN run, the logged readings — calling `each`
+/// after every tick, and says which.
 fn replay_own(
     rec: &Recording,
     cfg: &RcsConfig,
-    on_emulated: impl FnMut(Replayed<'_>) -> bool,
-    mut on_other: impl FnMut(Replayed<'_, Box<dyn Plant>>) -> bool,
+    each: impl FnMut(Replayed<'_>) -> bool,
 ) -> Result<(ReplayPlant, usize), ReplayError> {
     match cfg.plant {
-        PlantConfig::Emulated(_) => Ok((ReplayPlant::Emulated, run_ticks(rec, cfg, on_emulated)?)),
-        PlantConfig::Rod(r) => {
-            let plant = crate::plant::rod::RodPlant::new(&cfg.arm, &r).map_err(|_| {
-                ReplayError::NotEmulated {
-                    plant: rec.plant.clone(),
-                }
-            })?;
-            let ticks = run_on(rec, cfg, Box::new(plant) as Box<dyn Plant>, &mut on_other)?;
-            Ok((ReplayPlant::Rod, ticks))
-        }
+        PlantConfig::Emulated(_) => Ok((ReplayPlant::Emulated, run_ticks(rec, cfg, each)?)),
+        PlantConfig::Rod(_) => Ok((ReplayPlant::Rod, run_ticks(rec, cfg, each)?)),
         PlantConfig::SocketCan(_) => {
             let plant = recorded_sensors(rec)?;
-            let ticks = run_on(rec, cfg, Box::new(plant) as Box<dyn Plant>, &mut on_other)?;
+            let ticks = run_on(rec, cfg, Box::new(plant) as Box<dyn Plant>, each)?;
             Ok((ReplayPlant::RecordedSensors, ticks))
         }
     }
@@ -473,26 +505,14 @@ pub fn what_if(
             });
             true
         };
-        replay_own(
-            rec,
-            &logged_cfg,
-            |r| {
-                add(
-                    r.logged,
-                    r.core.setpoint(),
-                    r.core.measured(),
-                    r.core.valves(),
-                )
-            },
-            |r| {
-                add(
-                    r.logged,
-                    r.core.setpoint(),
-                    r.core.measured(),
-                    r.core.valves(),
-                )
-            },
-        )?;
+        replay_own(rec, &logged_cfg, |r| {
+            add(
+                r.logged,
+                r.core.setpoint(),
+                r.core.measured(),
+                r.core.valves(),
+            )
+        })?;
     }
     let mut replayed = RunSummary::new(other);
     run_ticks(rec, other, |r| {

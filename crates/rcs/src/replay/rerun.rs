@@ -285,7 +285,7 @@ fn count_divergence(tick: u64, logged: usize, replayed: usize) -> Divergence {
 
 /// The first difference between a replayed tick and its log record: the state on every
 /// tick, the outputs where the record has them (a checkpoint). `since_tick` is left at the
-/// tick ([`Comparer`] widens it).
+/// tick (`Comparer` widens it).
 #[must_use]
 pub fn compare<P: Plant>(r: &Replayed<'_, P>) -> Option<Divergence> {
     let (l, core) = (r.logged, r.core);
